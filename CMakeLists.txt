@@ -62,15 +62,21 @@ if(TPTIO_BUILD_TESTS)
   find_package(GTest REQUIRED)
   enable_testing()
   include(GoogleTest)
+  # One test executable per module, linked against that module only, so that work in
+  # progress elsewhere does not block a module's tests. tests/app/ drives the tptio binary.
   foreach(m core camera data results sim frontend backend odometry app)
     file(GLOB tsrcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/${m}/*.cpp)
     if(tsrcs)
       add_executable(test_${m} ${tsrcs})
-      target_link_libraries(test_${m} PRIVATE tptio_odometry tptio_sim GTest::gtest GTest::gtest_main)
+      if(m STREQUAL "app")
+        target_link_libraries(test_${m} PRIVATE tptio_odometry tptio_sim GTest::gtest GTest::gtest_main)
+        add_dependencies(test_${m} tptio)
+      else()
+        target_link_libraries(test_${m} PRIVATE tptio_${m} GTest::gtest GTest::gtest_main)
+      endif()
       target_compile_definitions(test_${m} PRIVATE
         TPTIO_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
         TPTIO_BINARY="$<TARGET_FILE:tptio>")
-      add_dependencies(test_${m} tptio)
       gtest_discover_tests(test_${m} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
         PROPERTIES LABELS ${m})
     endif()

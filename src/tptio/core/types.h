@@ -1,5 +1,6 @@
 #pragma once
 // Plain measurement and state types shared by all modules.
+#include <cstdint>
 #include <vector>
 
 #include "tptio/core/lie.h"
@@ -31,5 +32,24 @@ struct NavState {
 };
 
 using Trajectory = std::vector<StampedPose>;
+
+}  // namespace tptio
+
+namespace tptio {
+
+/// One tracked feature in one frame, as the frontend hands it to the backend.
+struct FeatureObservation {
+  std::int64_t id = -1;  ///< track id, unique over the run
+  Vec2 uv = Vec2::Zero();  ///< pixel in the raw (distorted) image
+  Vec2 xy = Vec2::Zero();  ///< undistorted normalized image coordinates (Z = 1 plane)
+  int track_length = 1;    ///< frames this id has been seen in, including this one
+};
+
+/// Everything the frontend produced for one camera frame.
+struct FrameFeatures {
+  Timestamp t = 0;  ///< image timestamp in the IMU clock (camera time + timeshift_cam_imu)
+  std::vector<FeatureObservation> features;
+  bool frozen = false;  ///< frame repeats the previous one (NUC/FFC freeze): no visual update
+};
 
 }  // namespace tptio

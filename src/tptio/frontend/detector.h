@@ -1,0 +1,39 @@
+#pragma once
+// Keypoint detector interface shared by ThermalPoint and the classical baselines, and the
+// non-maximum suppression + top-k that all of them use, so they are compared like for like.
+#include <opencv2/core.hpp>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace tptio {
+
+struct Keypoint {
+  float x = 0, y = 0;  ///< pixel coordinates of the input image
+  float score = 0;     ///< detector response (larger is better; scale is detector specific)
+};
+
+struct DetectorOptions {
+  int max_keypoints = 160;  ///< top-k after NMS (<= 0: no limit)
+  int nms_radius = 8;       ///< minimum spacing in pixels (paper: 8)
+  int border = 8;           ///< keypoints closer than this to the image edge are dropped
+  float threshold = 0.f;    ///< detector-specific minimum score
+};
+
+class Detector {
+ public:
+  virtual ~Detector() = default;
+  virtual std::string name() const = 0;
+  /// image: CV_16UC1 or CV_8UC1. mask: empty, or CV_8UC1 where 0 forbids detections.
+  /// Returns keypoints best first, at most opts.max_keypoints, spaced by opts.nms_radius.
+  virtual std::vector<Keypoint> detect(const cv::Mat& image, const cv::Mat& mask,
+                                       const DetectorOptions& opts) = 0;
+};
+
+/// Greedy NMS by score: keeps a candidate when no kept one is within `radius` pixels
+/// (Chebyshev distance, like SuperPoint's box NMS), drops those outside `border` or masked
+/// out, returns at most `max_keypoints` (<= 0: all), best first. O(n log n + n) via a grid.
+std::vector<Keypoint> nmsTopK(std::vector<Keypoint> candidates, int width, int height,
+                              const DetectorOptions& opts, const cv::Mat& mask = cv::Mat());
+
+}  // namespace tptio
