@@ -21,6 +21,7 @@ packages=(
   build-essential cmake pkg-config git
   libeigen3-dev libceres-dev libopencv-dev libyaml-cpp-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  librosbag-storage-dev libsensor-msgs-dev
   python3 python3-numpy python3-opencv python3-torch
 )
 
