@@ -1,0 +1,365 @@
+#include "tptio/backend/factors.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <map>
+
+namespace tptio::backend {
+
+using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// ---------------------------------------------------------------- PoseManifold
+bool PoseManifold::Plus(const double* x, const double* delta, double* out) const {
+  const Vec3 t = arrayPosition(x) + Vec3(delta[0], delta[1], delta[2]);
+  const Quat q = (arrayQuat(x) * so3::expQuat(Vec3(delta[3], delta[4], delta[5]))).normalized();
+  poseToArray(t, q, out);
+  return true;
+}
+bool PoseManifold::PlusJacobian(const double*, double* jacobian) const {
+  Eigen::Map<Eigen::Matrix<double, 7, 6, Eigen::RowMajor>> J(jacobian);
+  J.setZero();
+  J.topRows<6>().setIdentity();
+  return true;
+}
+bool PoseManifold::Minus(const double* y, const double* x, double* out) const {
+  const Vec3 dt = arrayPosition(y) - arrayPosition(x);
+  const Vec3 dq = so3::log(arrayQuat(x).conjugate() * arrayQuat(y));
+  for (int k = 0; k < 3; ++k) {
+    out[k] = dt[k];
+    out[3 + k] = dq[k];
+  }
+  return true;
+}
+bool PoseManifold::MinusJacobian(const double*, double* jacobian) const {
+  Eigen::Map<Eigen::Matrix<double, 6, 7, Eigen::RowMajor>> J(jacobian);
+  J.setZero();
+  J.leftCols<6>().setIdentity();
+  return true;
+}
+
+// ---------------------------------------------------------------- ImuFactor
+ImuFactor::ImuFactor(const Preintegration* pre, const Vec3& g_w) : pre_(pre), g_w_(g_w) {
+  // Regularize: bias blocks of a very short interval have tiny covariance.
+  Mat15 cov = pre->covariance();
+  cov.diagonal().array() += 1e-14;
+  const Mat15 info = cov.inverse();
+  sqrt_info_ = Eigen::LLT<Mat15>(0.5 * (info + info.transpose())).matrixL().transpose();
+}
+
+bool ImuFactor::Evaluate(double const* const* p, double* residuals, double** jacobians) const {
+  const Vec3 Pi = arrayPosition(p[0]);
+  const Quat Qi = arrayQuat(p[0]);
+  const Vec3 Vi(p[1][0], p[1][1], p[1][2]), Bai(p[1][3], p[1][4], p[1][5]),
+      Bgi(p[1][6], p[1][7], p[1][8]);
+  const Vec3 Pj = arrayPosition(p[2]);
+  const Quat Qj = arrayQuat(p[2]);
+  const Vec3 Vj(p[3][0], p[3][1], p[3][2]), Baj(p[3][3], p[3][4], p[3][5]),
+      Bgj(p[3][6], p[3][7], p[3][8]);
+
+  Eigen::Map<Vec15> r(residuals);
+  const Vec15 raw = pre_->residual(Pi, Qi, Vi, Bai, Bgi, Pj, Qj, Vj, Baj, Bgj, g_w_);
+  r = sqrt_info_ * raw;
+  if (!jacobians) return true;
+
+  const double T = pre_->dt();
+  const Mat3 Ri = Qi.toRotationMatrix(), Rj = Qj.toRotationMatrix();
+  const Mat3 Rit = Ri.transpose();
+  const Mat15& Jb = pre_->jacobian();
+  const Mat3 dp_dba = Jb.block<3, 3>(kP, kBa), dp_dbg = Jb.block<3, 3>(kP, kBg);
+  const Mat3 dq_dbg = Jb.block<3, 3>(kR, kBg);
+  const Mat3 dv_dba = Jb.block<3, 3>(kV, kBa), dv_dbg = Jb.block<3, 3>(kV, kBg);
+  const Vec3 rth = raw.segment<3>(kR);
+  const Mat3 JrInv = so3::rightJacobianInverse(rth);
+  const Quat gc = pre_->correctedGamma(Bgi);
+  const Mat3 E = (gc.conjugate() * Qi.conjugate() * Qj).toRotationMatrix();
+  const Vec3 phi_bg = dq_dbg * (Bgi - pre_->linearizedBg());
+
+  if (jacobians[0]) {
+    Eigen::Map<Eigen::Matrix<double, 15, 7, Eigen::RowMajor>> J(jacobians[0]);
+    J.setZero();
+    J.block<3, 3>(kP, 0) = -Rit;
+    J.block<3, 3>(kP, 3) = hat(Rit * (Pj - Pi - Vi * T - 0.5 * g_w_ * T * T));
+    J.block<3, 3>(kR, 3) = -JrInv * Rj.transpose() * Ri;
+    J.block<3, 3>(kV, 3) = hat(Rit * (Vj - Vi - g_w_ * T));
+    J = sqrt_info_ * J;
+  }
+  if (jacobians[1]) {
+    Eigen::Map<Eigen::Matrix<double, 15, 9, Eigen::RowMajor>> J(jacobians[1]);
+    J.setZero();
+    J.block<3, 3>(kP, 0) = -Rit * T;
+    J.block<3, 3>(kP, 3) = -dp_dba;
+    J.block<3, 3>(kP, 6) = -dp_dbg;
+    J.block<3, 3>(kR, 6) = -JrInv * E.transpose() * so3::rightJacobian(phi_bg) * dq_dbg;
+    J.block<3, 3>(kV, 0) = -Rit;
+    J.block<3, 3>(kV, 3) = -dv_dba;
+    J.block<3, 3>(kV, 6) = -dv_dbg;
+    J.block<3, 3>(kBa, 3) = -Mat3::Identity();
+    J.block<3, 3>(kBg, 6) = -Mat3::Identity();
+    J = sqrt_info_ * J;
+  }
+  if (jacobians[2]) {
+    Eigen::Map<Eigen::Matrix<double, 15, 7, Eigen::RowMajor>> J(jacobians[2]);
+    J.setZero();
+    J.block<3, 3>(kP, 0) = Rit;
+    J.block<3, 3>(kR, 3) = JrInv;
+    J = sqrt_info_ * J;
+  }
+  if (jacobians[3]) {
+    Eigen::Map<Eigen::Matrix<double, 15, 9, Eigen::RowMajor>> J(jacobians[3]);
+    J.setZero();
+    J.block<3, 3>(kV, 0) = Rit;
+    J.block<3, 3>(kBa, 3) = Mat3::Identity();
+    J.block<3, 3>(kBg, 6) = Mat3::Identity();
+    J = sqrt_info_ * J;
+  }
+  return true;
+}
+
+// ---------------------------------------------------------------- ReprojectionFactor
+ReprojectionFactor::ReprojectionFactor(const Vec2& xy_i, const Vec2& xy_j, const Vec2& vel_i,
+                                       const Vec2& vel_j, double sqrt_info)
+    : xi_(xy_i.x(), xy_i.y(), 1.0),
+      xj_(xy_j.x(), xy_j.y(), 1.0),
+      vi_(vel_i.x(), vel_i.y(), 0.0),
+      vj_(vel_j.x(), vel_j.y(), 0.0),
+      sqrt_info_(sqrt_info) {}
+
+bool ReprojectionFactor::Evaluate(double const* const* p, double* residuals,
+                                  double** jacobians) const {
+  const Vec3 Pi = arrayPosition(p[0]);
+  const Quat Qi = arrayQuat(p[0]);
+  const Vec3 Pj = arrayPosition(p[1]);
+  const Quat Qj = arrayQuat(p[1]);
+  const Vec3 tic = arrayPosition(p[2]);
+  const Quat qic = arrayQuat(p[2]);
+  const double lambda = p[3][0];
+  const double td = p[4][0];
+
+  const Vec3 xi = xi_ - td * vi_;
+  const Vec3 xj = xj_ - td * vj_;
+  const Vec3 p_ci = xi / lambda;
+  const Vec3 p_bi = qic * p_ci + tic;
+  const Vec3 p_w = Qi * p_bi + Pi;
+  const Vec3 p_bj = Qj.conjugate() * (p_w - Pj);
+  const Vec3 p_cj = qic.conjugate() * (p_bj - tic);
+  const double z = p_cj.z();
+  Eigen::Map<Vec2> r(residuals);
+  r = sqrt_info_ * (p_cj.head<2>() / z - xj.head<2>());
+  if (!jacobians) return true;
+
+  const Mat3 Ri = Qi.toRotationMatrix(), Rj = Qj.toRotationMatrix(), Ric = qic.toRotationMatrix();
+  Eigen::Matrix<double, 2, 3> reduce;
+  reduce << 1.0 / z, 0.0, -p_cj.x() / (z * z), 0.0, 1.0 / z, -p_cj.y() / (z * z);
+  reduce *= sqrt_info_;
+  const Mat3 Rcj_w = Ric.transpose() * Rj.transpose();       // world -> camera j
+  const Mat3 Rcj_ci = Rcj_w * Ri * Ric;                       // camera i -> camera j
+
+  if (jacobians[0]) {
+    Eigen::Map<Eigen::Matrix<double, 2, 7, Eigen::RowMajor>> J(jacobians[0]);
+    Eigen::Matrix<double, 3, 6> d;
+    d.leftCols<3>() = Rcj_w;
+    d.rightCols<3>() = -Rcj_w * Ri * hat(p_bi);
+    J.leftCols<6>() = reduce * d;
+    J.col(6).setZero();
+  }
+  if (jacobians[1]) {
+    Eigen::Map<Eigen::Matrix<double, 2, 7, Eigen::RowMajor>> J(jacobians[1]);
+    Eigen::Matrix<double, 3, 6> d;
+    d.leftCols<3>() = -Rcj_w;
+    d.rightCols<3>() = Ric.transpose() * hat(p_bj);
+    J.leftCols<6>() = reduce * d;
+    J.col(6).setZero();
+  }
+  if (jacobians[2]) {
+    Eigen::Map<Eigen::Matrix<double, 2, 7, Eigen::RowMajor>> J(jacobians[2]);
+    Eigen::Matrix<double, 3, 6> d;
+    d.leftCols<3>() = Ric.transpose() * (Rj.transpose() * Ri - Mat3::Identity());
+    d.rightCols<3>() = hat(p_cj) - Rcj_ci * hat(p_ci);
+    J.leftCols<6>() = reduce * d;
+    J.col(6).setZero();
+  }
+  if (jacobians[3]) {
+    Eigen::Map<Vec2> J(jacobians[3]);
+    J = reduce * (Rcj_ci * (-xi / (lambda * lambda)));
+  }
+  if (jacobians[4]) {
+    Eigen::Map<Vec2> J(jacobians[4]);
+    J = reduce * (Rcj_ci * (-vi_ / lambda)) + sqrt_info_ * vj_.head<2>();
+  }
+  return true;
+}
+
+// ---------------------------------------------------------------- Marginalization
+void MarginalizationInfo::add(ResidualBlockInfo block) { blocks_.push_back(std::move(block)); }
+
+namespace {
+// Evaluates one residual block with the loss applied as Ceres does (Triggs correction), so that
+// the prior reproduces the robustified curvature at the marginalization point.
+void evaluateBlock(const ResidualBlockInfo& b, Eigen::VectorXd* r, std::vector<RowMat>* J) {
+  const auto& sizes = b.cost->parameter_block_sizes();
+  const int m = b.cost->num_residuals();
+  r->resize(m);
+  J->resize(sizes.size());
+  std::vector<double*> jac(sizes.size());
+  for (size_t k = 0; k < sizes.size(); ++k) {
+    (*J)[k].resize(m, sizes[k]);
+    jac[k] = (*J)[k].data();
+  }
+  b.cost->Evaluate(b.blocks.data(), r->data(), jac.data());
+  if (!b.loss) return;
+  const double sq = r->squaredNorm();
+  double rho[3];
+  b.loss->Evaluate(sq, rho);
+  const double sqrt_rho1 = std::sqrt(rho[1]);
+  double scale = sqrt_rho1, alpha_sq = 0.0;
+  if (sq > 0.0 && rho[2] > 0.0) {
+    const double alpha = 1.0 - std::sqrt(1.0 + 2.0 * sq * rho[2] / rho[1]);
+    scale = sqrt_rho1 / (1.0 - alpha);
+    alpha_sq = alpha / sq;
+  }
+  for (auto& Jk : *J) Jk = sqrt_rho1 * (Jk - alpha_sq * (*r) * (r->transpose() * Jk));
+  *r *= scale;
+}
+}  // namespace
+
+bool MarginalizationInfo::marginalize() {
+  // Order: dropped blocks first, then kept ones (first-seen order).
+  std::map<double*, int> size_of;
+  std::vector<double*> dropped, kept;
+  auto seen = [&](double* a) { return size_of.count(a) > 0; };
+  std::map<double*, bool> is_dropped;
+  for (const auto& b : blocks_) {
+    const auto& sizes = b.cost->parameter_block_sizes();
+    for (size_t k = 0; k < b.blocks.size(); ++k) {
+      const bool d = std::find(b.drop.begin(), b.drop.end(), static_cast<int>(k)) != b.drop.end();
+      if (d) is_dropped[b.blocks[k]] = true;
+      if (!seen(b.blocks[k])) size_of[b.blocks[k]] = sizes[k];
+    }
+  }
+  for (const auto& b : blocks_)
+    for (double* a : b.blocks) {
+      auto& list = is_dropped.count(a) ? dropped : kept;
+      if (std::find(list.begin(), list.end(), a) == list.end()) list.push_back(a);
+    }
+  std::map<double*, int> index;
+  int m = 0;
+  for (double* a : dropped) {
+    index[a] = m;
+    m += tangentSize(size_of[a]);
+  }
+  int n = 0;
+  for (double* a : kept) {
+    index[a] = m + n;
+    n += tangentSize(size_of[a]);
+  }
+  if (n == 0) return false;
+
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m + n, m + n);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(m + n);
+  Eigen::VectorXd r;
+  std::vector<RowMat> J;
+  for (const auto& blk : blocks_) {
+    evaluateBlock(blk, &r, &J);
+    for (size_t i = 0; i < blk.blocks.size(); ++i) {
+      const int ii = index[blk.blocks[i]];
+      const int si = tangentSize(static_cast<int>(J[i].cols()));
+      const auto Ji = J[i].leftCols(si);
+      for (size_t j = i; j < blk.blocks.size(); ++j) {
+        const int jj = index[blk.blocks[j]];
+        const int sj = tangentSize(static_cast<int>(J[j].cols()));
+        const Eigen::MatrixXd Hij = Ji.transpose() * J[j].leftCols(sj);
+        H.block(ii, jj, si, sj) += Hij;
+        if (j != i) H.block(jj, ii, sj, si) += Hij.transpose();
+      }
+      b.segment(ii, si) += Ji.transpose() * r;
+    }
+  }
+
+  Eigen::MatrixXd A;
+  Eigen::VectorXd bb;
+  if (m > 0) {
+    const Eigen::MatrixXd Amm = 0.5 * (H.topLeftCorner(m, m) + H.topLeftCorner(m, m).transpose());
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Amm);
+    const double eps = 1e-8;
+    const Eigen::VectorXd inv =
+        (es.eigenvalues().array() > eps).select(es.eigenvalues().array().inverse(), 0.0);
+    const Eigen::MatrixXd Amm_inv = es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
+    const Eigen::MatrixXd Arm = H.block(m, 0, n, m);
+    A = H.bottomRightCorner(n, n) - Arm * Amm_inv * H.block(0, m, m, n);
+    bb = b.tail(n) - Arm * Amm_inv * b.head(m);
+  } else {
+    A = H;
+    bb = b;
+  }
+  A = 0.5 * (A + A.transpose());
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(A);
+  const double eps = 1e-8;
+  const Eigen::ArrayXd s = (es.eigenvalues().array() > eps).select(es.eigenvalues().array(), 0.0);
+  const Eigen::ArrayXd s_inv = (es.eigenvalues().array() > eps).select(es.eigenvalues().array().inverse(), 0.0);
+  J0_ = s.sqrt().matrix().asDiagonal() * es.eigenvectors().transpose();
+  r0_ = s_inv.sqrt().matrix().asDiagonal() * es.eigenvectors().transpose() * bb;
+
+  kept_ = kept;
+  kept_size_.clear();
+  kept_tangent_.clear();
+  x0_.clear();
+  for (double* a : kept) {
+    kept_size_.push_back(size_of[a]);
+    kept_tangent_.push_back(tangentSize(size_of[a]));
+    x0_.emplace_back(a, a + size_of[a]);
+  }
+  blocks_.clear();  // releases the cost functions; only the linear prior remains
+  return true;
+}
+
+void MarginalizationInfo::remap(const std::unordered_map<double*, double*>& shift) {
+  for (double*& a : kept_) {
+    auto it = shift.find(a);
+    if (it != shift.end()) a = it->second;
+  }
+}
+
+MarginalizationFactor::MarginalizationFactor(std::shared_ptr<const MarginalizationInfo> info)
+    : info_(std::move(info)) {
+  for (int s : info_->keptSizes()) mutable_parameter_block_sizes()->push_back(s);
+  set_num_residuals(static_cast<int>(info_->residual().size()));
+}
+
+bool MarginalizationFactor::Evaluate(double const* const* p, double* residuals,
+                                     double** jacobians) const {
+  const int n = static_cast<int>(info_->residual().size());
+  const auto& sizes = info_->keptSizes();
+  Eigen::VectorXd dx(n);
+  std::vector<Mat3> jr_inv(sizes.size(), Mat3::Identity());
+  int idx = 0;
+  for (size_t k = 0; k < sizes.size(); ++k) {
+    const auto& x0 = info_->linearizationPoint()[k];
+    if (sizes[k] == kPoseSize) {
+      dx.segment<3>(idx) = arrayPosition(p[k]) - arrayPosition(x0.data());
+      const Vec3 dth = so3::log(arrayQuat(x0.data()).conjugate() * arrayQuat(p[k]));
+      dx.segment<3>(idx + 3) = dth;
+      jr_inv[k] = so3::rightJacobianInverse(dth);
+      idx += 6;
+    } else {
+      for (int i = 0; i < sizes[k]; ++i) dx[idx + i] = p[k][i] - x0[i];
+      idx += sizes[k];
+    }
+  }
+  Eigen::Map<Eigen::VectorXd> r(residuals, n);
+  r = info_->residual() + info_->jacobian() * dx;
+  if (!jacobians) return true;
+  idx = 0;
+  for (size_t k = 0; k < sizes.size(); ++k) {
+    const int t = tangentSize(sizes[k]);
+    if (jacobians[k]) {
+      Eigen::Map<RowMat> J(jacobians[k], n, sizes[k]);
+      J.setZero();
+      J.leftCols(t) = info_->jacobian().middleCols(idx, t);
+      if (sizes[k] == kPoseSize) J.middleCols(3, 3) = J.middleCols(3, 3).eval() * jr_inv[k];
+    }
+    idx += t;
+  }
+  return true;
+}
+
+}  // namespace tptio::backend
