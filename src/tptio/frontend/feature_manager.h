@@ -1,0 +1,58 @@
+#pragma once
+// Bookkeeping of the tracked features: ids, lengths, the maximum count, spacing, and where new
+// detections may go. Shared by the radiometric frontend and the OpenCV baseline so that both
+// follow the same rules (paper: at most 160 features, NMS radius 8 px).
+#include <Eigen/Core>
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "tptio/frontend/detector.h"
+
+namespace tptio {
+
+struct FeatureManagerConfig {
+  int max_features = 160;          ///< at most this many tracks at once
+  int nms_radius = 8;              ///< new detections keep this distance (Chebyshev, px) to every track
+  int border = 8;                  ///< no detections closer than this to the image edge
+  float min_track_distance = 2.0f; ///< two tracks closer than this (px): the shorter one is dropped
+};
+
+struct Track {
+  std::int64_t id = -1;
+  Eigen::Vector2f uv{0, 0};  ///< current pixel (raw distorted image)
+  int length = 1;            ///< frames this id has been seen in
+  int slot = -1;             ///< template slot (tracker-owned storage)
+  float angle = 0;           ///< last in-plane rotation estimate (rad), informational
+  Eigen::Vector2d xy{0, 0};  ///< undistorted normalized coordinates of uv (set by the frontend)
+};
+
+class FeatureManager {
+ public:
+  explicit FeatureManager(const FeatureManagerConfig& config = {}) : config_(config) {}
+  const FeatureManagerConfig& config() const { return config_; }
+  std::vector<Track>& tracks() { return tracks_; }
+  const std::vector<Track>& tracks() const { return tracks_; }
+  int freeCapacity() const { return std::max(0, config_.max_features - static_cast<int>(tracks_.size())); }
+
+  /// Removes tracks that came closer than min_track_distance to a longer one (ties: lower id wins).
+  /// Returns how many were removed.
+  int removeCrowded();
+  /// CV_8UC1 of the image size: 255 where a new detection may go, 0 within nms_radius of a track
+  /// or within the border.
+  const cv::Mat& freeMask(int width, int height);
+  /// Appends detections (best first) as new tracks, at most freeCapacity(), skipping any that
+  /// violate the spacing to existing tracks or to each other. Returns the indices of the new tracks.
+  std::vector<int> addDetections(const std::vector<Keypoint>& keypoints, int width, int height);
+  /// Removes tracks whose keep[i] == 0 (keep.size() == tracks().size()).
+  void keepOnly(const std::vector<std::uint8_t>& keep);
+  std::int64_t nextId() const { return next_id_; }
+
+ private:
+  FeatureManagerConfig config_;
+  std::vector<Track> tracks_;
+  std::int64_t next_id_ = 0;
+  cv::Mat mask_;
+};
+
+}  // namespace tptio

@@ -1,0 +1,154 @@
+#pragma once
+// The frontend: detection + frame-to-frame tracking + feature management, producing one
+// FrameFeatures per camera frame for the estimator. Two implementations behind one interface:
+//  * "radiometric" (default): the paper's IMU-aided radiometric KLT on the 16-bit data
+//    (RadiometricFrontend, radiometric_frontend.h), with variants by name (makeFrontend);
+//  * "opencv-lk": the peers' baseline (VINS-Mono / OpenVINS): per-frame 8-bit stretch,
+//    goodFeaturesToTrack + calcOpticalFlowPyrLK + fundamental-matrix RANSAC (opencv_lk_frontend.h).
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "tptio/camera/camera.h"
+#include "tptio/core/lie.h"
+#include "tptio/core/types.h"
+#include "tptio/frontend/feature_manager.h"
+#include "tptio/frontend/frozen_frame.h"
+#include "tptio/frontend/klt_tracker.h"
+#include "tptio/frontend/outlier_rejection.h"
+
+namespace tptio {
+
+enum class GeometricCheck {
+  Auto,        ///< 2-point with the gyro rotation when IMU samples came with the frame, else essential
+  None,
+  TwoPoint,    ///< translation direction with the known (gyro) rotation, on bearings
+  Essential,   ///< 5-point essential matrix (OpenCV) on undistorted normalized coordinates
+};
+GeometricCheck parseGeometricCheck(const std::string& name);  ///< auto, none, two-point, essential
+
+/// How the baseline makes its 8-bit view of a 16-bit frame (what VINS-Mono/OpenVINS users do).
+enum class EightBitStretch {
+  MinMax,      ///< per-frame min..max -> 0..255
+  Percentile,  ///< per-frame 1st..99th percentile -> 0..255 (clipped)
+};
+
+/// All frontend parameters, with the defaults used by `tptio track` / `tptio run`.
+struct FrontendConfig {
+  // Feature management (both frontends).
+  int max_features = 160;           ///< paper's tracking test: 160
+  int nms_radius = 8;               ///< paper: 8 px between features
+  int border = 8;                   ///< px, no detections closer to the edge
+  float min_track_distance = 2.0f;  ///< px, merged tracks: the shorter is dropped
+  std::string detector = "shi-tomasi";
+  std::string detector_model;       ///< ThermalPoint model path (empty: its default)
+  float detector_threshold = 0.f;   ///< DetectorOptions::threshold
+  // Radiometric tracker.
+  KltConfig klt;
+  bool use_imu_prior = true;        ///< gyro rotation as the coarsest-level guess
+  bool forward_backward = true;     ///< track back into the previous frame and compare
+  float fb_threshold_px = 0.5f;     ///< max distance between the start and the back-tracked point
+  int fb_levels = 0;                ///< levels for the backward pass (0: same as klt.levels)
+  GeometricCheck geometric_check = GeometricCheck::Auto;
+  double ransac_threshold_px = 1.5;  ///< epipolar error threshold (px at the focal length)
+  FrozenFrameConfig frozen;
+  // OpenCV LK baseline (VINS-Mono defaults).
+  int lk_window = 21;
+  int lk_levels = 3;
+  EightBitStretch lk_stretch = EightBitStretch::MinMax;
+  double lk_fundamental_threshold_px = 1.0;  ///< VINS F_THRESHOLD, on a virtual 460 px camera
+  double lk_quality_level = 0.01;             ///< goodFeaturesToTrack qualityLevel
+};
+
+/// Why tracks ended (counts of tracks).
+struct TrackLossCounts {
+  long out_of_image = 0;
+  long not_converged = 0;
+  long low_zncc = 0;
+  long bad_template = 0;
+  long forward_backward = 0;
+  long geometric = 0;      ///< RANSAC outlier
+  long crowded = 0;        ///< merged into a longer track
+  long lk_failed = 0;      ///< baseline: calcOpticalFlowPyrLK status 0
+  long total() const {
+    return out_of_image + not_converged + low_zncc + bad_template + forward_backward + geometric + crowded +
+           lk_failed;
+  }
+  TrackLossCounts& operator+=(const TrackLossCounts& o);
+};
+
+/// Wall time of the stages of one frame, milliseconds.
+struct FrontendTimings {
+  double frozen_check = 0;
+  double pyramid = 0;      ///< float pyramid (radiometric) / 8-bit stretch (baseline)
+  double prediction = 0;   ///< gyro integration and per-feature prediction
+  double tracking = 0;     ///< alignment, templates, forward-backward
+  double rejection = 0;    ///< bearings, RANSAC, crowding
+  double detection = 0;    ///< detector + templates of the new features
+  double trackingTotal() const { return frozen_check + pyramid + prediction + tracking + rejection; }
+  double total() const { return trackingTotal() + detection; }
+};
+
+struct FrontendStats {
+  FrontendTimings timings;
+  TrackLossCounts lost;  ///< this frame
+  int tracked = 0;       ///< features continued from the previous frame
+  int detected = 0;      ///< new features
+  bool frozen = false;
+  double frame_difference = 0;  ///< mean |I_k - I_k-1| (frozen check)
+  double noise_sigma = 0;       ///< noise estimate (frozen check)
+};
+
+class Frontend {
+ public:
+  virtual ~Frontend() = default;
+  virtual std::string name() const = 0;
+  /// One camera frame. t: image time in the IMU clock; image: CV_16UC1 (CV_8UC1 accepted);
+  /// imu_since_last: the IMU samples since the previous call (time ordered, any overlap with
+  /// earlier calls is ignored). Returns the features of this frame; frozen frames return
+  /// frozen = true and no features.
+  FrameFeatures process(Timestamp t, const cv::Mat& image, const std::vector<ImuSample>& imu_since_last);
+  FrameFeatures process(Timestamp t, const cv::Mat& image, const std::vector<ImuSample>& imu_since_last,
+                        const Vec3& gyro_bias) {
+    setGyroBias(gyro_bias);
+    return process(t, image, imu_since_last);
+  }
+  /// Gyro bias (rad/s, IMU frame) subtracted in the rotation prior from now on.
+  void setGyroBias(const Vec3& bias) { gyro_bias_ = bias; }
+  const Vec3& gyroBias() const { return gyro_bias_; }
+  const FrontendStats& lastStats() const { return last_; }
+  const TrackLossCounts& totalLost() const { return total_lost_; }
+  long framesProcessed() const { return frames_; }
+  long framesFrozen() const { return frozen_frames_; }
+
+ protected:
+  virtual FrameFeatures processFrame(Timestamp t, const cv::Mat& image, bool have_imu) = 0;
+  /// R_c1_c0 from the buffered gyro samples between t0 and t1 (identity without samples).
+  Mat3 cameraRotation(Timestamp t0, Timestamp t1) const;
+  /// Drops buffered IMU samples that are no longer needed for intervals starting at t.
+  void pruneImu(Timestamp t);
+
+  Frontend(const CameraModel& camera, const SE3& T_c_i, const FrontendConfig& config)
+      : camera_(camera), T_c_i_(T_c_i), config_(config) {}
+  CameraModel camera_;
+  SE3 T_c_i_;
+  FrontendConfig config_;
+  FrontendStats last_;
+
+ private:
+  Vec3 gyro_bias_ = Vec3::Zero();
+  std::vector<ImuSample> imu_;
+  TrackLossCounts total_lost_;
+  long frames_ = 0, frozen_frames_ = 0;
+};
+
+/// Names: "radiometric" (SE(2) + affine photometric model, the default), "radiometric-meannorm"
+/// (SE(2) + the paper's mean normalization), "radiometric-translation" (translation + affine),
+/// "radiometric-noimu" (default without the gyro prior), "opencv-lk" (baseline).
+/// The variant name overrides the matching fields of `config`. Throws std::invalid_argument.
+std::unique_ptr<Frontend> makeFrontend(const std::string& name, const CameraModel& camera, const SE3& T_c_i,
+                                       const FrontendConfig& config = {});
+std::vector<std::string> frontendNames();
+
+}  // namespace tptio

@@ -1,0 +1,28 @@
+#include "tptio/frontend/image_pyramid.h"
+
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+#include <string>
+
+namespace tptio {
+
+void ImagePyramid::build(const cv::Mat& image, int levels) {
+  if (image.empty() || image.channels() != 1 ||
+      (image.depth() != CV_16U && image.depth() != CV_8U && image.depth() != CV_32F)) {
+    throw std::invalid_argument("ImagePyramid: expected a CV_16UC1, CV_8UC1 or CV_32FC1 image, got type " +
+                                std::to_string(image.type()));
+  }
+  if (levels < 1) levels = 1;
+  // Stop before a level gets smaller than a patch can use.
+  int usable = 1;
+  for (int w = image.cols, h = image.rows; usable < levels && w / 2 >= 16 && h / 2 >= 16; ++usable) {
+    w /= 2;
+    h /= 2;
+  }
+  num_levels_ = usable;
+  if (static_cast<int>(levels_.size()) < num_levels_) levels_.resize(num_levels_);
+  image.convertTo(levels_[0], CV_32F);
+  for (int l = 1; l < num_levels_; ++l) cv::pyrDown(levels_[l - 1], levels_[l]);
+}
+
+}  // namespace tptio

@@ -1,0 +1,38 @@
+#pragma once
+// Float image pyramid for the radiometric KLT tracker.
+//
+// Level 0 is the input converted to float without any rescaling (16-bit counts stay counts:
+// no 8-bit view is ever made). Each coarser level is cv::pyrDown of the one below (5x5
+// Gaussian, then every second pixel), so pixel x of level l sits at pixel 2^l x of level 0:
+// x_l = x_0 / 2^l. (This differs from CameraModel::scaled's half-pixel convention on purpose;
+// the tracker only converts positions with levelScale().)
+#include <opencv2/core.hpp>
+#include <vector>
+
+namespace tptio {
+
+class ImagePyramid {
+ public:
+  /// image: CV_16UC1, CV_8UC1 or CV_32FC1. Buffers are reused between calls of the same size.
+  void build(const cv::Mat& image, int levels);
+  int levels() const { return num_levels_; }
+  /// CV_32FC1, continuous.
+  const cv::Mat& level(int l) const { return levels_[l]; }
+  static float levelScale(int l) { return 1.0f / static_cast<float>(1 << l); }
+
+ private:
+  std::vector<cv::Mat> levels_;
+  int num_levels_ = 0;
+};
+
+/// Bilinear sample of a CV_32FC1 image; the caller guarantees 0 <= x < cols-1, 0 <= y < rows-1.
+inline float sampleBilinear(const float* data, int stride, float x, float y) {
+  const int ix = static_cast<int>(x), iy = static_cast<int>(y);
+  const float fx = x - static_cast<float>(ix), fy = y - static_cast<float>(iy);
+  const float* p = data + static_cast<long>(iy) * stride + ix;
+  const float top = p[0] + fx * (p[1] - p[0]);
+  const float bottom = p[stride] + fx * (p[stride + 1] - p[stride]);
+  return top + fy * (bottom - top);
+}
+
+}  // namespace tptio

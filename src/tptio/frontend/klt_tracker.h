@@ -1,0 +1,123 @@
+#pragma once
+// Inverse-compositional radiometric patch tracker (the paper's Section III-C).
+//
+// A feature is a small patch (a pattern of sample offsets o_i around its pixel). The warp maps
+// the pattern of the reference frame into the target frame, x_i = R(theta) o_i + t, with
+// t the feature's pixel in the target frame: SE(2) (the paper) or translation only (theta is
+// then held at its initial value, e.g. the in-plane rotation the gyro predicts).
+//
+// Residual per sample: r_i = n(I_1(x_i)) - n(I_0(c + o_i)), where n() is the photometric
+// normalization over the patch:
+//  * MeanNormalized (the paper): n(a_i) = a_i / mean(a) -- invariant to a gain change;
+//  * Affine: n(a_i) = (a_i - mean(a)) / ||a - mean(a)|| (zero mean, unit norm) -- invariant to
+//    gain AND offset, so the global level jump after a NUC does not bias or kill a track.
+// Inverse compositional (Baker & Matthews): the Jacobian of the normalized template w.r.t. the
+// warp increment (including the derivative of the normalization itself) and the inverse of the
+// Gauss-Newton Hessian are computed once per patch and level; each iteration only samples the
+// target image. Update: T <- T * exp(-H^-1 J^T r). Coarse to fine over an ImagePyramid:
+// the estimate of level l+1 initializes level l.
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "tptio/frontend/image_pyramid.h"
+
+namespace tptio {
+
+enum class PatchPatternType {
+  Disc52,    ///< 8x8 grid at half-pixel offsets minus 3 points per corner (52 samples, Basalt-like)
+  Square9,   ///< dense 9x9 (81 samples)
+  Square11,  ///< dense 11x11 (121 samples)
+};
+enum class WarpModel { Translation, SE2 };
+enum class PhotometricModel { MeanNormalized, Affine };
+
+PatchPatternType parsePatchPattern(const std::string& name);  ///< "disc52", "square9", "square11"
+std::string toString(PatchPatternType p);
+std::string toString(WarpModel w);
+std::string toString(PhotometricModel m);
+
+struct KltConfig {
+  PatchPatternType pattern = PatchPatternType::Disc52;
+  float pattern_spacing = 1.0f;  ///< distance between samples in pixels of each level
+  WarpModel warp = WarpModel::SE2;
+  PhotometricModel photometric = PhotometricModel::Affine;
+  int levels = 4;                ///< pyramid levels (0 = full resolution); 640x512 -> 80x64 at level 3
+  int max_iterations = 10;       ///< Gauss-Newton iterations per level
+  float step_tolerance = 0.01f;  ///< converged when an update moves the patch less (level px)
+  float max_final_step = 0.1f;   ///< last step at level 0 larger than this: not converged (px)
+  float min_zncc = 0.75f;        ///< final zero-mean normalized cross-correlation at level 0
+};
+
+/// Pattern offsets in pixels of a level, centered on the feature.
+std::vector<Eigen::Vector2f> makePatchPattern(PatchPatternType type, float spacing);
+
+/// Templates of many patches (slot = one patch), one per pyramid level: normalized sample values,
+/// the Jacobian rows of the normalized values w.r.t. the warp increment, and the inverse
+/// Hessian. Storage is flat and grows only, so tracking allocates nothing per patch.
+class PatchTemplates {
+ public:
+  void reset(int slots, int levels, int points);
+  int slots() const { return slots_; }
+  int levels() const { return levels_; }
+  float* values(int slot, int level) { return &values_[index(slot, level) * points_]; }
+  const float* values(int slot, int level) const { return &values_[index(slot, level) * points_]; }
+  float* jacobian(int slot, int level) { return &jac_[index(slot, level) * points_ * 3]; }
+  const float* jacobian(int slot, int level) const { return &jac_[index(slot, level) * points_ * 3]; }
+  float* hessianInverse(int slot, int level) { return &hinv_[index(slot, level) * 9]; }
+  const float* hessianInverse(int slot, int level) const { return &hinv_[index(slot, level) * 9]; }
+  bool valid(int slot, int level) const { return valid_[index(slot, level)] != 0; }
+  void setValid(int slot, int level, bool v) { valid_[index(slot, level)] = v ? 1 : 0; }
+
+ private:
+  std::size_t index(int slot, int level) const {
+    return static_cast<std::size_t>(slot) * levels_ + level;
+  }
+  int slots_ = 0, levels_ = 0, points_ = 0;
+  std::vector<float> values_, jac_, hinv_;
+  std::vector<std::uint8_t> valid_;
+};
+
+enum class TrackStatus : std::uint8_t {
+  Ok,
+  OutOfImage,     ///< the patch left the image (or the border) at level 0
+  NotConverged,   ///< Gauss-Newton still moving at the end of level 0
+  LowZncc,        ///< converged to a patch that does not look like the template
+  BadTemplate,    ///< no usable template at level 0 (flat patch / border)
+};
+const char* toString(TrackStatus s);
+
+struct TrackResult {
+  TrackStatus status = TrackStatus::BadTemplate;
+  Eigen::Vector2f uv{0, 0};  ///< level-0 pixel in the target image
+  float angle = 0;           ///< in-plane rotation of the patch (rad), target vs reference
+  float zncc = 0;
+  int iterations = 0;        ///< summed over levels
+};
+
+class PatchTracker {
+ public:
+  explicit PatchTracker(const KltConfig& config);
+  const KltConfig& config() const { return config_; }
+  int numPoints() const { return static_cast<int>(pattern_.size()); }
+  /// Pattern radius (max |o_i|) in level pixels.
+  float patternRadius() const { return radius_; }
+
+  /// Builds the templates of a patch centered at level-0 pixel `uv` of `pyr` into `slot` of `out`
+  /// for every level. Returns whether the level-0 template is usable.
+  bool makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& uv, PatchTemplates& out,
+                    int slot) const;
+
+  /// Aligns the template in `slot` to `target`, starting from the level-0 guess (uv, angle) at
+  /// level `coarsest_level` (clamped to the pyramid) and refining down to level 0.
+  TrackResult track(const ImagePyramid& target, const PatchTemplates& templates, int slot,
+                    const Eigen::Vector2f& guess_uv, float guess_angle, int coarsest_level) const;
+
+ private:
+  KltConfig config_;
+  std::vector<Eigen::Vector2f> pattern_;
+  float radius_ = 0;
+};
+
+}  // namespace tptio

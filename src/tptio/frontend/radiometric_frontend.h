@@ -1,0 +1,48 @@
+#pragma once
+// The paper's frontend: IMU-aided radiometric KLT on the float pyramid of the 16-bit frames,
+// with forward-backward and geometric checks, frozen-frame skipping and the shared feature
+// manager. See frontend.h for the interface and klt_tracker.h for the alignment.
+#include <memory>
+#include <string>
+
+#include "tptio/frontend/detector.h"
+#include "tptio/frontend/frontend.h"
+#include "tptio/frontend/image_pyramid.h"
+
+namespace tptio {
+
+class RadiometricFrontend : public Frontend {
+ public:
+  RadiometricFrontend(std::string name, const CameraModel& camera, const SE3& T_c_i, const FrontendConfig& config);
+  std::string name() const override { return name_; }
+  const FeatureManager& features() const { return manager_; }
+  /// The detector in use (for logging).
+  const Detector& detector() const { return *detector_; }
+
+ protected:
+  FrameFeatures processFrame(Timestamp t, const cv::Mat& image, bool have_imu) override;
+
+ private:
+  void detectNew(const cv::Mat& image);
+  FrameFeatures output(Timestamp t) const;
+
+  std::string name_;
+  PatchTracker tracker_;
+  std::unique_ptr<Detector> detector_;
+  FeatureManager manager_;
+  FrozenFrameDetector frozen_;
+  ImagePyramid pyr_prev_, pyr_cur_;
+  PatchTemplates tmpl_prev_, tmpl_cur_;
+  bool have_prev_ = false;
+  Timestamp t_prev_ = 0;
+  int next_slot_ = 0;
+  // Per-frame scratch (reused).
+  std::vector<Vec2> pred_uv_;
+  std::vector<double> pred_angle_;
+  std::vector<std::uint8_t> keep_;
+  std::vector<Vec3> f0_, f1_;
+  std::vector<Vec2> xy0_, xy1_;
+  std::vector<int> idx_;
+};
+
+}  // namespace tptio
