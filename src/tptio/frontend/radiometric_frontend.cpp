@@ -58,6 +58,10 @@ void RadiometricFrontend::detectNew(const cv::Mat& image) {
   keep_.assign(tracks.size(), 1);
   for (int i : added) {
     Track& tr = tracks[i];
+    if (next_slot_ >= tmpl_cur_.slots()) {
+      keep_[i] = 0;
+      continue;
+    }
     const auto xy = camera_.pixelToNormalized(tr.uv.cast<double>());
     if (!xy || !tracker_.makeTemplate(pyr_cur_, tr.uv, tmpl_cur_, next_slot_)) {
       keep_[i] = 0;
@@ -104,7 +108,9 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   pyr_cur_.build(image, levels);
   tm.pyramid = msSince(clock);
   const int n_points = tracker_.numPoints();
-  tmpl_cur_.reset(std::max(1, config_.max_features), pyr_cur_.levels(), n_points);
+  // Slots are handed out in order: to every track that passes the alignment (some are dropped
+  // later by RANSAC / crowding, their slots stay unused), then to the new detections.
+  tmpl_cur_.reset(2 * std::max(1, config_.max_features), pyr_cur_.levels(), n_points);
   next_slot_ = 0;
   auto& tracks = manager_.tracks();
 

@@ -1,0 +1,119 @@
+// Feature manager (limits, spacing, ids), Shi-Tomasi detector, detector factory.
+#include <gtest/gtest.h>
+
+#include <set>
+
+#include "synthetic_images.h"
+#include "tptio/frontend/detector_factory.h"
+#include "tptio/frontend/feature_manager.h"
+#include "tptio/frontend/shi_tomasi.h"
+
+namespace tptio {
+namespace {
+
+std::vector<Keypoint> grid(int step, int w, int h) {
+  std::vector<Keypoint> k;
+  for (int y = 10; y < h - 10; y += step)
+    for (int x = 10; x < w - 10; x += step) k.push_back({float(x), float(y), float(x + y)});
+  return k;
+}
+
+TEST(FeatureManager, RespectsMaximumSpacingAndGivesUniqueIncreasingIds) {
+  FeatureManagerConfig c;
+  c.max_features = 50;
+  c.nms_radius = 8;
+  FeatureManager fm(c);
+  // Candidates 3 px apart: most are too close to each other.
+  const auto added = fm.addDetections(grid(3, 200, 200), 200, 200);
+  EXPECT_EQ(static_cast<int>(added.size()), 50);
+  EXPECT_EQ(fm.freeCapacity(), 0);
+  const auto& t = fm.tracks();
+  std::set<std::int64_t> ids;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    ids.insert(t[i].id);
+    EXPECT_EQ(t[i].length, 1);
+    if (i) {
+      EXPECT_GT(t[i].id, t[i - 1].id);
+    }
+    for (std::size_t j = 0; j < i; ++j) {
+      const float cheb = std::max(std::abs(t[i].uv.x() - t[j].uv.x()), std::abs(t[i].uv.y() - t[j].uv.y()));
+      EXPECT_GT(cheb, 8.0f);
+    }
+  }
+  EXPECT_EQ(ids.size(), t.size());
+  // No more room.
+  EXPECT_TRUE(fm.addDetections(grid(20, 400, 400), 400, 400).empty());
+}
+
+TEST(FeatureManager, FreeMaskBlocksNeighbourhoodsAndBorder) {
+  FeatureManagerConfig c;
+  c.nms_radius = 8;
+  c.border = 5;
+  FeatureManager fm(c);
+  fm.addDetections({{50.f, 60.f, 1.f}}, 100, 100);
+  const cv::Mat& m = fm.freeMask(100, 100);
+  EXPECT_EQ(m.at<uchar>(60, 50), 0);
+  EXPECT_EQ(m.at<uchar>(60 + 8, 50 - 8), 0);
+  EXPECT_EQ(m.at<uchar>(60 + 9, 50), 255);
+  EXPECT_EQ(m.at<uchar>(2, 50), 0);   // border
+  EXPECT_EQ(m.at<uchar>(97, 20), 0);  // border
+  EXPECT_EQ(m.at<uchar>(20, 20), 255);
+  // A detection in the blocked zone is refused; a free one is accepted with the next id.
+  const auto added = fm.addDetections({{52.f, 62.f, 5.f}, {20.f, 20.f, 1.f}}, 100, 100);
+  ASSERT_EQ(added.size(), 1u);
+  EXPECT_EQ(fm.tracks()[added[0]].id, 1);
+}
+
+TEST(FeatureManager, CrowdedTracksKeepTheLongest) {
+  FeatureManagerConfig c;
+  c.min_track_distance = 2.0f;
+  FeatureManager fm(c);
+  fm.addDetections({{50.f, 50.f, 1.f}, {80.f, 50.f, 1.f}, {120.f, 50.f, 1.f}}, 200, 200);
+  auto& t = fm.tracks();
+  t[0].length = 3;
+  t[1].length = 7;
+  t[1].uv = {51.f, 50.5f};  // converged onto track 0
+  EXPECT_EQ(fm.removeCrowded(), 1);
+  ASSERT_EQ(fm.tracks().size(), 2u);
+  EXPECT_EQ(fm.tracks()[0].id, 1);  // the longer one survived
+  EXPECT_EQ(fm.tracks()[1].id, 2);
+}
+
+TEST(ShiTomasi, FindsCornersOf16BitBlocksWithSpacing) {
+  // Bright squares on a dark 16-bit background: corners are the only strong responses.
+  cv::Mat img(240, 320, CV_16UC1, cv::Scalar(8000));
+  for (int y = 40; y < 200; y += 60)
+    for (int x = 40; x < 280; x += 60) img(cv::Rect(x, y, 20, 20)).setTo(8300);
+  ShiTomasiDetector det;
+  DetectorOptions o;
+  o.max_keypoints = 500;
+  const auto kps = det.detect(img, cv::Mat(), o);
+  // 12 squares x 4 corners.
+  EXPECT_EQ(kps.size(), 48u);
+  for (const auto& k : kps) {
+    const int rx = (static_cast<int>(std::lround(k.x)) - 40) % 60, ry = (static_cast<int>(std::lround(k.y)) - 40) % 60;
+    EXPECT_TRUE((rx <= 1 || (rx >= 18 && rx <= 20)) && (ry <= 1 || (ry >= 18 && ry <= 20))) << k.x << "," << k.y;
+  }
+  for (std::size_t i = 1; i < kps.size(); ++i) EXPECT_LE(kps[i].score, kps[i - 1].score);
+  // Invariant to a 16-bit offset (no 8-bit stretch in the way); limit respected.
+  o.max_keypoints = 10;
+  cv::Mat brighter = img + cv::Scalar(20000);
+  EXPECT_EQ(det.detect(brighter, cv::Mat(), o).size(), 10u);
+  // The mask forbids the left half.
+  cv::Mat mask(img.size(), CV_8UC1, cv::Scalar(255));
+  mask(cv::Rect(0, 0, 160, 240)).setTo(0);
+  o.max_keypoints = 500;
+  for (const auto& k : det.detect(img, mask, o)) EXPECT_GE(k.x, 160.f);
+}
+
+TEST(DetectorFactory, KnowsShiTomasiAndRejectsUnknownNames) {
+  auto d = makeDetector("shi-tomasi");
+  ASSERT_TRUE(d);
+  EXPECT_EQ(d->name(), "shi-tomasi");
+  EXPECT_THROW(makeDetector("no-such-detector"), std::invalid_argument);
+  const auto names = detectorNames();
+  EXPECT_NE(std::find(names.begin(), names.end(), "shi-tomasi"), names.end());
+}
+
+}  // namespace
+}  // namespace tptio

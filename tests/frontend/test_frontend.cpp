@@ -1,0 +1,263 @@
+// The frontend end to end on synthetic rotating-camera sequences: IMU prior, frozen frames,
+// NUC-like photometric jumps, the OpenCV baseline, per-stage timings and loss counters.
+#include <gtest/gtest.h>
+
+#include <map>
+
+#include "synthetic_images.h"
+#include "tptio/frontend/frontend.h"
+#include "tptio/frontend/frozen_frame.h"
+#include "tptio/frontend/gyro_prior.h"
+
+namespace tptio {
+namespace {
+
+constexpr int kW = 640, kH = 512;
+constexpr double kF = 400.0;
+constexpr Timestamp kDt = 33'333'333;
+
+/// A camera (= IMU frame here) rotating in front of a wide texture at infinity.
+class RotatingRig {
+ public:
+  explicit RotatingRig(unsigned seed) : camera_(kW, kH, kF, kF, kW / 2.0 - 0.5, kH / 2.0 - 0.5, Distortion::None, {}) {
+    world_ = test::makeTexture(3 * kW, 3 * kH, seed, 400.0);
+  }
+  const CameraModel& camera() const { return camera_; }
+  /// Image seen with orientation R_ref_c (camera -> reference), gain/offset applied, noise added.
+  cv::Mat render(const Mat3& R_ref_c, double gain = 1.0, double offset = 0.0, unsigned noise_seed = 0) const {
+    Eigen::Matrix3d K = camera_.K();
+    Eigen::Matrix3d Kbig = K;
+    Kbig(0, 2) = 1.5 * kW - 0.5;
+    Kbig(1, 2) = 1.5 * kH - 0.5;
+    const Eigen::Matrix3d M = Kbig * R_ref_c * K.inverse();  // view pixel -> world texture pixel
+    cv::Matx33d m;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) m(r, c) = M(r, c);
+    cv::Mat view;
+    cv::warpPerspective(world_, view, cv::Mat(m), cv::Size(kW, kH), cv::INTER_CUBIC | cv::WARP_INVERSE_MAP,
+                        cv::BORDER_REFLECT_101);
+    return test::to16(view * gain + offset, noise_seed ? 8.0 : 0.0, noise_seed);
+  }
+  /// Gyro samples (IMU = camera) for a constant rate turning R_ref_c0 into R_ref_c1 over [t0, t1].
+  static std::vector<ImuSample> gyro(const Mat3& R_ref_c0, const Mat3& R_ref_c1, Timestamp t0, Timestamp t1) {
+    const Vec3 w = so3::log(R_ref_c0.transpose() * R_ref_c1) / toSeconds(t1 - t0);
+    std::vector<ImuSample> s;
+    for (Timestamp t = t0 + 5'000'000; t <= t1 + 5'000'000; t += 5'000'000) {
+      ImuSample x;
+      x.t = t;
+      x.gyro = w;
+      s.push_back(x);
+    }
+    return s;
+  }
+
+ private:
+  CameraModel camera_;
+  cv::Mat world_;
+};
+
+struct Check {
+  int continued = 0;   ///< ids present in both frames
+  int correct = 0;     ///< ... within 0.5 px of the truth
+  double median_err = 1e9;
+};
+
+/// Compares the features of two consecutive outputs against the pure-rotation truth.
+Check compare(const CameraModel& cam, const FrameFeatures& a, const FrameFeatures& b, const Mat3& R_c1_c0) {
+  std::map<std::int64_t, Vec2> prev;
+  for (const auto& f : a.features) prev[f.id] = f.uv;
+  Check c;
+  std::vector<double> errs;
+  for (const auto& f : b.features) {
+    auto it = prev.find(f.id);
+    if (it == prev.end()) continue;
+    ++c.continued;
+    const auto truth = predictWithRotation(cam, R_c1_c0, it->second);
+    const double e = truth ? (*truth - f.uv).norm() : 1e9;
+    errs.push_back(e);
+    if (e < 0.5) ++c.correct;
+  }
+  if (!errs.empty()) {
+    std::sort(errs.begin(), errs.end());
+    c.median_err = errs[errs.size() / 2];
+  }
+  return c;
+}
+
+TEST(Frontend, ImuPriorRecoversALargeRotationWhereTrackingWithoutItFails) {
+  RotatingRig rig(21);
+  const Mat3 R0 = Mat3::Identity();
+  const Mat3 R1 = so3::exp(Vec3(0.02, 11.0 * M_PI / 180.0, 0.01));  // ~78 px of flow in one frame
+  const cv::Mat img0 = rig.render(R0, 1, 0, 1), img1 = rig.render(R1, 1, 0, 2);
+  const auto imu = RotatingRig::gyro(R0, R1, 0, kDt);
+  const Mat3 R_c1_c0 = R1.transpose() * R0;
+  // Features still visible after the turn: those whose truth stays inside.
+  for (const std::string name : {"radiometric", "radiometric-noimu"}) {
+    auto fe = makeFrontend(name, rig.camera(), SE3());
+    const auto f0 = fe->process(0, img0, {});
+    ASSERT_GE(f0.features.size(), 150u);
+    const auto f1 = fe->process(kDt, img1, imu);
+    int visible = 0;
+    for (const auto& f : f0.features) {
+      const auto p = predictWithRotation(rig.camera(), R_c1_c0, f.uv);
+      visible += p && rig.camera().inImage(*p, 12.0);
+    }
+    const Check c = compare(rig.camera(), f0, f1, R_c1_c0);
+    if (name == "radiometric") {
+      EXPECT_GE(c.correct, 0.9 * visible) << c.correct << " of " << visible;
+      EXPECT_LT(c.median_err, 0.15);       // SE(2) does not model the perspective change fully
+      EXPECT_EQ(c.continued, c.correct);  // nothing wrong kept
+    } else {
+      EXPECT_LT(c.correct, 0.3 * visible) << "tracking without the prior should fail here";
+    }
+  }
+}
+
+TEST(Frontend, GyroBiasIsSubtractedInThePrior) {
+  RotatingRig rig(22);
+  const Mat3 R1 = so3::exp(Vec3(0, 15.0 * M_PI / 180.0, 0));
+  const cv::Mat img0 = rig.render(Mat3::Identity(), 1, 0, 1), img1 = rig.render(R1, 1, 0, 2);
+  auto imu = RotatingRig::gyro(Mat3::Identity(), R1, 0, kDt);
+  const Vec3 bias(0.0, -3.0, 0.0);  // a wrong 3 rad/s on y would ruin the prior if not removed
+  for (auto& s : imu) s.gyro += bias;
+  auto fe = makeFrontend("radiometric", rig.camera(), SE3());
+  const auto f0 = fe->process(0, img0, {});
+  const auto f1 = fe->process(kDt, img1, imu, bias);
+  const Check c = compare(rig.camera(), f0, f1, R1.transpose());
+  EXPECT_GE(c.correct, 0.5 * f0.features.size());
+  EXPECT_EQ(fe->gyroBias(), bias);
+}
+
+TEST(Frontend, FrozenFramesAreReportedAndSkipped) {
+  RotatingRig rig(23);
+  const Mat3 R1 = so3::exp(Vec3(0.004, 0.01, 0.0));
+  const Mat3 R2 = so3::exp(Vec3(0.008, 0.06, 0.01));  // the rig kept turning during the freeze
+  const cv::Mat img0 = rig.render(Mat3::Identity(), 1, 0, 1), img1 = rig.render(R1, 1, 0, 2),
+                img2 = rig.render(R2, 1.0, 0, 3);
+  auto fe = makeFrontend("radiometric", rig.camera(), SE3());
+  const auto f0 = fe->process(0, img0, {});
+  const auto f1 = fe->process(kDt, img1, RotatingRig::gyro(Mat3::Identity(), R1, 0, kDt));
+  EXPECT_FALSE(f1.frozen);
+  // Three repeats of img1 (the camera holds its last frame), while the gyro sees the turn.
+  std::vector<ImuSample> during = RotatingRig::gyro(R1, R2, kDt, 5 * kDt);
+  std::vector<ImuSample> part;
+  for (int k = 2; k <= 4; ++k) {
+    part.clear();
+    for (const auto& s : during)
+      if (s.t > (k - 1) * kDt && s.t <= k * kDt) part.push_back(s);
+    const auto fz = fe->process(k * kDt, img1, part);
+    EXPECT_TRUE(fz.frozen) << "frame " << k;
+    EXPECT_TRUE(fz.features.empty());
+    EXPECT_EQ(fz.t, k * kDt);
+  }
+  part.clear();
+  for (const auto& s : during)
+    if (s.t > 4 * kDt) part.push_back(s);
+  const auto f5 = fe->process(5 * kDt, img2, part);
+  EXPECT_FALSE(f5.frozen);
+  EXPECT_EQ(fe->framesFrozen(), 3);
+  const Check c = compare(rig.camera(), f1, f5, R2.transpose() * R1);
+  EXPECT_GE(c.correct, 0.9 * f1.features.size());
+  EXPECT_LT(c.median_err, 0.15);
+  // Track lengths continue over the freeze: 1 (frame 0), 2 (frame 1), 3 (frame 5).
+  int len3 = 0;
+  for (const auto& f : f5.features) len3 += f.track_length == 3;
+  EXPECT_GE(len3, 0.8 * f1.features.size());
+}
+
+TEST(FrozenFrameDetector, IdenticalFramesAreFrozenNoisyNewFramesAreNot) {
+  const cv::Mat tex = test::makeTexture(320, 256, 5);
+  FrozenFrameDetector d;
+  EXPECT_FALSE(d.update(test::to16(tex, 8.0, 1)));  // first frame
+  EXPECT_FALSE(d.update(test::to16(tex, 8.0, 2)));  // same scene, new noise: a real frame
+  EXPECT_GT(d.lastDifference(), 5.0);
+  EXPECT_NEAR(d.lastNoise(), 8.0, 3.0);
+  const cv::Mat repeat = test::to16(tex, 8.0, 2);
+  EXPECT_TRUE(d.update(repeat));
+  EXPECT_TRUE(d.update(repeat));
+  EXPECT_FALSE(d.update(test::to16(tex, 8.0, 3)));
+}
+
+TEST(Frontend, TracksSurviveANucLikeGainAndOffsetJump) {
+  RotatingRig rig(24);
+  const Mat3 R1 = so3::exp(Vec3(0.003, 0.012, 0.002)), R2 = so3::exp(Vec3(0.006, 0.024, 0.004));
+  const cv::Mat img0 = rig.render(Mat3::Identity(), 1, 0, 1), img1 = rig.render(R1, 1, 0, 2);
+  // 30% gain jump plus a level jump of 1500 counts.
+  const cv::Mat img2 = rig.render(R2, 1.3, 1500.0, 3);
+  for (const std::string name : {"radiometric", "radiometric-translation"}) {
+    auto fe = makeFrontend(name, rig.camera(), SE3());
+    fe->process(0, img0, {});
+    const auto f1 = fe->process(kDt, img1, RotatingRig::gyro(Mat3::Identity(), R1, 0, kDt));
+    const auto f2 = fe->process(2 * kDt, img2, RotatingRig::gyro(R1, R2, kDt, 2 * kDt));
+    EXPECT_FALSE(f2.frozen);
+    const Check c = compare(rig.camera(), f1, f2, R2.transpose() * R1);
+    EXPECT_GE(c.correct, 0.9 * f1.features.size()) << name;
+    EXPECT_LT(c.median_err, 0.15) << name;
+  }
+}
+
+TEST(Frontend, ASceneCutEndsAllTracks) {
+  // Frame 1 shows a different world: forward-backward, ZNCC and RANSAC must end (almost) every
+  // track, and the reasons are counted.
+  RotatingRig rig(27), other(28);
+  const Mat3 R1 = so3::exp(Vec3(0.003, 0.01, 0.0));
+  auto fe = makeFrontend("radiometric", rig.camera(), SE3());
+  const auto f0 = fe->process(0, rig.render(Mat3::Identity(), 1, 0, 1), {});
+  const auto f1 = fe->process(kDt, other.render(R1, 1, 0, 2), RotatingRig::gyro(Mat3::Identity(), R1, 0, kDt));
+  std::map<std::int64_t, int> ids;
+  for (const auto& f : f0.features) ids[f.id] = 1;
+  int continued = 0;
+  for (const auto& f : f1.features) continued += ids.count(f.id);
+  EXPECT_LT(continued, 0.05 * f0.features.size());
+  const auto& lost = fe->lastStats().lost;
+  EXPECT_GE(lost.total(), 0.95 * f0.features.size());
+  EXPECT_GT(lost.forward_backward + lost.low_zncc + lost.not_converged, 0);
+  EXPECT_EQ(fe->totalLost().total(), lost.total());
+}
+
+TEST(Frontend, OpenCvBaselineTracksSmallMotionAndReportsTimings) {
+  RotatingRig rig(25);
+  const Mat3 R1 = so3::exp(Vec3(0.003, 0.01, 0.0));
+  const cv::Mat img0 = rig.render(Mat3::Identity(), 1, 0, 1), img1 = rig.render(R1, 1, 0, 2);
+  auto fe = makeFrontend("opencv-lk", rig.camera(), SE3());
+  EXPECT_EQ(fe->name(), "opencv-lk");
+  const auto f0 = fe->process(0, img0, {});
+  EXPECT_GT(f0.features.size(), 100u);
+  EXPECT_LE(f0.features.size(), 160u);
+  const auto f1 = fe->process(kDt, img1, {});
+  const Check c = compare(rig.camera(), f0, f1, R1.transpose());
+  EXPECT_GE(c.correct, 0.8 * f0.features.size());
+  EXPECT_GT(fe->lastStats().timings.tracking, 0.0);
+  EXPECT_THROW(makeFrontend("nope", rig.camera(), SE3()), std::invalid_argument);
+}
+
+TEST(Frontend, OutputIsConsistentAndLimited) {
+  RotatingRig rig(26);
+  auto fe = makeFrontend("radiometric", rig.camera(), SE3());
+  Mat3 R = Mat3::Identity();
+  FrameFeatures prev;
+  for (int k = 0; k < 5; ++k) {
+    const Mat3 Rn = so3::exp(Vec3(0.002 * k, 0.01 * k, 0.0));
+    const auto ff = fe->process(k * kDt, rig.render(Rn, 1, 0, 10 + k), RotatingRig::gyro(R, Rn, (k - 1) * kDt, k * kDt));
+    R = Rn;
+    EXPECT_LE(ff.features.size(), 160u);
+    std::map<std::int64_t, int> prev_len;
+    for (const auto& f : prev.features) prev_len[f.id] = f.track_length;
+    for (const auto& f : ff.features) {
+      // xy is the undistorted normalized point of uv.
+      const Vec2 back = rig.camera().normalizedToPixel(f.xy);
+      EXPECT_LT((back - f.uv).norm(), 1e-6);
+      auto it = prev_len.find(f.id);
+      EXPECT_EQ(f.track_length, it == prev_len.end() ? 1 : it->second + 1);
+    }
+    const auto& st = fe->lastStats();
+    EXPECT_GE(st.timings.pyramid, 0.0);
+    if (k > 0) {
+      EXPECT_GT(st.tracked, 100);
+    }
+    prev = ff;
+  }
+}
+
+}  // namespace
+}  // namespace tptio

@@ -1,0 +1,259 @@
+// Radiometric IC tracker: sub-pixel recovery of known shifts and rotations on synthetic 16-bit
+// images, gain/offset invariance of the photometric models.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "synthetic_images.h"
+#include "tptio/frontend/image_pyramid.h"
+#include "tptio/frontend/klt_tracker.h"
+#include "tptio/frontend/shi_tomasi.h"
+
+namespace tptio {
+namespace {
+
+struct Outcome {
+  int tracked = 0, total = 0;
+  double median_err = 1e9, max_err = 1e9, mean_angle = 0;
+};
+
+/// Tracks Shi-Tomasi corners of img0 into img1 (level-0 guess = the start point plus `guess_offset`);
+/// truth: A * x.
+Outcome trackAll(const cv::Mat& img0, const cv::Mat& img1, const cv::Matx23d& A, const KltConfig& cfg,
+                 Eigen::Vector2f guess_offset = {0, 0}, int max_features = 80) {
+  ImagePyramid p0, p1;
+  p0.build(img0, cfg.levels);
+  p1.build(img1, cfg.levels);
+  ShiTomasiDetector det;
+  DetectorOptions opts;
+  opts.max_keypoints = max_features;
+  opts.border = 40;
+  const auto kps = det.detect(img0, cv::Mat(), opts);
+  PatchTracker tracker(cfg);
+  PatchTemplates tpl;
+  tpl.reset(static_cast<int>(kps.size()), p0.levels(), tracker.numPoints());
+  std::vector<double> errs;
+  double angle_sum = 0;
+  Outcome o;
+  o.total = static_cast<int>(kps.size());
+  for (std::size_t i = 0; i < kps.size(); ++i) {
+    const Eigen::Vector2f uv(kps[i].x, kps[i].y);
+    if (!tracker.makeTemplate(p0, uv, tpl, static_cast<int>(i))) continue;
+    const auto r = tracker.track(p1, tpl, static_cast<int>(i), uv + guess_offset, 0.f, cfg.levels - 1);
+    if (r.status != TrackStatus::Ok) continue;
+    const double ex = A(0, 0) * uv.x() + A(0, 1) * uv.y() + A(0, 2);
+    const double ey = A(1, 0) * uv.x() + A(1, 1) * uv.y() + A(1, 2);
+    errs.push_back(std::hypot(r.uv.x() - ex, r.uv.y() - ey));
+    angle_sum += r.angle;
+  }
+  o.tracked = static_cast<int>(errs.size());
+  if (!errs.empty()) {
+    std::sort(errs.begin(), errs.end());
+    o.median_err = errs[errs.size() / 2];
+    o.max_err = errs.back();
+    o.mean_angle = angle_sum / errs.size();
+  }
+  return o;
+}
+
+KltConfig config(WarpModel w, PhotometricModel m) {
+  KltConfig c;
+  c.warp = w;
+  c.photometric = m;
+  return c;
+}
+
+TEST(PatchPattern, SizesAndSymmetry) {
+  EXPECT_EQ(makePatchPattern(PatchPatternType::Disc52, 1.f).size(), 52u);
+  EXPECT_EQ(makePatchPattern(PatchPatternType::Square9, 1.f).size(), 81u);
+  EXPECT_EQ(makePatchPattern(PatchPatternType::Square11, 1.f).size(), 121u);
+  Eigen::Vector2f sum(0, 0);
+  for (const auto& o : makePatchPattern(PatchPatternType::Disc52, 1.f)) sum += o;
+  EXPECT_LT(sum.norm(), 1e-5f);  // centered on the feature
+}
+
+TEST(ImagePyramid, LevelsAreFloatCountsAndHalveInSize) {
+  const cv::Mat img = test::to16(test::makeTexture(640, 512, 3));
+  ImagePyramid p;
+  p.build(img, 4);
+  ASSERT_EQ(p.levels(), 4);
+  EXPECT_EQ(p.level(0).type(), CV_32FC1);
+  EXPECT_EQ(p.level(3).cols, 80);
+  EXPECT_EQ(p.level(3).rows, 64);
+  // No rescaling: level 0 holds the raw counts.
+  EXPECT_FLOAT_EQ(p.level(0).at<float>(100, 200), static_cast<float>(img.at<unsigned short>(100, 200)));
+  EXPECT_NEAR(cv::mean(p.level(2))[0], cv::mean(img)[0], 5.0);
+}
+
+class ShiftRecovery : public ::testing::TestWithParam<std::tuple<WarpModel, PhotometricModel>> {};
+
+TEST_P(ShiftRecovery, SubPixelShiftNoiseFree) {
+  const cv::Mat tex = test::makeTexture(640, 512, 11);
+  const cv::Matx23d A(1, 0, 3.37, 0, 1, -2.71);
+  const cv::Mat img0 = test::to16(tex), img1 = test::to16(test::warp(tex, A));
+  const auto o = trackAll(img0, img1, A, config(std::get<0>(GetParam()), std::get<1>(GetParam())));
+  EXPECT_GE(o.tracked, 0.95 * o.total) << o.tracked << "/" << o.total;
+  EXPECT_LT(o.median_err, 0.05);
+  EXPECT_LT(o.max_err, 0.3);
+}
+
+TEST_P(ShiftRecovery, SubPixelShiftWithNoise) {
+  const cv::Mat tex = test::makeTexture(640, 512, 12);
+  const cv::Matx23d A(1, 0, -5.6, 0, 1, 1.4);
+  const cv::Mat img0 = test::to16(tex, 15.0, 1), img1 = test::to16(test::warp(tex, A), 15.0, 2);
+  const auto o = trackAll(img0, img1, A, config(std::get<0>(GetParam()), std::get<1>(GetParam())));
+  EXPECT_GE(o.tracked, 0.9 * o.total);
+  EXPECT_LT(o.median_err, 0.15);
+}
+
+INSTANTIATE_TEST_SUITE_P(Models, ShiftRecovery,
+                         ::testing::Combine(::testing::Values(WarpModel::Translation, WarpModel::SE2),
+                                            ::testing::Values(PhotometricModel::MeanNormalized,
+                                                              PhotometricModel::Affine)));
+
+TEST(Tracker, Se2RecoversInPlaneRotation) {
+  const cv::Mat tex = test::makeTexture(640, 512, 13);
+  const double angle = 8.0 * M_PI / 180.0;
+  const cv::Matx23d A = test::rotationAbout(320, 256, angle, 2.3, -1.2);
+  const cv::Mat img0 = test::to16(tex), img1 = test::to16(test::warp(tex, A));
+  // Start from the true position but with zero rotation: the rotation must be estimated.
+  KltConfig cfg = config(WarpModel::SE2, PhotometricModel::Affine);
+  ImagePyramid p0, p1;
+  p0.build(img0, cfg.levels);
+  p1.build(img1, cfg.levels);
+  ShiTomasiDetector det;
+  DetectorOptions opts;
+  opts.max_keypoints = 60;
+  opts.border = 60;
+  const auto kps = det.detect(img0, cv::Mat(), opts);
+  PatchTracker tracker(cfg);
+  PatchTemplates tpl;
+  tpl.reset(static_cast<int>(kps.size()), p0.levels(), tracker.numPoints());
+  std::vector<double> errs, angle_errs;
+  for (std::size_t i = 0; i < kps.size(); ++i) {
+    const Eigen::Vector2f uv(kps[i].x, kps[i].y);
+    ASSERT_TRUE(tracker.makeTemplate(p0, uv, tpl, static_cast<int>(i)));
+    const Eigen::Vector2f truth(static_cast<float>(A(0, 0) * uv.x() + A(0, 1) * uv.y() + A(0, 2)),
+                                static_cast<float>(A(1, 0) * uv.x() + A(1, 1) * uv.y() + A(1, 2)));
+    const auto r = tracker.track(p1, tpl, static_cast<int>(i), truth + Eigen::Vector2f(1.5f, -1.0f), 0.f, 1);
+    if (r.status != TrackStatus::Ok) continue;
+    errs.push_back((r.uv - truth).norm());
+    angle_errs.push_back(std::abs(r.angle - angle));
+  }
+  ASSERT_GE(errs.size(), 0.9 * kps.size());
+  std::sort(errs.begin(), errs.end());
+  std::sort(angle_errs.begin(), angle_errs.end());
+  EXPECT_LT(errs[errs.size() / 2], 0.05);
+  EXPECT_LT(angle_errs[angle_errs.size() / 2], 1.5 * M_PI / 180.0);
+}
+
+TEST(Tracker, TranslationOnlyDegradesUnderRotationWithoutAngleGuess) {
+  // The reason for SE(2): with 8 deg in-plane rotation the translation model is biased or fails,
+  // and it recovers when given the rotation as its fixed angle (what the gyro prior provides).
+  const cv::Mat tex = test::makeTexture(640, 512, 14);
+  const double angle = 8.0 * M_PI / 180.0;
+  const cv::Matx23d A = test::rotationAbout(320, 256, angle);
+  const cv::Mat img0 = test::to16(tex), img1 = test::to16(test::warp(tex, A));
+  KltConfig cfg = config(WarpModel::Translation, PhotometricModel::Affine);
+  ImagePyramid p0, p1;
+  p0.build(img0, cfg.levels);
+  p1.build(img1, cfg.levels);
+  ShiTomasiDetector det;
+  DetectorOptions opts;
+  opts.max_keypoints = 60;
+  opts.border = 60;
+  const auto kps = det.detect(img0, cv::Mat(), opts);
+  PatchTracker tracker(cfg);
+  PatchTemplates tpl;
+  tpl.reset(static_cast<int>(kps.size()), p0.levels(), tracker.numPoints());
+  std::vector<double> err_no_angle, err_angle;
+  for (std::size_t i = 0; i < kps.size(); ++i) {
+    const Eigen::Vector2f uv(kps[i].x, kps[i].y);
+    ASSERT_TRUE(tracker.makeTemplate(p0, uv, tpl, static_cast<int>(i)));
+    const Eigen::Vector2f truth(static_cast<float>(A(0, 0) * uv.x() + A(0, 1) * uv.y() + A(0, 2)),
+                                static_cast<float>(A(1, 0) * uv.x() + A(1, 1) * uv.y() + A(1, 2)));
+    const auto a = tracker.track(p1, tpl, static_cast<int>(i), truth, 0.f, 0);
+    const auto b = tracker.track(p1, tpl, static_cast<int>(i), truth, static_cast<float>(angle), 0);
+    err_no_angle.push_back(a.status == TrackStatus::Ok ? (a.uv - truth).norm() : 10.0);
+    err_angle.push_back(b.status == TrackStatus::Ok ? (b.uv - truth).norm() : 10.0);
+  }
+  std::sort(err_no_angle.begin(), err_no_angle.end());
+  std::sort(err_angle.begin(), err_angle.end());
+  EXPECT_LT(err_angle[err_angle.size() / 2], 0.05);
+  EXPECT_GT(err_no_angle[err_no_angle.size() / 2], 2.0 * err_angle[err_angle.size() / 2]);
+}
+
+TEST(Tracker, AffineModelIsInvariantToGainAndOffset) {
+  const cv::Mat tex = test::makeTexture(640, 512, 15);
+  const cv::Matx23d A(1, 0, 2.25, 0, 1, 1.75);
+  const cv::Mat img0 = test::to16(tex);
+  // NUC-like jump: 30% gain and +1500 counts offset.
+  const cv::Mat img1 = test::to16(test::warp(tex, A) * 1.3 + 1500.0);
+  const auto affine = trackAll(img0, img1, A, config(WarpModel::SE2, PhotometricModel::Affine));
+  EXPECT_GE(affine.tracked, 0.95 * affine.total);
+  EXPECT_LT(affine.median_err, 0.08);
+}
+
+TEST(Tracker, MeanNormalizationIsInvariantToGain) {
+  const cv::Mat tex = test::makeTexture(640, 512, 16);
+  const cv::Matx23d A(1, 0, -1.6, 0, 1, 2.9);
+  const cv::Mat img0 = test::to16(tex);
+  const cv::Mat img1 = test::to16(test::warp(tex, A) * 1.3);
+  const auto mean = trackAll(img0, img1, A, config(WarpModel::SE2, PhotometricModel::MeanNormalized));
+  EXPECT_GE(mean.tracked, 0.95 * mean.total);
+  EXPECT_LT(mean.median_err, 0.05);
+}
+
+TEST(Tracker, ZnccRejectsAWrongPatch) {
+  // Template from one texture, target a different one, aligned at the finest level only: the
+  // patches that GN settles on do not correlate and the ZNCC test rejects them. (With a full
+  // pyramid search some random look-alikes pass the ZNCC test; the frontend's forward-backward
+  // and geometric checks catch those, see Frontend.ASceneCutEndsAllTracks.)
+  const cv::Mat img0 = test::to16(test::makeTexture(640, 512, 17, 400.0, 1.0));
+  const cv::Mat img1 = test::to16(test::makeTexture(640, 512, 18, 400.0, 1.0));
+  KltConfig cfg = config(WarpModel::Translation, PhotometricModel::Affine);
+  ImagePyramid p0, p1;
+  p0.build(img0, cfg.levels);
+  p1.build(img1, cfg.levels);
+  ShiTomasiDetector det;
+  DetectorOptions opts;
+  opts.max_keypoints = 80;
+  opts.border = 40;
+  const auto kps = det.detect(img0, cv::Mat(), opts);
+  PatchTracker tracker(cfg);
+  PatchTemplates tpl;
+  tpl.reset(static_cast<int>(kps.size()), p0.levels(), tracker.numPoints());
+  int ok = 0, low = 0;
+  for (std::size_t i = 0; i < kps.size(); ++i) {
+    const Eigen::Vector2f uv(kps[i].x, kps[i].y);
+    ASSERT_TRUE(tracker.makeTemplate(p0, uv, tpl, static_cast<int>(i)));
+    const auto r = tracker.track(p1, tpl, static_cast<int>(i), uv, 0.f, 0);
+    ok += r.status == TrackStatus::Ok;
+    low += r.status == TrackStatus::LowZncc;
+    // The same template against its own image is accepted.
+    EXPECT_EQ(tracker.track(p0, tpl, static_cast<int>(i), uv, 0.f, 0).status, TrackStatus::Ok);
+  }
+  EXPECT_LT(ok, 0.15 * kps.size());
+  EXPECT_GT(low, 0.5 * kps.size());
+}
+
+TEST(Tracker, LeavingTheImageIsReported) {
+  const cv::Mat img = test::to16(test::makeTexture(320, 256, 19));
+  KltConfig cfg;
+  ImagePyramid p;
+  p.build(img, cfg.levels);
+  PatchTracker tracker(cfg);
+  PatchTemplates tpl;
+  tpl.reset(1, p.levels(), tracker.numPoints());
+  ASSERT_TRUE(tracker.makeTemplate(p, {160.f, 128.f}, tpl, 0));
+  const auto r = tracker.track(p, tpl, 0, {318.f, 128.f}, 0.f, 0);
+  EXPECT_EQ(r.status, TrackStatus::OutOfImage);
+  // A patch at the border has no level-0 template.
+  PatchTemplates tpl2;
+  tpl2.reset(1, p.levels(), tracker.numPoints());
+  EXPECT_FALSE(tracker.makeTemplate(p, {2.f, 2.f}, tpl2, 0));
+}
+
+}  // namespace
+}  // namespace tptio
