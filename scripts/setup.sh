@@ -22,6 +22,7 @@ packages=(
   libeigen3-dev libceres-dev libopencv-dev libyaml-cpp-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   librosbag-storage-dev libsensor-msgs-dev
+  ffmpeg chromium
   python3 python3-numpy python3-opencv python3-torch
 )
 
