@@ -1,0 +1,155 @@
+// ThermalPoint inference: the committed model reproduces the committed reference output
+// (normalization and logits), the post-processing (softmax, dustbin, depth-to-space) against a
+// hand-built case, detection on a synthetic corner image, half resolution, bad input.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <fstream>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "tptio/core/error.h"
+#include "tptio/frontend/detector_factory.h"
+#include "tptio/frontend/image_normalization.h"
+#include "tptio/frontend/thermalpoint.h"
+
+namespace tptio {
+namespace {
+
+const std::string kModels = std::string(TPTIO_SOURCE_DIR) + "/models/";
+
+/// training/thermalpoint/export.py write_tensor(): "TPT1", int32 ndim, int32 dims, float32 data.
+cv::Mat readTensor(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw std::runtime_error("cannot open " + path);
+  char magic[4];
+  f.read(magic, 4);
+  if (std::string(magic, 4) != "TPT1") throw std::runtime_error("bad magic in " + path);
+  int32_t nd = 0;
+  f.read(reinterpret_cast<char*>(&nd), 4);
+  std::vector<int> dims(nd);
+  for (auto& d : dims) {
+    int32_t v;
+    f.read(reinterpret_cast<char*>(&v), 4);
+    d = v;
+  }
+  cv::Mat m(nd, dims.data(), CV_32F);
+  f.read(reinterpret_cast<char*>(m.data), std::streamsize(m.total() * sizeof(float)));
+  if (!f) throw std::runtime_error("truncated " + path);
+  return m;
+}
+
+ThermalPointConfig modelConfig() {
+  ThermalPointConfig c;
+  c.model_path = kModels + "thermalpoint.onnx";
+  c.threads = 1;
+  return c;
+}
+
+TEST(ThermalPoint, ReproducesTheCommittedReferenceOutput) {
+  const cv::Mat input = cv::imread(kModels + "thermalpoint_ref_input.png", cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(input.empty());
+  ASSERT_EQ(input.type(), CV_16UC1);
+  const cv::Mat ref_norm = readTensor(kModels + "thermalpoint_ref_normalized.bin");
+  const cv::Mat ref_logits = readTensor(kModels + "thermalpoint_ref_logits.bin");
+  const cv::Mat norm = normalizeForNetwork(input);
+  ASSERT_EQ(ref_norm.dims, 2);
+  ASSERT_EQ(ref_norm.size[0], norm.rows);
+  ASSERT_EQ(ref_norm.size[1], norm.cols);
+  EXPECT_LE(cv::norm(norm, ref_norm.reshape(1, norm.rows), cv::NORM_INF), 1e-6) << "normalization differs from Python";
+
+  ThermalPointDetector det(modelConfig());
+  const cv::Mat logits = det.logits(norm);
+  ASSERT_EQ(logits.dims, 3);
+  ASSERT_EQ(ref_logits.dims, 3);
+  for (int i = 0; i < 3; ++i) ASSERT_EQ(logits.size[i], ref_logits.size[i]);
+  double max_diff = 0;
+  const float* a = logits.ptr<float>();
+  const float* b = ref_logits.ptr<float>();
+  for (size_t i = 0; i < logits.total(); ++i) max_diff = std::max(max_diff, double(std::abs(a[i] - b[i])));
+  EXPECT_LE(max_diff, 1e-4);
+}
+
+TEST(ThermalPoint, CellSoftmaxDustbinAndDepthToSpace) {
+  const int sz[3] = {65, 2, 3};
+  cv::Mat logits(3, sz, CV_32F, cv::Scalar(0));
+  auto at = [&](int k, int y, int x) -> float& { return logits.ptr<float>()[(k * 2 + y) * 3 + x]; };
+  at(64, 0, 0) = 10.f;  // cell (0,0): almost everything in the dustbin
+  at(19, 1, 2) = 5.f;   // cell (1,2): channel 19 = pixel row 2, col 3 of the cell
+  const cv::Mat h = cellLogitsToHeatmap(logits);
+  ASSERT_EQ(h.rows, 16);
+  ASSERT_EQ(h.cols, 24);
+  const double e10 = std::exp(10.0), e5 = std::exp(5.0);
+  EXPECT_NEAR(h.at<float>(3, 5), 1.0 / (64 + e10), 1e-7);
+  EXPECT_NEAR(h.at<float>(8 + 2, 16 + 3), e5 / (e5 + 64), 1e-6);
+  EXPECT_NEAR(h.at<float>(8 + 3, 16 + 2), 1.0 / (e5 + 64), 1e-7);
+  // each cell's 64 pixels + dustbin sum to one: the pixels of cell (0,1) sum to 64/65
+  EXPECT_NEAR(cv::sum(h(cv::Rect(8, 0, 8, 8)))[0], 64.0 / 65.0, 1e-5);
+}
+
+TEST(ThermalPoint, DetectsOnAnySizeWithHalfResolutionAndLandsOnCorners) {
+  // Low-contrast squares on a gradient (like tests of the baselines), odd size: padding path.
+  cv::Mat f(243, 325, CV_32F);
+  for (int y = 0; y < f.rows; ++y)
+    for (int x = 0; x < f.cols; ++x) f.at<float>(y, x) = 7000.f + 0.2f * x + 0.1f * y;
+  std::vector<cv::Point2f> corners;
+  for (int gy = 0; gy < 3; ++gy)
+    for (int gx = 0; gx < 4; ++gx) {
+      const int x0 = 30 + gx * 75, y0 = 30 + gy * 70, s = 36;
+      f(cv::Rect(x0, y0, s, s)) += ((gx + gy) % 2 ? 150.f : -150.f);
+      for (auto p : {cv::Point2f(x0 - .5f, y0 - .5f), cv::Point2f(x0 + s - .5f, y0 - .5f),
+                     cv::Point2f(x0 - .5f, y0 + s - .5f), cv::Point2f(x0 + s - .5f, y0 + s - .5f)})
+        corners.push_back(p);
+    }
+  cv::GaussianBlur(f, f, cv::Size(0, 0), 1.0);
+  cv::Mat im;
+  f.convertTo(im, CV_16U);
+
+  for (bool half : {false, true}) {
+    ThermalPointConfig c = modelConfig();
+    c.half_resolution = half;
+    ThermalPointDetector det(c);
+    DetectorOptions o;
+    o.max_keypoints = int(corners.size());
+    o.nms_radius = 8;
+    const auto k = det.detect(im, cv::Mat(), o);
+    ASSERT_FALSE(k.empty());
+    int found = 0;
+    for (const auto& cpt : corners) {
+      double best = 1e9;
+      for (const auto& p : k) best = std::min(best, double(std::hypot(p.x - cpt.x, p.y - cpt.y)));
+      found += best <= (half ? 4.0 : 3.0);
+    }
+    for (size_t i = 1; i < k.size(); ++i) EXPECT_GE(k[i - 1].score, k[i].score);
+    for (const auto& p : k) {
+      EXPECT_GE(p.x, 0.f);
+      EXPECT_LT(p.x, float(im.cols));
+      EXPECT_GE(p.y, 0.f);
+      EXPECT_LT(p.y, float(im.rows));
+      EXPECT_GE(p.score, 0.f);
+      EXPECT_LE(p.score, 1.f);
+    }
+    EXPECT_GE(double(found) / corners.size(), 0.8) << (half ? "half resolution" : "full resolution");
+  }
+  // 8-bit input works through the same normalization
+  ThermalPointDetector det(modelConfig());
+  EXPECT_FALSE(det.detect(to8BitStretch(im), cv::Mat(), DetectorOptions{}).empty());
+}
+
+TEST(ThermalPoint, BadInputGivesInputError) {
+  ThermalPointConfig c;
+  c.model_path = kModels + "does_not_exist.onnx";
+  EXPECT_THROW(ThermalPointDetector{c}, InputError);
+  ThermalPointDetector det(modelConfig());
+  EXPECT_THROW(det.detect(cv::Mat(16, 16, CV_32F), cv::Mat(), DetectorOptions{}), InputError);
+  EXPECT_THROW(det.detect(cv::Mat(), cv::Mat(), DetectorOptions{}), InputError);
+  // the factory hook offers it by name
+  DetectorFactoryOptions fo;
+  fo.model_path = kModels + "thermalpoint.onnx";
+  EXPECT_EQ(makeDetector("thermalpoint", fo)->name(), "thermalpoint");
+}
+
+}  // namespace
+}  // namespace tptio

@@ -1,0 +1,207 @@
+"""End-to-end ThermalPoint training: stage 1 on synthetic thermal-like shapes (detector loss),
+pseudo-labels on real thermal frames (homographic adaptation + SIFT), stage 2 on real pairs
+(+ synthetic) with detector + descriptor loss, then ONNX export. Seeded and resumable: the
+per-step random state is derived from (seed, stage, step), so a resumed run draws the same
+batches as an uninterrupted one."""
+import argparse
+import json
+import os
+import sys
+import time
+
+import numpy as np
+import torch
+
+from .augment import build_noise_set
+from .data import (list_real_images, load_real, real_pair_batch, synthetic_batch, synthetic_pair_batch)
+from .losses import descriptor_loss, detector_loss_cell_ce, detector_loss_logistic
+from .model import ThermalPoint
+from .pseudo_labels import make_pseudo_labels
+
+
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--data", default=os.path.join(os.path.dirname(__file__), "../../../shared/data/flir_adas_16bit"),
+                   help="folder of real 16-bit thermal frames (tiff/png) for stage 2")
+    p.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "../runs/default"), help="run folder")
+    p.add_argument("--seed", type=int, default=7)
+    p.add_argument("--width", default="base", help="channel widths: base | narrow | tiny")
+    p.add_argument("--crop", default="120x160", help="training crop HxW (multiples of 8)")
+    p.add_argument("--stage1-steps", type=int, default=3000)
+    p.add_argument("--stage2-steps", type=int, default=1500)
+    p.add_argument("--batch", type=int, default=16, help="stage-1 batch; stage 2 uses batch/2 pairs")
+    p.add_argument("--real-fraction", type=float, default=0.75, help="stage 2: fraction of real pairs")
+    p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--det-loss", choices=["logistic", "cell"], default="logistic",
+                   help="logistic: the paper's Eq. 1; cell: SuperPoint cell cross-entropy (ablation)")
+    p.add_argument("--pos-weight", type=float, default=1.0, help="Eq. 1 positive weight (1 = paper)")
+    p.add_argument("--desc-weight", type=float, default=1.0)
+    p.add_argument("--homographies", type=int, default=24, help="homographic adaptation samples")
+    p.add_argument("--no-sift", action="store_true", help="disable the SIFT pseudo-labels (ablation)")
+    p.add_argument("--noise-set", default=None, help="cache file of the FPN noise set (default: runs/cache)")
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--ckpt-every", type=int, default=100)
+    p.add_argument("--log-every", type=int, default=20)
+    p.add_argument("--export", default=None, help="write the ONNX model here at the end")
+    p.add_argument("--quick", action="store_true", help="smoke setting (< 2 min): tiny steps and data")
+    a = p.parse_args(argv)
+    if a.quick:
+        a.stage1_steps, a.stage2_steps, a.batch, a.homographies = 15, 10, 4, 3
+        a.crop, a.ckpt_every, a.log_every = "64x80", 10, 5
+    return a
+
+
+class Logger:
+    def __init__(self, path):
+        self.f = open(path, "a")
+
+    def __call__(self, msg):
+        line = f"{time.strftime('%Y-%m-%dT%H:%M:%S')} {msg}"
+        print(line, flush=True)
+        self.f.write(line + "\n")
+        self.f.flush()
+
+
+def det_loss(a, logits, labels):
+    if a.det_loss == "cell":
+        return detector_loss_cell_ce(logits, labels)
+    return detector_loss_logistic(logits, labels, pos_weight=a.pos_weight)
+
+
+def lr_at(a, stage, step, total):
+    # Adam, 1e-3, halved at 60% and 85% of each stage (paper: decay 0.5); stage 2 starts at half
+    base = a.lr if stage == 1 else a.lr * 0.5
+    f = 1.0 if step < 0.6 * total else (0.5 if step < 0.85 * total else 0.25)
+    return base * f
+
+
+def save_ckpt(path, state):
+    tmp = path + ".tmp"
+    torch.save(state, tmp)
+    os.replace(tmp, path)
+
+
+def main(argv=None):
+    a = parse_args(argv)
+    torch.set_num_threads(a.threads)
+    torch.manual_seed(a.seed)
+    os.makedirs(a.out, exist_ok=True)
+    log = Logger(os.path.join(a.out, "train.log"))
+    log(f"args {json.dumps(vars(a))}")
+    H, W = (int(v) for v in a.crop.split("x"))
+    assert H % 8 == 0 and W % 8 == 0, "crop must be a multiple of 8"
+    noise_path = a.noise_set or os.path.join(os.path.dirname(os.path.abspath(a.out)), "cache", "noise_set_1000.npy")
+    t0 = time.time()
+    noise = build_noise_set(noise_path)
+    log(f"noise set {noise.shape} from {noise_path} ({time.time() - t0:.1f} s)")
+
+    net = ThermalPoint(a.width)
+    opt = torch.optim.Adam(net.parameters(), lr=a.lr)
+    ckpt_path = os.path.join(a.out, "ckpt.pt")
+    stage, step = 1, 0
+    if os.path.exists(ckpt_path):
+        ck = torch.load(ckpt_path)
+        net.load_state_dict(ck["model"])
+        opt.load_state_dict(ck["opt"])
+        stage, step = ck["stage"], ck["step"]
+        log(f"resumed from {ckpt_path}: stage {stage} step {step}")
+    losses_csv = open(os.path.join(a.out, "losses.csv"), "a")
+
+    def checkpoint(stage_, step_):
+        save_ckpt(ckpt_path, {"model": net.state_dict(), "opt": opt.state_dict(), "stage": stage_,
+                              "step": step_, "width": a.width, "args": vars(a)})
+
+    # ---- stage 1: synthetic shapes, detector loss only (MagicPoint) ----
+    if stage == 1:
+        net.train()
+        tic = time.time()
+        while step < a.stage1_steps:
+            rng = np.random.default_rng([a.seed, 1, step])
+            for g in opt.param_groups:
+                g["lr"] = lr_at(a, 1, step, a.stage1_steps)
+            x, lab = synthetic_batch(rng, a.batch, H, W, noise)
+            logits, _ = net(x, with_desc=False)
+            loss = det_loss(a, logits, lab)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            step += 1
+            losses_csv.write(f"1,{step},{loss.item():.6f},0\n")
+            if step % a.log_every == 0:
+                log(f"stage 1 step {step}/{a.stage1_steps} det {loss.item():.5f} "
+                    f"({(time.time() - tic) / a.log_every:.2f} s/step)")
+                tic = time.time()
+                losses_csv.flush()
+            if step % a.ckpt_every == 0:
+                checkpoint(1, step)
+        save_ckpt(os.path.join(a.out, "stage1.pt"), {"model": net.state_dict(), "width": a.width})
+        stage, step = 2, 0
+        checkpoint(2, 0)
+
+    # ---- pseudo-labels on real frames ----
+    train_files, held = list_real_images(a.data)
+    if not train_files:
+        log(f"no real frames in {a.data}: stage 2 uses synthetic pairs only")
+    real_imgs = [load_real(f) for f in train_files]
+    lab_path = os.path.join(a.out, "pseudo_labels.npz")
+    if real_imgs and os.path.exists(lab_path):
+        z = np.load(lab_path)
+        real_pts = [z[f"p{i}"] for i in range(len(real_imgs))]
+        log(f"loaded pseudo-labels {lab_path}")
+    elif real_imgs:
+        stage1 = ThermalPoint(a.width)
+        s1 = os.path.join(a.out, "stage1.pt")
+        stage1.load_state_dict(torch.load(s1)["model"] if os.path.exists(s1) else net.state_dict())
+        tic = time.time()
+        real_pts = make_pseudo_labels(stage1, real_imgs, a.seed, n_homographies=a.homographies,
+                                      n_sift=0 if a.no_sift else 150, log=log)
+        np.savez_compressed(lab_path, **{f"p{i}": p for i, p in enumerate(real_pts)})
+        log(f"pseudo-labels for {len(real_imgs)} frames ({len(held)} held out) in {time.time() - tic:.0f} s, "
+            f"mean {np.mean([len(p) for p in real_pts]):.0f} points")
+    else:
+        real_pts = []
+
+    # ---- stage 2: real pairs (+ synthetic), detector + descriptor loss ----
+    net.train()
+    tic = time.time()
+    half = max(1, a.batch // 2)
+    n_real = int(round(half * a.real_fraction)) if real_imgs else 0
+    while step < a.stage2_steps:
+        rng = np.random.default_rng([a.seed, 2, step])
+        for g in opt.param_groups:
+            g["lr"] = lr_at(a, 2, step, a.stage2_steps)
+        parts = []
+        if n_real:
+            parts.append(real_pair_batch(rng, n_real, H, W, real_imgs, real_pts, noise))
+        if half - n_real > 0:
+            parts.append(synthetic_pair_batch(rng, half - n_real, H, W, noise))
+        A, B, LA, LB, Hab = (torch.cat(t) for t in zip(*parts))
+        logits, desc = net(torch.cat([A, B]))
+        n = A.shape[0]
+        ld = det_loss(a, logits, torch.cat([LA, LB]))
+        lds = descriptor_loss(desc[:n], desc[n:], Hab)
+        loss = ld + a.desc_weight * lds
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        step += 1
+        losses_csv.write(f"2,{step},{ld.item():.6f},{lds.item():.6f}\n")
+        if step % a.log_every == 0:
+            log(f"stage 2 step {step}/{a.stage2_steps} det {ld.item():.5f} desc {lds.item():.4f} "
+                f"({(time.time() - tic) / a.log_every:.2f} s/step)")
+            tic = time.time()
+            losses_csv.flush()
+        if step % a.ckpt_every == 0:
+            checkpoint(2, step)
+    checkpoint(2, step)
+    final = os.path.join(a.out, "final.pt")
+    save_ckpt(final, {"model": net.state_dict(), "width": a.width, "args": vars(a)})
+    log(f"training done: {final}")
+    if a.export:
+        from .export import export_onnx
+        export_onnx(net, a.export, log=log)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Trains ThermalPoint from scratch end to end and exports models/thermalpoint.onnx.
+#
+#   training/train.sh [--quick] [--data DIR] [--out RUN_DIR] [any option of thermalpoint.train]
+#
+# Resumable: rerun the same command after an interruption; it continues from RUN_DIR/ckpt.pt
+# (pseudo-labels and the cached FPN noise set are reused). Seeded (--seed, default 7).
+# Logs: RUN_DIR/train.log (messages) and RUN_DIR/losses.csv (stage,step,detector,descriptor).
+#
+# Default settings (explicit here; CPU budget <= 90 min on 2 cores, ~0.3 s/step unloaded):
+#   stage 1: 3000 steps x batch 16 synthetic shapes, 120x160 crops, detector loss (Eq. 1)
+#   pseudo-labels: homographic adaptation (24 homographies) + 150 SIFT points per real frame
+#   stage 2: 1500 steps x 8 pairs (6 real, 2 synthetic), detector + descriptor loss
+# Trade-off: 120x160 crops (15x20 cells) instead of full frames keep a step at ~0.3 s; the
+# network is fully convolutional so it runs at any size (multiples of 8) afterwards. A GPU
+# (CUDA is not used by this CPU script) could afford 240x320 crops and 10x the steps.
+set -euo pipefail
+HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+ROOT="$(cd "$HERE/.." && pwd)"
+PY="${PYTHON:-/usr/bin/python3}"
+DATA="${TPTIO_THERMAL_DATA:-$ROOT/../shared/data/flir_adas_16bit}"
+OUT="$HERE/runs/default"
+EXPORT="$ROOT/models/thermalpoint.onnx"
+ARGS=()
+QUICK=0
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --data) DATA="$2"; shift 2 ;;
+    --out) OUT="$2"; shift 2 ;;
+    --export) EXPORT="$2"; shift 2 ;;
+    --quick) QUICK=1; ARGS+=("--quick"); shift ;;
+    *) ARGS+=("$1"); shift ;;
+  esac
+done
+if [[ $QUICK == 1 && "$OUT" == "$HERE/runs/default" ]]; then OUT="$HERE/runs/quick"; fi
+if [[ $QUICK == 1 && "$EXPORT" == "$ROOT/models/thermalpoint.onnx" ]]; then EXPORT="$OUT/thermalpoint.onnx"; fi
+mkdir -p "$OUT" "$(dirname "$EXPORT")"
+OUT="$(cd "$OUT" && pwd)"
+EXPORT="$(cd "$(dirname "$EXPORT")" && pwd)/$(basename "$EXPORT")"
+DATA="$(cd "$DATA" 2>/dev/null && pwd || echo "$DATA")"
+cd "$HERE"
+DEFAULTS=(--seed 7 --width base --crop 120x160 --stage1-steps 3000 --stage2-steps 1500 --batch 16
+          --real-fraction 0.75 --lr 1e-3 --det-loss logistic --pos-weight 1 --desc-weight 1
+          --homographies 24 --threads 2)
+exec nice -n 10 "$PY" -m thermalpoint.train "${DEFAULTS[@]}" --data "$DATA" --out "$OUT" --export "$EXPORT" "${ARGS[@]}"
