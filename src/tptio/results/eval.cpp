@@ -210,6 +210,8 @@ EvalResult evaluate(const Trajectory& gt, const Trajectory& est, const EvalOptio
     std::ostringstream os;
     os << "only " << a.size() << " of " << est.size() << " estimated poses have a ground-truth pose within "
        << opt.max_dt_s << " s (need " << opt.min_associated << ")";
+    os.setf(std::ios::fixed);
+    os.precision(3);
     if (!gt.empty() && !est.empty())
       os << "; gt spans " << toSeconds(gt.front().t) << ".." << toSeconds(gt.back().t) << " s, estimate spans "
          << toSeconds(est.front().t) << ".." << toSeconds(est.back().t)
@@ -403,8 +405,10 @@ std::string formatTable(const EvalResult& r) {
                 "[%]", "[deg]", "[deg]", "[deg]", "[deg]");
   os << b;
   auto rpeRow = [&](const std::string& name, const ErrorStats& t, const ErrorStats& rr, double drift) {
-    std::snprintf(b, sizeof(b), "%-16s %6zu %9.4f %9.4f %9.4f %9.4f %8.3f %9.4f %9.4f %9.4f %9.4f\n", name.c_str(),
-                  t.count, t.rmse, t.mean, t.median, t.max, drift, rr.rmse, rr.mean, rr.median, rr.max);
+    char drift_text[32] = "-";
+    if (std::isfinite(drift)) std::snprintf(drift_text, sizeof(drift_text), "%.3f", drift);
+    std::snprintf(b, sizeof(b), "%-16s %6zu %9.4f %9.4f %9.4f %9.4f %8s %9.4f %9.4f %9.4f %9.4f\n", name.c_str(),
+                  t.count, t.rmse, t.mean, t.median, t.max, drift_text, rr.rmse, rr.mean, rr.median, rr.max);
     os << b;
   };
   for (const auto& s : r.rpe) {
