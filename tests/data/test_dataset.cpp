@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <filesystem>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,7 @@
 #include "test_util.h"
 #include "tptio/core/error.h"
 #include "tptio/data/dataset.h"
+#include "tptio/data/dataset_info.h"
 
 namespace tptio {
 namespace {
@@ -361,6 +363,72 @@ TEST(ImageIo, LoadsEightAndSixteenBitTiffAndColour) {
   EXPECT_NE(loadImage(tmp.file("junk.png")).error.find("cannot decode"), std::string::npos);
 }
 
+bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+
+TEST(DatasetInfo, DescribesSyntheticFolder) {
+  TempDir tmp;
+  const SyntheticEuroc syn(tmp.path());
+  const EurocDataset ds(syn.root.string());
+  std::ostringstream os;
+  DatasetInfoOptions opt;
+  opt.check_images = true;
+  describeStreams(ds, opt, os);
+  describeGroundTruth(ds, os);
+  EXPECT_TRUE(describeCalibration(ds, os));
+  const std::string s = os.str();
+  EXPECT_TRUE(contains(s, "camera: 5 frames, 64x48 16-bit png, 20.00 Hz")) << s;
+  EXPECT_TRUE(contains(s, "time span: 1403715273.262 .. 1403715273.512 s (0.250 s)")) << s;
+  EXPECT_TRUE(contains(s, "data.csv: 5 skipped (1 out of order, 1 duplicated, 1 wrong column count, 1 unparsable, "
+                          "1 missing image file)")) << s;
+  EXPECT_TRUE(contains(s, "image check: 5 files, 1 unreadable, 0 with another size/depth")) << s;
+  EXPECT_TRUE(contains(s, syn.corrupt_image.string() + ": cannot decode")) << s;
+  EXPECT_TRUE(contains(s, "IMU: 101 samples, 200.00 Hz (median interval), largest gap 5.0 ms")) << s;
+  EXPECT_TRUE(contains(s, "6 skipped (1 out of order, 1 duplicated, 1 wrong column count, 1 unparsable, 2 NaN/inf)"))
+      << s;
+  EXPECT_TRUE(contains(s, "overlap camera/IMU: 1403715273.262 .. 1403715273.512 s (0.250 s); the IMU covers all frames"))
+      << s;
+  EXPECT_TRUE(contains(s, "ground truth: none in mav0")) << s;
+  EXPECT_TRUE(contains(s, "camera calibration used: none found")) << s;
+}
+
+TEST(DatasetInfo, ReportsCalibrationProblemsAndMismatches) {
+  TempDir tmp;
+  const SyntheticEuroc syn(tmp.path());
+  CameraCalibration cam;
+  cam.camera = CameraModel(640, 512, 400, 400, 320, 256, Distortion::None, {});
+  writeCamchain((syn.root / "camchain.yaml").string(), cam);
+  ImuCalibration imu;
+  imu.update_rate = 400;
+  writeImuYaml((syn.root / "imu.yaml").string(), imu);
+  const EurocDataset ds(syn.root.string());
+  std::ostringstream os;
+  EXPECT_TRUE(describeCalibration(ds, os));
+  std::string s = os.str();
+  EXPECT_TRUE(contains(s, "Kalibr camchain " + (syn.root / "camchain.yaml").string() + ": pinhole none 640x512")) << s;
+  EXPECT_TRUE(contains(s, "WARNING: calibrated resolution 640x512 differs from the images (64x48)")) << s;
+  EXPECT_TRUE(contains(s, "WARNING: calibrated IMU rate 400 Hz differs from the data (200.00 Hz)")) << s;
+
+  writeText((syn.root / "imu.yaml").string(), "update_rate: 200\n");
+  std::ostringstream os2;
+  EXPECT_FALSE(describeCalibration(ds, os2));
+  s = os2.str();
+  EXPECT_TRUE(contains(s, "INVALID: " + (syn.root / "imu.yaml").string() + ": imu0: missing")) << s;
+}
+
+TEST(DatasetInfo, GroundTruthCoverage) {
+  TempDir tmp;
+  const SyntheticEuroc syn(tmp.path());
+  std::string csv = "#timestamp,px,py,pz,qw,qx,qy,qz\n";
+  for (int i = 0; i < 30; ++i) csv += std::to_string(kT0 + 100 * kMs + 5 * kMs * i) + ",0,0,0,1,0,0,0\n";
+  writeText((syn.root / "mav0" / "state_groundtruth_estimate0" / "data.csv").string(), csv);
+  const EurocDataset ds(syn.root.string());
+  std::ostringstream os;
+  describeGroundTruth(ds, os);
+  const std::string s = os.str();
+  EXPECT_TRUE(contains(s, "ground truth: 30 rows in ")) << s;
+  EXPECT_TRUE(contains(s, "covers 0.145 s of the 0.250 s of frames")) << s;
+}
+
 TEST(EurocExcerpt, LoadsTheSharedV101Excerpt) {
   const std::string dir = TPTIO_SOURCE_DIR "/../shared/data/euroc_v1_01_excerpt";
   if (!fs::is_directory(dir)) GTEST_SKIP() << dir << " not present";
@@ -395,6 +463,15 @@ TEST(EurocExcerpt, LoadsTheSharedV101Excerpt) {
   EXPECT_NEAR(calib.camera->T_c_i.inverse().t.x(), -0.0216401454975, 1e-12);
   EXPECT_DOUBLE_EQ(calib.imu->gyroscope_noise_density, 1.6968e-04);
   EXPECT_DOUBLE_EQ(calib.imu->update_rate, 200.0);
+
+  std::ostringstream os;
+  describeStreams(ds, DatasetInfoOptions{}, os);
+  EXPECT_TRUE(describeCalibration(ds, os));
+  const std::string s = os.str();
+  EXPECT_TRUE(contains(s, "camera: 20 frames, 752x480 8-bit png, 20.00 Hz")) << s;
+  EXPECT_TRUE(contains(s, "200.00 Hz (median interval)")) << s;
+  EXPECT_TRUE(contains(s, "the IMU covers all frames")) << s;
+  EXPECT_TRUE(contains(s, "EuRoC camera ")) << s;
 }
 
 }  // namespace
