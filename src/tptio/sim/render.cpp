@@ -1,0 +1,198 @@
+#include "tptio/sim/render.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <thread>
+
+namespace tptio::sim {
+
+void parallelFor(int n, int threads, const std::function<void(int)>& fn) {
+  if (threads <= 1 || n <= 1) {
+    for (int i = 0; i < n; ++i) fn(i);
+    return;
+  }
+  std::atomic<int> next{0};
+  auto worker = [&] {
+    for (int i = next.fetch_add(1); i < n; i = next.fetch_add(1)) fn(i);
+  };
+  std::vector<std::thread> pool;
+  const int extra = std::min(threads, n) - 1;
+  pool.reserve(extra);
+  for (int t = 0; t < extra; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+}
+
+namespace {
+constexpr int kTile = 16;
+}
+
+Renderer::Renderer(const Scene* scene, const CameraModel& camera, int threads)
+    : scene_(scene), camera_(camera), threads_(std::max(1, threads)), w_(camera.width()), h_(camera.height()) {
+  bearing_.assign(static_cast<size_t>(w_) * h_, Vec3f::Zero());
+  radius2_.resize(bearing_.size());
+  const double cx = 0.5 * (w_ - 1), cy = 0.5 * (h_ - 1);
+  const double rmax2 = cx * cx + cy * cy;
+  for (int y = 0; y < h_; ++y)
+    for (int x = 0; x < w_; ++x) {
+      const auto b = camera_.unproject(Vec2(x, y));
+      if (b) bearing_[y * w_ + x] = b->normalized().cast<float>();
+      radius2_[y * w_ + x] = static_cast<float>(((x - cx) * (x - cx) + (y - cy) * (y - cy)) / rmax2);
+    }
+  pixel_angle_ = static_cast<float>(1.0 / std::max(camera_.fx(), camera_.fy()));
+  for (int y0 = 0; y0 < h_; y0 += kTile)
+    for (int x0 = 0; x0 < w_; x0 += kTile) {
+      Tile t;
+      t.x0 = x0;
+      t.y0 = y0;
+      t.x1 = std::min(w_, x0 + kTile);
+      t.y1 = std::min(h_, y0 + kTile);
+      Vec3f sum = Vec3f::Zero();
+      for (int y = t.y0; y < t.y1; ++y)
+        for (int x = t.x0; x < t.x1; ++x) sum += bearing_[y * w_ + x];
+      t.axis = sum.norm() > 0 ? Vec3f(sum.normalized()) : Vec3f::UnitZ();
+      float worst = 0.f;
+      for (int y = t.y0; y < t.y1; ++y)
+        for (int x = t.x0; x < t.x1; ++x) {
+          const Vec3f& b = bearing_[y * w_ + x];
+          if (b.squaredNorm() == 0) continue;
+          worst = std::max(worst, std::acos(std::clamp(b.dot(t.axis), -1.0f, 1.0f)));
+        }
+      t.half_angle = worst + 2.0f * pixel_angle_;
+      t.cos_half_angle = std::cos(t.half_angle);
+      tiles_.push_back(t);
+    }
+  tile_prims_.resize(tiles_.size());
+}
+
+void Renderer::cull(const SE3& T_w_c) {
+  const auto& prims = scene_->prims;
+  const Mat3f R_c_w = T_w_c.R().transpose().cast<float>();
+  const Vec3f o = T_w_c.t.cast<float>();
+  origin_local_.resize(prims.size());
+  for (auto& l : tile_prims_) l.clear();
+  for (size_t i = 0; i < prims.size(); ++i) {
+    const Primitive& p = prims[i];
+    origin_local_[i] = p.rotated ? Vec3f(p.R_w_l.transpose() * (o - p.center)) : Vec3f(o - p.center);
+    const Vec3f c = R_c_w * (p.center - o);
+    const float dist = c.norm();
+    if (!std::isfinite(p.bound_radius) || dist <= p.bound_radius * 1.001f + 1e-3f) {
+      for (auto& l : tile_prims_) l.push_back(static_cast<std::uint16_t>(i));
+      continue;
+    }
+    const Vec3f dir = c / dist;
+    const float beta = std::asin(p.bound_radius / dist);
+    for (size_t k = 0; k < tiles_.size(); ++k) {
+      const float lim = tiles_[k].half_angle + beta;
+      if (lim >= 3.14159f || dir.dot(tiles_[k].axis) >= std::cos(lim))
+        tile_prims_[k].push_back(static_cast<std::uint16_t>(i));
+    }
+  }
+}
+
+template <typename PixelFn>
+void Renderer::forEachTile(PixelFn&& fn) {
+  parallelFor(static_cast<int>(tiles_.size()), threads_, [&](int k) {
+    const Tile& t = tiles_[k];
+    const auto& list = tile_prims_[k];
+    for (int y = t.y0; y < t.y1; ++y)
+      for (int x = t.x0; x < t.x1; ++x) fn(x, y, list);
+  });
+}
+
+void Renderer::render(const SE3& T_w_c, const SE3* T_w_c_lag, const RenderOptions& opt, RenderBuffers* out) {
+  cull(T_w_c);
+  const size_t n = bearing_.size();
+  out->width = w_;
+  out->height = h_;
+  out->temperature.resize(n);
+  out->depth.resize(n);
+  out->flow.assign(T_w_c_lag ? 2 * n : 0, 0.0f);
+  out->visible.resize(opt.visible ? n : 0);
+  const Mat3f R_w_c = T_w_c.R().cast<float>();
+  const Vec3f o = T_w_c.t.cast<float>();
+  SE3 T_cl_w;
+  if (T_w_c_lag) T_cl_w = T_w_c_lag->inverse();
+  const Mat3f R_cl_w = T_cl_w.R().cast<float>();
+  const Vec3f t_cl_w = T_cl_w.t.cast<float>();
+  const Scene& scene = *scene_;
+  const float plume_t = static_cast<float>(opt.time_s * 0.05);
+  forEachTile([&](int x, int y, const std::vector<std::uint16_t>& list) {
+    const size_t i = static_cast<size_t>(y) * w_ + x;
+    const Vec3f& b = bearing_[i];
+    if (b.squaredNorm() == 0) {
+      out->temperature[i] = opt.housing_K;
+      out->depth[i] = 0;
+      if (opt.visible) out->visible[i] = 0;
+      return;
+    }
+    const Vec3f d = R_w_c * b;
+    Hit hit;
+    for (std::uint16_t pi : list) scene.intersectPrimitive(pi, origin_local_[pi], d, &hit);
+    float T = scene.ambient_K, depth = 0.f;
+    float range = 1e3f;
+    if (hit.prim >= 0) {
+      hit.p_w = o + hit.t * d;
+      const float fp = hit.t * pixel_angle_ / std::max(hit.cos_incidence, 0.15f);
+      T = scene.temperature(hit, fp);
+      depth = hit.t * b.z();
+      range = hit.t;
+      if (T_w_c_lag) {
+        const Vec3f pl = R_cl_w * hit.p_w + t_cl_w;
+        Vec2 uv;
+        if (camera_.project(pl.cast<double>(), &uv)) {
+          out->flow[2 * i] = static_cast<float>(uv.x() - x);
+          out->flow[2 * i + 1] = static_cast<float>(uv.y() - y);
+        }
+      }
+      if (opt.visible) {
+        const float a = scene.albedo(hit, fp);
+        const float lit = opt.headlamp * hit.cos_incidence / (1.0f + 0.08f * hit.t * hit.t) + opt.ambient_light;
+        out->visible[i] = a * lit;
+      }
+    }
+    if (opt.smoke_extinction_per_m > 0 || opt.visible_extinction_per_m > 0) {
+      const float plume = 1.0f + opt.smoke_plume_amp * valueNoise(x / 160.0f + plume_t, y / 160.0f - 0.6f * plume_t, 0x5a0e);
+      if (opt.smoke_extinction_per_m > 0) {
+        const float tau = std::exp(-opt.smoke_extinction_per_m * plume * range);
+        T = tau * T + (1.0f - tau) * opt.smoke_K;
+      }
+      if (opt.visible && opt.visible_extinction_per_m > 0) {
+        const float tau = std::exp(-opt.visible_extinction_per_m * plume * range);
+        // Back-scattered headlamp light: smoke glows grey in front of the camera.
+        out->visible[i] = tau * out->visible[i] + (1.0f - tau) * 0.35f * opt.headlamp;
+      }
+    }
+    out->temperature[i] = opt.housing_K + (T - opt.housing_K) * (1.0f - opt.vignetting * radius2_[i]);
+    out->depth[i] = depth;
+  });
+}
+
+void Renderer::renderDepth(const SE3& T_w_c, std::vector<float>* depth) {
+  cull(T_w_c);
+  depth->assign(bearing_.size(), 0.0f);
+  const Mat3f R_w_c = T_w_c.R().cast<float>();
+  const Scene& scene = *scene_;
+  forEachTile([&](int x, int y, const std::vector<std::uint16_t>& list) {
+    const size_t i = static_cast<size_t>(y) * w_ + x;
+    const Vec3f& b = bearing_[i];
+    if (b.squaredNorm() == 0) return;
+    const Vec3f d = R_w_c * b;
+    Hit hit;
+    for (std::uint16_t pi : list) scene.intersectPrimitive(pi, origin_local_[pi], d, &hit);
+    if (hit.prim >= 0) (*depth)[i] = hit.t * b.z();
+  });
+}
+
+std::optional<Vec3> Renderer::raycast(const SE3& T_w_c, const Vec2& uv) const {
+  const auto b = camera_.unproject(uv);
+  if (!b) return std::nullopt;
+  const Vec3f d = (T_w_c.R() * b->normalized()).cast<float>();
+  Hit hit;
+  if (!scene_->intersect(T_w_c.t.cast<float>(), d, &hit)) return std::nullopt;
+  // Refine in double: t from the float hit, position recomputed from the double ray.
+  return T_w_c.t + static_cast<double>(hit.t) * (T_w_c.R() * b->normalized());
+}
+
+}  // namespace tptio::sim

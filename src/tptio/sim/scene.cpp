@@ -1,0 +1,463 @@
+#include "tptio/sim/scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "tptio/core/error.h"
+#include "tptio/sim/rng.h"
+
+namespace tptio::sim {
+
+namespace {
+constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr float kEps = 1e-4f;
+constexpr float kTwoPi = 6.28318530718f;
+
+inline std::uint32_t hash32(std::int32_t x, std::int32_t y, std::uint32_t seed) {
+  // lowbias32 on a combination of the lattice coordinates (fast; quality is ample for texture).
+  std::uint32_t h = static_cast<std::uint32_t>(x) * 0x8da6b343u ^ static_cast<std::uint32_t>(y) * 0xd8163841u ^ seed;
+  h ^= h >> 16;
+  h *= 0x7feb352du;
+  h ^= h >> 15;
+  h *= 0x846ca68bu;
+  h ^= h >> 16;
+  return h;
+}
+inline float lattice(std::int32_t x, std::int32_t y, std::uint32_t seed) {
+  return static_cast<float>(hash32(x, y, seed) >> 8) * (2.0f / 16777216.0f) - 1.0f;
+}
+inline float fade(float t) { return t * t * (3.0f - 2.0f * t); }
+inline float clamp01(float x) { return x < 0.f ? 0.f : (x > 1.f ? 1.f : x); }
+/// Weight of a texture component of this wavelength: 1 when it spans >= 4 pixels, 0 at <= 2.
+inline float lod(float wavelength, float footprint) { return clamp01(0.5f * wavelength / footprint - 1.0f); }
+/// Approximately standard normal from a 32-bit hash (sum of two uniforms, scaled: std 1).
+inline float hashNormal(std::uint32_t h) {
+  const float a = static_cast<float>(h & 0xffffu) * (1.0f / 65536.0f);
+  const float b = static_cast<float>(h >> 16) * (1.0f / 65536.0f);
+  return (a + b - 1.0f) * 2.449f;
+}
+inline float boxWeight(float x, float lo, float hi, float soft) {
+  return clamp01((x - lo) / soft + 0.5f) * clamp01((hi - x) / soft + 0.5f);
+}
+}  // namespace
+
+float valueNoise(float x, float y, std::uint64_t seed) {
+  const float fx = std::floor(x), fy = std::floor(y);
+  const std::int32_t ix = static_cast<std::int32_t>(fx), iy = static_cast<std::int32_t>(fy);
+  const float tx = fade(x - fx), ty = fade(y - fy);
+  const std::uint32_t s = static_cast<std::uint32_t>(seed ^ (seed >> 32));
+  const float a = lattice(ix, iy, s), b = lattice(ix + 1, iy, s);
+  const float c = lattice(ix, iy + 1, s), d = lattice(ix + 1, iy + 1, s);
+  return (a + (b - a) * tx) + ((c + (d - c) * tx) - (a + (b - a) * tx)) * ty;
+}
+
+float Texture::sample(float u, float v, float footprint_px) const {
+  int l = 0;
+  float fp = footprint_px;
+  while (fp > 1.5f && l + 1 < static_cast<int>(levels.size())) {
+    fp *= 0.5f;
+    u *= 0.5f;
+    v *= 0.5f;
+    ++l;
+  }
+  const int w = widths[l], h = heights[l];
+  const float fu = std::floor(u), fv = std::floor(v);
+  const float tu = u - fu, tv = v - fv;
+  auto wrap = [](long a, int n) { a %= n; return static_cast<int>(a < 0 ? a + n : a); };
+  const int x0 = wrap(static_cast<long>(fu), w), x1 = wrap(static_cast<long>(fu) + 1, w);
+  const int y0 = wrap(static_cast<long>(fv), h), y1 = wrap(static_cast<long>(fv) + 1, h);
+  const std::vector<float>& im = levels[l];
+  const float a = im[y0 * w + x0], b = im[y0 * w + x1], c = im[y1 * w + x0], d = im[y1 * w + x1];
+  return (a + (b - a) * tu) * (1 - tv) + (c + (d - c) * tu) * tv;
+}
+
+std::vector<Texture> loadThermalTextures(const std::string& dir, int max_images) {
+  namespace fs = std::filesystem;
+  if (!fs::is_directory(dir)) throw InputError(where(dir, 0, "texture folder does not exist"));
+  std::vector<std::string> files;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string ext = e.path().extension().string();
+    if (ext == ".tif" || ext == ".tiff" || ext == ".png") files.push_back(e.path().string());
+  }
+  std::sort(files.begin(), files.end());
+  std::vector<Texture> out;
+  // Spread the picks over the folder (consecutive frames of a drive look alike).
+  const size_t step = std::max<size_t>(1, files.size() / std::max(1, max_images));
+  for (size_t i = 0; i < files.size() && static_cast<int>(out.size()) < max_images; i += step) {
+    cv::Mat im = cv::imread(files[i], cv::IMREAD_UNCHANGED);
+    if (im.empty() || im.channels() != 1) continue;
+    cv::Mat f;
+    im.convertTo(f, CV_32F);
+    // Robust normalization: median and the 16..84 percentile half-range.
+    std::vector<float> vals(f.begin<float>(), f.end<float>());
+    std::nth_element(vals.begin(), vals.begin() + vals.size() / 2, vals.end());
+    const float med = vals[vals.size() / 2];
+    std::nth_element(vals.begin(), vals.begin() + vals.size() * 16 / 100, vals.end());
+    const float p16 = vals[vals.size() * 16 / 100];
+    std::nth_element(vals.begin(), vals.begin() + vals.size() * 84 / 100, vals.end());
+    const float p84 = vals[vals.size() * 84 / 100];
+    const float scale = std::max(1e-3f, 0.5f * (p84 - p16));
+    f = (f - med) / scale;
+    cv::min(f, 4.0, f);
+    cv::max(f, -4.0, f);
+    Texture t;
+    while (true) {
+      t.levels.emplace_back(f.begin<float>(), f.end<float>());
+      t.widths.push_back(f.cols);
+      t.heights.push_back(f.rows);
+      if (f.cols < 8 || f.rows < 8) break;
+      cv::Mat g;
+      cv::pyrDown(f, g);
+      f = g;
+    }
+    out.push_back(std::move(t));
+  }
+  if (out.empty()) throw InputError(where(dir, 0, "no readable single-channel .tif/.tiff/.png images"));
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+int Scene::addMaterial(const Material& m) {
+  materials.push_back(m);
+  if (materials.back().seed == 0) materials.back().seed = 0x5eed0000ULL + materials.size() * 7919ULL;
+  return static_cast<int>(materials.size()) - 1;
+}
+
+int Scene::addRoom(const Vec3f& lo, const Vec3f& hi, const int material[6], const std::string& n) {
+  Primitive p;
+  p.shape = Shape::Room;
+  p.center = 0.5f * (lo + hi);
+  p.half = 0.5f * (hi - lo);
+  for (int i = 0; i < 6; ++i) p.material[i] = material[i];
+  p.bound_radius = kInf;
+  p.name = n;
+  prims.push_back(p);
+  return static_cast<int>(prims.size()) - 1;
+}
+
+int Scene::addBox(const Vec3f& lo, const Vec3f& hi, int material, const std::string& n) {
+  Primitive p;
+  p.shape = Shape::Box;
+  p.center = 0.5f * (lo + hi);
+  p.half = 0.5f * (hi - lo);
+  for (int i = 0; i < 6; ++i) p.material[i] = material;
+  p.bound_radius = p.half.norm();
+  p.name = n;
+  prims.push_back(p);
+  return static_cast<int>(prims.size()) - 1;
+}
+
+int Scene::addBoxRotated(const Vec3f& center, const Vec3f& half, float yaw, int material, const std::string& n) {
+  const int i = addBox(center - half, center + half, material, n);
+  prims[i].R_w_l = Eigen::AngleAxisf(yaw, Vec3f::UnitZ()).toRotationMatrix();
+  prims[i].rotated = true;
+  return i;
+}
+
+namespace {
+Mat3f axisFrame(int axis) {
+  // Local z along the world axis; a right-handed frame.
+  Mat3f R = Mat3f::Identity();
+  if (axis == 0) R << 0, 0, 1, 1, 0, 0, 0, 1, 0;  // columns: local x = world y, y = z, z = x
+  if (axis == 1) R << 0, 1, 0, 0, 0, 1, 1, 0, 0;  // local x = world z, y = x, z = y
+  return R;
+}
+}  // namespace
+
+int Scene::addCylinder(const Vec3f& center, int axis, float radius, float half_length, int side,
+                       int cap, const std::string& n) {
+  Primitive p;
+  p.shape = Shape::Cylinder;
+  p.center = center;
+  p.R_w_l = axisFrame(axis);
+  p.rotated = axis != 2;
+  p.half = Vec3f(radius, radius, half_length);
+  for (int i = 0; i < 6; ++i) p.material[i] = cap;
+  p.material[0] = side;
+  p.bound_radius = std::sqrt(radius * radius + half_length * half_length);
+  p.name = n;
+  prims.push_back(p);
+  return static_cast<int>(prims.size()) - 1;
+}
+
+int Scene::addTube(const Vec3f& center, int axis, float radius, float half_length, int material,
+                   const std::string& n) {
+  const int i = addCylinder(center, axis, radius, half_length, material, material, n);
+  prims[i].shape = Shape::Tube;
+  return i;
+}
+
+int Scene::addSphere(const Vec3f& center, float radius, int material, const std::string& n) {
+  Primitive p;
+  p.shape = Shape::Sphere;
+  p.center = center;
+  p.half = Vec3f(radius, radius, radius);
+  for (int i = 0; i < 6; ++i) p.material[i] = material;
+  p.bound_radius = radius;
+  p.name = n;
+  prims.push_back(p);
+  return static_cast<int>(prims.size()) - 1;
+}
+
+int Scene::addRing(const Vec3f& center, int axis, float r_in, float r_out, float half_width, int material,
+                   const std::string& n) {
+  const int i = addCylinder(center, axis, r_in, half_width, material, material, n);
+  prims[i].shape = Shape::Ring;
+  prims[i].half = Vec3f(r_in, r_out, half_width);
+  prims[i].bound_radius = std::sqrt(r_out * r_out + half_width * half_width);
+  return i;
+}
+
+void Scene::reseed(std::uint64_t seed) {
+  for (size_t i = 0; i < materials.size(); ++i) materials[i].seed = hash64(seed, kStreamTexture, materials[i].seed, i);
+}
+
+// ---------------------------------------------------------------------------------------------
+bool Scene::intersectPrimitive(int idx, const Vec3f& o, const Vec3f& d_world, Hit* hit) const {
+  const Primitive& p = prims[idx];
+  const Vec3f d = p.rotated ? Vec3f(p.R_w_l.transpose() * d_world) : d_world;
+  const Vec3f& h = p.half;
+  switch (p.shape) {
+    case Shape::Room: {
+      float best = kInf;
+      int axis = 0;
+      for (int a = 0; a < 3; ++a) {
+        if (d[a] == 0.f) continue;
+        const float t = ((d[a] > 0 ? h[a] : -h[a]) - o[a]) / d[a];
+        if (t < best) {
+          best = t;
+          axis = a;
+        }
+      }
+      if (!(best > kEps && best < hit->t)) return false;
+      const Vec3f q = o + best * d + p.center;
+      hit->t = best;
+      hit->prim = idx;
+      hit->material = p.material[2 * axis + (d[axis] > 0 ? 1 : 0)];
+      hit->u = axis == 0 ? q.y() : q.x();
+      hit->v = axis == 2 ? q.y() : q.z();
+      hit->cos_incidence = std::abs(d[axis]);
+      return true;
+    }
+    case Shape::Box: {
+      float tn = -kInf, tf = kInf;
+      int axis = 0;
+      for (int a = 0; a < 3; ++a) {
+        const float inv = 1.0f / d[a];
+        float t1 = (-h[a] - o[a]) * inv, t2 = (h[a] - o[a]) * inv;
+        if (t1 > t2) std::swap(t1, t2);
+        if (t1 > tn) {
+          tn = t1;
+          axis = a;
+        }
+        tf = std::min(tf, t2);
+      }
+      if (!(tn <= tf && tn > kEps && tn < hit->t)) return false;
+      Vec3f q = o + tn * d;
+      if (!p.rotated) q += p.center;
+      hit->t = tn;
+      hit->prim = idx;
+      hit->material = p.material[2 * axis + (d[axis] > 0 ? 0 : 1)];
+      hit->u = axis == 0 ? q.y() : q.x();
+      hit->v = axis == 2 ? q.y() : q.z();
+      hit->cos_incidence = std::abs(d[axis]);
+      return true;
+    }
+    case Shape::Cylinder:
+    case Shape::Tube:
+    case Shape::Ring: {
+      const float r = h.x();
+      const float L = p.shape == Shape::Ring ? h.z() : h.z();
+      const float a = d.x() * d.x() + d.y() * d.y();
+      const float b = o.x() * d.x() + o.y() * d.y();
+      const float c = o.x() * o.x() + o.y() * o.y() - r * r;
+      float best = hit->t;
+      int face = -1;  // 0 side, 4/5 caps
+      float nx = 0, ny = 0;
+      if (a > 1e-12f) {
+        const float disc = b * b - a * c;
+        if (disc >= 0) {
+          const float sq = std::sqrt(disc);
+          const float roots[2] = {(-b - sq) / a, (-b + sq) / a};
+          for (int k = 0; k < 2; ++k) {
+            const float t = roots[k];
+            if (p.shape == Shape::Cylinder && k == 1) break;  // solid: entry root only
+            if (t > kEps && t < best && std::abs(o.z() + t * d.z()) <= L) {
+              best = t;
+              face = 0;
+              nx = (o.x() + t * d.x()) / r;
+              ny = (o.y() + t * d.y()) / r;
+              break;
+            }
+          }
+        }
+      }
+      if (p.shape != Shape::Tube && std::abs(d.z()) > 1e-12f) {
+        const float r_out = p.shape == Shape::Ring ? h.y() : r;
+        const float r_min = p.shape == Shape::Ring ? r : 0.0f;
+        for (int s = 0; s < 2; ++s) {
+          const float zc = s ? L : -L;
+          const float t = (zc - o.z()) / d.z();
+          if (!(t > kEps && t < best)) continue;
+          const float x = o.x() + t * d.x(), y = o.y() + t * d.y();
+          const float rho2 = x * x + y * y;
+          if (rho2 <= r_out * r_out && rho2 >= r_min * r_min) {
+            best = t;
+            face = 4 + s;
+          }
+        }
+      }
+      if (face < 0) return false;
+      const Vec3f q = o + best * d;
+      hit->t = best;
+      hit->prim = idx;
+      hit->material = p.material[face];
+      if (face == 0) {
+        hit->u = std::atan2(q.y(), q.x()) * r;
+        hit->v = q.z();
+        hit->cos_incidence = std::abs(nx * d.x() + ny * d.y());
+      } else {
+        hit->u = q.x();
+        hit->v = q.y();
+        hit->cos_incidence = std::abs(d.z());
+      }
+      return true;
+    }
+    case Shape::Sphere: {
+      const float r = h.x();
+      const float b = o.dot(d);
+      const float c = o.squaredNorm() - r * r;
+      const float disc = b * b - c;
+      if (disc < 0) return false;
+      const float t = -b - std::sqrt(disc);
+      if (!(t > kEps && t < hit->t)) return false;
+      const Vec3f q = o + t * d;
+      hit->t = t;
+      hit->prim = idx;
+      hit->material = p.material[0];
+      hit->u = std::atan2(q.y(), q.x()) * r;
+      hit->v = std::asin(std::clamp(q.z() / r, -1.0f, 1.0f)) * r;
+      hit->cos_incidence = std::abs(q.dot(d)) / r;
+      return true;
+    }
+  }
+  return false;
+}
+
+bool Scene::intersect(const Vec3f& o, const Vec3f& d, Hit* hit, float t_max) const {
+  hit->t = t_max;
+  hit->prim = -1;
+  for (int i = 0; i < static_cast<int>(prims.size()); ++i) {
+    const Primitive& p = prims[i];
+    const Vec3f ol = p.rotated ? Vec3f(p.R_w_l.transpose() * (o - p.center)) : Vec3f(o - p.center);
+    intersectPrimitive(i, ol, d, hit);
+  }
+  if (hit->prim < 0) return false;
+  hit->p_w = o + hit->t * d;
+  return true;
+}
+
+float Scene::temperature(const Hit& hit, float fp) const {
+  const Material& m = materials[hit.material];
+  const float u = hit.u, v = hit.v;
+  float T = m.base_K + m.grad_z_K_per_m * hit.p_w.z() + m.grad_u_K_per_m * u;
+  if (m.low_amp_K > 0) {
+    const float s = 1.0f / m.low_scale_m;
+    T += m.low_amp_K * 1.6f *
+         (0.7f * valueNoise(u * s, v * s, m.seed) +
+          0.3f * lod(m.low_scale_m / 2.7f, fp) * valueNoise(u * s * 2.7f, v * s * 2.7f, m.seed + 1));
+  }
+  if (m.patch_amp_K > 0) {
+    const float w = lod(std::min(m.patch_u_m, m.patch_v_m), fp);
+    if (w > 0) {
+      const float cv = std::floor(v / m.patch_v_m);
+      const float shift = (m.patch_stagger && (static_cast<long>(cv) & 1)) ? 0.5f : 0.0f;
+      const float cu = std::floor(u / m.patch_u_m + shift);
+      T += w * m.patch_amp_K *
+           hashNormal(hash32(static_cast<std::int32_t>(cu), static_cast<std::int32_t>(cv),
+                             static_cast<std::uint32_t>(m.seed * 31 + 7)));
+    }
+  }
+  if (m.fine_amp_K > 0) {
+    const float s = 1.0f / m.fine_scale_m;
+    const float w1 = lod(m.fine_scale_m, fp);
+    if (w1 > 0) {
+      T += m.fine_amp_K * 1.6f *
+           (0.65f * w1 * valueNoise(u * s, v * s, m.seed + 2) +
+            0.35f * lod(m.fine_scale_m / 2.3f, fp) * valueNoise(u * s * 2.3f + 17.1f, v * s * 2.3f, m.seed + 3));
+    }
+  }
+  if (m.stripe_amp_K > 0) T += m.stripe_amp_K * lod(m.stripe_period_m, fp) * std::sin(kTwoPi * u / m.stripe_period_m);
+  if (m.texture >= 0 && m.texture < static_cast<int>(textures.size()))
+    T += m.texture_amp_K *
+         textures[m.texture].sample(u / m.texture_m_per_px, -v / m.texture_m_per_px, fp / m.texture_m_per_px);
+  for (const Decal& d : m.decals) {
+    const float soft = std::max(d.soft_m, fp);
+    if (u < d.u0 - soft || u > d.u1 + soft || v < d.v0 - soft || v > d.v1 + soft) continue;
+    T += d.delta_K * boxWeight(u, d.u0, d.u1, soft) * boxWeight(v, d.v0, d.v1, soft);
+  }
+  const float g = 1.0f - hit.cos_incidence;
+  const float g2 = g * g;
+  const float e = m.emissivity * (1.0f - g2 * g2 * g);
+  return e * T + (1.0f - e) * ambient_K;
+}
+
+float Scene::albedo(const Hit& hit, float fp) const {
+  const Material& m = materials[hit.material];
+  const float s = 1.0f / std::max(0.02f, m.fine_scale_m * 4.0f);
+  float a = m.albedo + m.albedo_var * 0.8f * valueNoise(hit.u * s, hit.v * s, m.seed + 9) * lod(1.0f / s, fp);
+  for (const Decal& d : m.decals)
+    if (hit.u > d.u0 && hit.u < d.u1 && hit.v > d.v0 && hit.v < d.v1) a *= d.delta_K > 0 ? 0.7f : 1.3f;
+  return clamp01(a);
+}
+
+float Scene::distance(const Vec3f& pw) const {
+  float best = kInf;
+  for (const Primitive& p : prims) {
+    const Vec3f q = p.rotated ? Vec3f(p.R_w_l.transpose() * (pw - p.center)) : Vec3f(pw - p.center);
+    const Vec3f& h = p.half;
+    float dist = kInf;
+    switch (p.shape) {
+      case Shape::Room:
+        dist = std::min({h.x() - std::abs(q.x()), h.y() - std::abs(q.y()), h.z() - std::abs(q.z())});
+        break;
+      case Shape::Box: {
+        const Vec3f e = q.cwiseAbs() - h;
+        dist = e.cwiseMax(0.f).norm() + std::min(e.maxCoeff(), 0.0f);
+        break;
+      }
+      case Shape::Cylinder: {
+        const float dr = std::hypot(q.x(), q.y()) - h.x(), dz = std::abs(q.z()) - h.z();
+        dist = std::hypot(std::max(dr, 0.f), std::max(dz, 0.f)) + std::min(std::max(dr, dz), 0.f);
+        break;
+      }
+      case Shape::Tube: {
+        const float dr = std::abs(std::hypot(q.x(), q.y()) - h.x()), dz = std::abs(q.z()) - h.z();
+        dist = dz <= 0 ? dr : std::hypot(dr, dz);
+        break;
+      }
+      case Shape::Sphere: dist = q.norm() - h.x(); break;
+      case Shape::Ring: {
+        const float rho = std::hypot(q.x(), q.y());
+        const float cr = 0.5f * (h.x() + h.y()), hr = 0.5f * (h.y() - h.x());
+        const float ex = std::abs(rho - cr) - hr, ez = std::abs(q.z()) - h.z();
+        dist = std::hypot(std::max(ex, 0.f), std::max(ez, 0.f)) + std::min(std::max(ex, ez), 0.f);
+        break;
+      }
+    }
+    best = std::min(best, dist);
+  }
+  return best;
+}
+
+float Scene::smokeDensity(const Vec3f& c) const {
+  float d = smoke.uniform;
+  if (smoke.x1 != smoke.x0) d += clamp01((c.x() - smoke.x0) / (smoke.x1 - smoke.x0));
+  return clamp01(d);
+}
+
+}  // namespace tptio::sim

@@ -1,0 +1,215 @@
+#include "tptio/sim/sensor.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "tptio/sim/rng.h"
+
+namespace tptio::sim {
+
+ThermalSensor::ThermalSensor(const ThermalSensorConfig& cfg, int width, int height, std::uint64_t seed, double t_end_s)
+    : cfg_(cfg), w_(width), h_(height), seed_(seed) {
+  if (cfg_.nuc_interval_max_s > 0) {
+    Rng rng(seed, kStreamNucSchedule);
+    double t = std::max(cfg_.nuc_first_after_s, rng.uniform(cfg_.nuc_interval_min_s, cfg_.nuc_interval_max_s));
+    while (t < t_end_s) {
+      NucEvent e;
+      e.t_start = t;
+      e.duration = rng.uniform(cfg_.nuc_freeze_min_s, cfg_.nuc_freeze_max_s);
+      e.level_jump_counts = cfg_.nuc_level_jump_K * cfg_.counts_per_kelvin * rng.normal();
+      nucs_.push_back(e);
+      t += e.duration + rng.uniform(cfg_.nuc_interval_min_s, cfg_.nuc_interval_max_s);
+    }
+  }
+  if (cfg_.gain_event_rate_per_min > 0) {
+    Rng rng(seed, kStreamGainEvents);
+    const double rate = cfg_.gain_event_rate_per_min / 60.0;
+    double t = 3.0 - std::log(1.0 - rng.uniform()) / rate;
+    while (t < t_end_s) {
+      GainEvent g;
+      g.t = t;
+      g.gain_factor = std::max(0.5, 1.0 + cfg_.gain_event_sigma * rng.normal());
+      g.offset_counts = cfg_.offset_event_sigma_K * cfg_.counts_per_kelvin * rng.normal();
+      gains_.push_back(g);
+      t += -std::log(1.0 - rng.uniform()) / rate;
+    }
+  }
+  if (cfg_.time_constant_s > 0 && cfg_.lag_samples > 1)
+    for (int k = 0; k < cfg_.lag_samples; ++k) {
+      const double q = (k + 0.5) / cfg_.lag_samples;
+      lag_s_.push_back(-cfg_.time_constant_s * std::log(1.0 - q));
+    }
+  gain_map_.assign(static_cast<size_t>(w_) * h_, 1.0f);
+  if (cfg_.fpn)
+    for (size_t i = 0; i < gain_map_.size(); i += 2) {
+      float a, b;
+      normalPair(hash64(seed_, kStreamFpnGain, 0, i), &a, &b);
+      gain_map_[i] = 1.0f + static_cast<float>(cfg_.fpn_gain_sigma) * a;
+      if (i + 1 < gain_map_.size()) gain_map_[i + 1] = 1.0f + static_cast<float>(cfg_.fpn_gain_sigma) * b;
+    }
+}
+
+int ThermalSensor::freezeAt(double t) const {
+  for (size_t i = 0; i < nucs_.size(); ++i)
+    if (t >= nucs_[i].t_start && t < nucs_[i].t_start + nucs_[i].duration) return static_cast<int>(i);
+  return -1;
+}
+
+int ThermalSensor::epochAt(double t) const {
+  int n = 0;
+  for (const auto& e : nucs_)
+    if (t >= e.t_start + e.duration) ++n;
+  return n;
+}
+
+double ThermalSensor::gainAt(double t) const {
+  double g = 1.0;
+  for (const auto& e : gains_)
+    if (e.t <= t) g *= e.gain_factor;
+  return g;
+}
+
+double ThermalSensor::offsetCountsAt(double t) const {
+  double o = 0.0, t_reset = 0.0;
+  for (const auto& e : gains_)
+    if (e.t <= t) o += e.offset_counts;
+  for (const auto& e : nucs_)
+    if (t >= e.t_start + e.duration) {
+      o += e.level_jump_counts;
+      t_reset = e.t_start + e.duration;
+    }
+  return o + cfg_.global_drift_K_per_min / 60.0 * cfg_.counts_per_kelvin * (t - t_reset);
+}
+
+void ThermalSensor::buildEpoch(int epoch) {
+  const size_t n = static_cast<size_t>(w_) * h_;
+  offset0_.assign(n, 0.0f);
+  drift_.assign(n, 0.0f);
+  epoch_ = epoch;
+  if (!cfg_.fpn) return;
+  const double k = cfg_.counts_per_kelvin;
+  const std::uint64_t e = static_cast<std::uint64_t>(epoch);
+  std::vector<float> col0(w_), col1(w_);
+  for (int x = 0; x < w_; ++x) {
+    normalPair(hash64(seed_, kStreamFpnColumn, e, x), &col0[x], &col1[x]);
+    col0[x] *= static_cast<float>(cfg_.fpn_column_K * k);
+  }
+  // Low-frequency blotches: a few random plane waves with wavelengths of 0.4-2 image widths.
+  constexpr int kWaves = 8;
+  double kx[kWaves], ky[kWaves], ph[kWaves], amp[kWaves];
+  Rng rng(hash64(seed_, kStreamFpnLowFreq, e), kStreamFpnLowFreq);
+  for (int m = 0; m < kWaves; ++m) {
+    const double lambda = w_ * rng.uniform(0.4, 2.0), dir = rng.uniform(0, 6.283185307179586);
+    kx[m] = 6.283185307179586 / lambda * std::cos(dir);
+    ky[m] = 6.283185307179586 / lambda * std::sin(dir);
+    ph[m] = rng.uniform(0, 6.283185307179586);
+    amp[m] = rng.normal() * cfg_.fpn_lowfreq_K * k / std::sqrt(kWaves / 2.0);
+  }
+  const double rate = cfg_.fpn_drift_K_per_min * k / 60.0 * 0.7071;
+  parallelFor(h_, threads_, [&](int y) {
+    for (int x = 0; x < w_; x += 2) {
+      const size_t i = static_cast<size_t>(y) * w_ + x;
+      float p0a, p0b, p1a, p1b;
+      normalPair(hash64(seed_, kStreamFpnPixel, e, i), &p0a, &p0b);
+      normalPair(hash64(seed_, kStreamFpnPixel, e + 0x100000000ULL, i), &p1a, &p1b);
+      const float pa[2] = {p0a, p0b}, pb[2] = {p1a, p1b};
+      for (int j = 0; j < 2 && x + j < w_; ++j) {
+        double lf = 0;
+        for (int m = 0; m < kWaves; ++m) lf += amp[m] * std::cos(kx[m] * (x + j) + ky[m] * y + ph[m]);
+        offset0_[i + j] = static_cast<float>(col0[x + j] + cfg_.fpn_pixel_K * k * pa[j] + lf);
+        drift_[i + j] = static_cast<float>(rate * (col1[x + j] + pb[j]));
+      }
+    }
+  });
+}
+
+void ThermalSensor::optics(const RenderBuffers& r, std::vector<float>* out) const {
+  const int w = r.width, h = r.height;
+  const size_t n = static_cast<size_t>(w) * h;
+  std::vector<float> lagged(n);
+  const float* T = r.temperature.data();
+  const bool lag = !lag_s_.empty() && r.flow.size() == 2 * n;
+  const float s_ref = static_cast<float>(lagReference());
+  auto bilinear = [&](float x, float y) {
+    x = std::clamp(x, 0.0f, static_cast<float>(w - 1));
+    y = std::clamp(y, 0.0f, static_cast<float>(h - 1));
+    const int x0 = std::min(static_cast<int>(x), w - 2), y0 = std::min(static_cast<int>(y), h - 2);
+    const float tx = x - x0, ty = y - y0;
+    const float* p = T + static_cast<size_t>(y0) * w + x0;
+    return (p[0] + (p[1] - p[0]) * tx) * (1 - ty) + (p[w] + (p[w + 1] - p[w]) * tx) * ty;
+  };
+  parallelFor(h, threads_, [&](int y) {
+    for (int x = 0; x < w; ++x) {
+      const size_t i = static_cast<size_t>(y) * w + x;
+      if (!lag || w < 2 || h < 2) {
+        lagged[i] = T[i];
+        continue;
+      }
+      const float fx = r.flow[2 * i], fy = r.flow[2 * i + 1];
+      if (fx * fx + fy * fy < 0.04f) {  // under 0.2 px of smear: nothing to gather
+        lagged[i] = T[i];
+        continue;
+      }
+      float acc = 0;
+      for (double s : lag_s_) {
+        const float a = static_cast<float>(s) / s_ref;
+        acc += bilinear(x - a * fx, y - a * fy);
+      }
+      lagged[i] = acc / static_cast<float>(lag_s_.size());
+    }
+  });
+  out->resize(n);
+  if (!(cfg_.blur_sigma_px > 0)) {
+    *out = std::move(lagged);
+    return;
+  }
+  const int rad = std::max(1, static_cast<int>(std::ceil(2.5 * cfg_.blur_sigma_px)));
+  std::vector<float> kern(2 * rad + 1);
+  float ks = 0;
+  for (int j = -rad; j <= rad; ++j) ks += kern[j + rad] = std::exp(-0.5f * j * j / static_cast<float>(cfg_.blur_sigma_px * cfg_.blur_sigma_px));
+  for (float& v : kern) v /= ks;
+  std::vector<float> tmp(n);
+  parallelFor(h, threads_, [&](int y) {
+    const float* row = lagged.data() + static_cast<size_t>(y) * w;
+    for (int x = 0; x < w; ++x) {
+      float acc = 0;
+      for (int j = -rad; j <= rad; ++j) acc += kern[j + rad] * row[std::clamp(x + j, 0, w - 1)];
+      tmp[static_cast<size_t>(y) * w + x] = acc;
+    }
+  });
+  parallelFor(h, threads_, [&](int y) {
+    for (int x = 0; x < w; ++x) {
+      float acc = 0;
+      for (int j = -rad; j <= rad; ++j) acc += kern[j + rad] * tmp[static_cast<size_t>(std::clamp(y + j, 0, h - 1)) * w + x];
+      (*out)[static_cast<size_t>(y) * w + x] = acc;
+    }
+  });
+}
+
+void ThermalSensor::detect(const std::vector<float>& irr, std::uint64_t frame_index, double t, std::uint16_t* out) {
+  const int epoch = epochAt(t);
+  if (epoch != epoch_) buildEpoch(epoch);
+  double t_reset = 0.0;
+  for (int i = 0; i < epoch; ++i) t_reset = nucs_[i].t_start + nucs_[i].duration;
+  const float dt = static_cast<float>(t - t_reset);
+  const float G = static_cast<float>(gainAt(t) * cfg_.counts_per_kelvin);
+  const float base = static_cast<float>(cfg_.counts_at_reference + offsetCountsAt(t));
+  const float Tref = static_cast<float>(cfg_.reference_K);
+  const float sigma = cfg_.noise ? static_cast<float>(noiseCounts()) : 0.0f;
+  const float maxv = static_cast<float>((1 << cfg_.bits) - 1);
+  parallelFor(h_, threads_, [&](int y) {
+    for (int x = 0; x < w_; x += 2) {
+      const size_t i = static_cast<size_t>(y) * w_ + x;
+      float n0 = 0, n1 = 0;
+      if (sigma > 0) normalPair(hash64(seed_, kStreamTemporalNoise, frame_index, i), &n0, &n1);
+      const float nz[2] = {n0, n1};
+      for (int j = 0; j < 2 && x + j < w_; ++j) {
+        const size_t p = i + j;
+        const float c = base + G * gain_map_[p] * (irr[p] - Tref) + offset0_[p] + drift_[p] * dt + sigma * nz[j];
+        out[p] = static_cast<std::uint16_t>(std::clamp(std::nearbyint(c), 0.0f, maxv));
+      }
+    }
+  });
+}
+
+}  // namespace tptio::sim
