@@ -18,10 +18,21 @@ namespace fs = std::filesystem;
 
 namespace {
 
+fs::path tmpDir() { return fs::temp_directory_path() / ("tptio_test_results_" + std::to_string(::getpid())); }
+
+/// Removes this process's scratch folder when the test program ends.
+class ScratchCleanup : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(tmpDir(), ec);
+  }
+};
+[[maybe_unused]] ::testing::Environment* const kScratchCleanup = ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
+
 std::string tmpPath(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("tptio_test_results_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  return (dir / name).string();
+  fs::create_directories(tmpDir());
+  return (tmpDir() / name).string();
 }
 
 std::string writeFile(const std::string& name, const std::string& content) {
@@ -211,6 +222,14 @@ TEST(Euroc, EightColumnsWithoutHeaderAreEurocByNanosecondTime) {
   EXPECT_NEAR(s[0].T_w_b.q.x(), -0.828459, 1e-5);
   // The forced EuRoC reader gives the same.
   EXPECT_EQ(readEurocGroundTruth(p).size(), 2u);
+  // A dataset folder stands for its ground-truth csv.
+  const fs::path seq = tmpDir() / "seq";
+  fs::create_directories(seq / "mav0/state_groundtruth_estimate0");
+  fs::copy_file(p, seq / "mav0/state_groundtruth_estimate0/data.csv", fs::copy_options::overwrite_existing);
+  EXPECT_EQ(readTrajectory(seq.string()).size(), 2u);
+  fs::create_directories(tmpDir() / "no_gt");
+  const std::string m = inputErrorOf([&] { readTrajectory((tmpDir() / "no_gt").string()); });
+  EXPECT_NE(m.find("state_groundtruth_estimate0"), std::string::npos) << m;
 }
 
 TEST(BadInput, MalformedRowsAreReportedWithFileAndLine) {
@@ -230,6 +249,10 @@ TEST(BadInput, MalformedRowsAreReportedWithFileAndLine) {
   const std::string p3 = writeFile("nan.txt", "1.0 0 0 0 0 0 0 1\n2.0 nan 0 0 0 0 0 1\n");
   m = inputErrorOf([&] { readTrajectory(p3); });
   EXPECT_NE(m.find(p3 + ":2:"), std::string::npos) << m;
+
+  const std::string p5 = writeFile("empty_field.csv", "1.0,0,0,0,0,0,0,1\n2.0,0,,0,0,0,0,1\n");
+  m = inputErrorOf([&] { readTrajectory(p5); });
+  EXPECT_NE(m.find(p5 + ":2: field 3"), std::string::npos) << m;
 
   const std::string p4 = writeFile("quat.txt", "1.0 0 0 0 0 0 0 1\n2.0 0 0 0 0 0 0 2\n");
   m = inputErrorOf([&] { readTrajectory(p4); });

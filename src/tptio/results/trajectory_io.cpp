@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -28,22 +29,25 @@ std::string trim(const std::string& s) {
 /// trailing comma is tolerated.
 std::vector<std::string> splitFields(const std::string& line) {
   std::vector<std::string> out;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t comma = line.find(',', start);
-    const std::string piece = trim(line.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
-    if (piece.empty()) {
-      out.push_back("");
+  const std::size_t n = line.size();
+  std::size_t i = 0;
+  bool field_since_comma = false;  // a token was seen since the last comma (or line start)
+  while (i < n) {
+    const char c = line[i];
+    if (c == ',') {
+      if (!field_since_comma) out.emplace_back();  // ",," or leading comma: empty field
+      field_since_comma = false;
+      ++i;
+    } else if (std::isspace(static_cast<unsigned char>(c))) {
+      ++i;
     } else {
-      std::istringstream is(piece);
-      std::string tok;
-      while (is >> tok) out.push_back(tok);
+      const std::size_t b = i;
+      while (i < n && line[i] != ',' && !std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+      out.emplace_back(line, b, i - b);
+      field_since_comma = true;
     }
-    if (comma == std::string::npos) break;
-    start = comma + 1;
   }
-  if (!out.empty() && out.back().empty()) out.pop_back();  // trailing comma / empty line
-  return out;
+  return out;  // a trailing comma adds nothing
 }
 
 bool parseDouble(const std::string& s, double* v) {
@@ -162,8 +166,22 @@ struct ReadOptions {
   bool force_euroc = false;  // EuRoC ground truth: ns + w x y z regardless of the content
 };
 
-std::vector<NavState> readStates(const std::string& path, const ReadOptions& opt, bool* has_vb,
+/// A dataset folder stands for its ground truth: <dir>/mav0/state_groundtruth_estimate0/data.csv,
+/// <dir>/state_groundtruth_estimate0/data.csv or <dir>/data.csv (the first that exists).
+std::string resolveTrajectoryPath(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_directory(path, ec)) return path;
+  for (const char* rel : {"mav0/state_groundtruth_estimate0/data.csv", "state_groundtruth_estimate0/data.csv", "data.csv"}) {
+    const std::filesystem::path p = std::filesystem::path(path) / rel;
+    if (std::filesystem::is_regular_file(p, ec)) return p.string();
+  }
+  throw InputError(where(path, 0,
+                         "is a folder without ground truth (looked for mav0/state_groundtruth_estimate0/data.csv)"));
+}
+
+std::vector<NavState> readStates(const std::string& given_path, const ReadOptions& opt, bool* has_vb,
                                  TrajectoryReadReport* report_out) {
+  const std::string path = resolveTrajectoryPath(given_path);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(where(path, 0, "cannot open trajectory file"));
   std::stringstream buf;

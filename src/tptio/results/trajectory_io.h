@@ -52,7 +52,9 @@ struct TrajectoryReadReport {
   std::string describe() const;
 };
 
-/// Reads a trajectory file in any of the formats above (see the detection rules).
+/// Reads a trajectory file in any of the formats above (see the detection rules). A folder
+/// (an EuRoC/ASL sequence) stands for its ground truth, the first that exists of
+/// mav0/state_groundtruth_estimate0/data.csv, state_groundtruth_estimate0/data.csv, data.csv.
 Trajectory readTrajectory(const std::string& path, TrajectoryReadReport* report = nullptr);
 
 /// Like readTrajectory, also returning velocity and biases when the file has the EuRoC
