@@ -15,6 +15,8 @@
 #include "tptio/core/error.h"
 #include "tptio/data/dataset.h"
 #include "tptio/data/dataset_info.h"
+#include "tptio/data/rosbag_sequence.h"
+#include "tptio/data/sequence.h"
 
 namespace tptio {
 namespace {
@@ -368,7 +370,7 @@ bool contains(const std::string& text, const std::string& part) { return text.fi
 TEST(DatasetInfo, DescribesSyntheticFolder) {
   TempDir tmp;
   const SyntheticEuroc syn(tmp.path());
-  const EurocDataset ds(syn.root.string());
+  const EurocSequence ds(syn.root.string());
   std::ostringstream os;
   DatasetInfoOptions opt;
   opt.check_images = true;
@@ -380,7 +382,7 @@ TEST(DatasetInfo, DescribesSyntheticFolder) {
   EXPECT_TRUE(contains(s, "time span: 1403715273.262 .. 1403715273.512 s (0.250 s)")) << s;
   EXPECT_TRUE(contains(s, "data.csv: 5 skipped (1 out of order, 1 duplicated, 1 wrong column count, 1 unparsable, "
                           "1 missing image file)")) << s;
-  EXPECT_TRUE(contains(s, "image check: 5 files, 1 unreadable, 0 with another size/depth")) << s;
+  EXPECT_TRUE(contains(s, "image check: 5 images, 1 unreadable, 0 with another size/depth")) << s;
   EXPECT_TRUE(contains(s, syn.corrupt_image.string() + ": cannot decode")) << s;
   EXPECT_TRUE(contains(s, "IMU: 101 samples, 200.00 Hz (median interval), largest gap 5.0 ms")) << s;
   EXPECT_TRUE(contains(s, "6 skipped (1 out of order, 1 duplicated, 1 wrong column count, 1 unparsable, 2 NaN/inf)"))
@@ -400,7 +402,7 @@ TEST(DatasetInfo, ReportsCalibrationProblemsAndMismatches) {
   ImuCalibration imu;
   imu.update_rate = 400;
   writeImuYaml((syn.root / "imu.yaml").string(), imu);
-  const EurocDataset ds(syn.root.string());
+  const EurocSequence ds(syn.root.string());
   std::ostringstream os;
   EXPECT_TRUE(describeCalibration(ds, os));
   std::string s = os.str();
@@ -421,12 +423,33 @@ TEST(DatasetInfo, GroundTruthCoverage) {
   std::string csv = "#timestamp,px,py,pz,qw,qx,qy,qz\n";
   for (int i = 0; i < 30; ++i) csv += std::to_string(kT0 + 100 * kMs + 5 * kMs * i) + ",0,0,0,1,0,0,0\n";
   writeText((syn.root / "mav0" / "state_groundtruth_estimate0" / "data.csv").string(), csv);
-  const EurocDataset ds(syn.root.string());
+  const EurocSequence ds(syn.root.string());
   std::ostringstream os;
   describeGroundTruth(ds, os);
   const std::string s = os.str();
   EXPECT_TRUE(contains(s, "ground truth: 30 rows in ")) << s;
   EXPECT_TRUE(contains(s, "covers 0.145 s of the 0.250 s of frames")) << s;
+}
+
+TEST(DatasetInfo, DescribesBag) {
+  if (!rosbagSupported()) GTEST_SKIP() << "built without ROS bag support";
+  TempDir tmp;
+  const SyntheticEuroc syn(tmp.path());
+  fs::remove(syn.corrupt_image);  // the bag writer skips frames that do not load
+  const EurocSequence folder(syn.root.string());
+  const std::string bag = tmp.file("seq.bag");
+  writeSequenceToBag(folder, bag);
+  std::ostringstream os;
+  describeBagTopics(bag, os);
+  const std::unique_ptr<Sequence> seq = openSequence(bag);
+  describeStreams(*seq, DatasetInfoOptions{}, os);
+  describeGroundTruth(*seq, os);
+  const std::string s = os.str();
+  EXPECT_TRUE(contains(s, "/cam0/image_raw [sensor_msgs/Image]: 4 messages")) << s;
+  EXPECT_TRUE(contains(s, "/imu0 [sensor_msgs/Imu]: 101 messages, 200.00 Hz")) << s;
+  EXPECT_TRUE(contains(s, "camera: 4 frames")) << s;
+  EXPECT_TRUE(contains(s, "IMU: 101 samples, 200.00 Hz")) << s;
+  EXPECT_TRUE(contains(s, "ground truth: none in the sequence")) << s;
 }
 
 TEST(EurocExcerpt, LoadsTheSharedV101Excerpt) {
@@ -465,8 +488,9 @@ TEST(EurocExcerpt, LoadsTheSharedV101Excerpt) {
   EXPECT_DOUBLE_EQ(calib.imu->update_rate, 200.0);
 
   std::ostringstream os;
-  describeStreams(ds, DatasetInfoOptions{}, os);
-  EXPECT_TRUE(describeCalibration(ds, os));
+  const EurocSequence seq(dir);
+  describeStreams(seq, DatasetInfoOptions{}, os);
+  EXPECT_TRUE(describeCalibration(seq, os));
   const std::string s = os.str();
   EXPECT_TRUE(contains(s, "camera: 20 frames, 752x480 8-bit png, 20.00 Hz")) << s;
   EXPECT_TRUE(contains(s, "200.00 Hz (median interval)")) << s;

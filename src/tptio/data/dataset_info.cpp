@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "tptio/core/error.h"
+#include "tptio/data/rosbag_sequence.h"
 
 namespace tptio {
 namespace {
@@ -70,18 +71,30 @@ std::string summarizeImu(const ImuCalibration& c) {
   return os.str();
 }
 
-void describeStreams(const EurocDataset& ds, const DatasetInfoOptions& opt, std::ostream& os) {
-  os << "dataset: " << ds.dir() << " (EuRoC/ASL layout, mav0 = " << ds.mav0() << ")\n";
+void describeStreams(const Sequence& seq, const DatasetInfoOptions& opt, std::ostream& os) {
+  const auto* euroc = dynamic_cast<const EurocSequence*>(&seq);
+  const auto* bag = dynamic_cast<const RosbagSequence*>(&seq);
+  if (euroc)
+    os << "dataset: " << euroc->dataset().dir() << " (EuRoC/ASL layout, mav0 = " << euroc->dataset().mav0() << ")\n";
+  else
+    os << "dataset: " << seq.describe() << "\n";
 
-  const std::optional<ImageFormat> format = ds.firstFrameFormat();
-  os << "camera: " << ds.frames().size() << " frames";
+  const std::optional<ImageFormat> format = seq.firstFrameFormat();
+  os << "camera: " << seq.frames().size() << " frames";
   if (format)
     os << ", " << format->describe();
   else
     os << ", image format unknown (none of the first frames could be loaded)";
-  if (ds.frames().size() > 1) os << ", " << fmt("%.2f", ds.frameRateHz()) << " Hz (median interval)";
-  os << "\n  time span: " << formatSpan(ds.frameSpan()) << "\n";
-  os << "  bad rows in " << ds.frameStats().file << ": " << badRows(ds.frameStats()) << "\n";
+  if (seq.frames().size() > 1) os << ", " << fmt("%.2f", seq.frameRateHz()) << " Hz (median interval)";
+  os << "\n  time span: " << formatSpan(seq.frameSpan()) << "\n";
+  if (euroc) {
+    const CsvStats& st = euroc->dataset().frameStats();
+    os << "  bad rows in " << st.file << ": " << badRows(st) << "\n";
+  } else if (bag) {
+    const BagReadStats& st = bag->stats();
+    os << "  messages on " << bag->imageTopic() << ": " << st.image_messages << ", dropped " << st.image_duplicates
+       << " with a repeated time; " << st.image_zero_stamp << " with a zero header stamp (bag time used)\n";
+  }
   if (format && format->bit_depth == 8)
     os << "  note: 8-bit images (thermal cameras normally record 16-bit; tracking runs on them as they are)\n";
 
@@ -89,8 +102,8 @@ void describeStreams(const EurocDataset& ds, const DatasetInfoOptions& opt, std:
     // One image at a time (lazy loading): memory stays flat on long sequences.
     long unreadable = 0, mismatched = 0;
     std::string first_problem;
-    for (std::size_t i = 0; i < ds.frames().size(); ++i) {
-      const LoadedImage li = ds.loadFrame(i);
+    for (std::size_t i = 0; i < seq.frames().size(); ++i) {
+      const LoadedImage li = seq.loadFrame(i);
       std::string problem;
       if (!li.ok()) {
         ++unreadable;
@@ -99,48 +112,74 @@ void describeStreams(const EurocDataset& ds, const DatasetInfoOptions& opt, std:
         const std::string what = checkImage(li.image, format->width, format->height, format->bit_depth);
         if (!what.empty()) {
           ++mismatched;
-          problem = ds.frames()[i].path + ": " + what;
+          problem = seq.frames()[i].path + ": " + what;
         }
       }
       if (!problem.empty() && first_problem.empty()) first_problem = problem;
     }
-    os << "  image check: " << ds.frames().size() << " files, " << unreadable << " unreadable, " << mismatched
+    os << "  image check: " << seq.frames().size() << " images, " << unreadable << " unreadable, " << mismatched
        << " with another size/depth than the first";
     if (!first_problem.empty()) os << " (first: " << first_problem << ")";
     os << "\n";
   }
 
-  os << "IMU: " << ds.imu().size() << " samples";
-  if (ds.imu().size() > 1) {
+  os << "IMU: " << seq.imu().size() << " samples";
+  if (seq.imu().size() > 1) {
     Timestamp gap_at = 0;
-    const Timestamp gap = ds.imuMaxGap(&gap_at);
-    os << ", " << fmt("%.2f", ds.imuRateHz()) << " Hz (median interval), largest gap "
+    const Timestamp gap = seq.imuMaxGap(&gap_at);
+    os << ", " << fmt("%.2f", seq.imuRateHz()) << " Hz (median interval), largest gap "
        << fmt("%.1f", toSeconds(gap) * 1e3) << " ms at " << formatEpochMs(gap_at) << " s";
   }
-  os << "\n  time span: " << formatSpan(ds.imuSpan()) << "\n";
-  os << "  bad rows in " << ds.imuStats().file << ": " << badRows(ds.imuStats()) << "\n";
+  os << "\n  time span: " << formatSpan(seq.imuSpan()) << "\n";
+  if (euroc) {
+    const CsvStats& st = euroc->dataset().imuStats();
+    os << "  bad rows in " << st.file << ": " << badRows(st) << "\n";
+  } else if (bag) {
+    const BagReadStats& st = bag->stats();
+    os << "  messages on " << bag->imuTopic() << ": " << st.imu_messages << ", dropped " << st.imu_duplicates
+       << " with a repeated time and " << st.imu_non_finite << " with NaN/inf; " << st.imu_zero_stamp
+       << " with a zero header stamp (bag time used)\n";
+  }
 
-  const TimeSpan fr = ds.frameSpan(), im = ds.imuSpan();
+  const TimeSpan fr = seq.frameSpan(), im = seq.imuSpan();
   const TimeSpan ov = fr.overlap(im);
   os << "overlap camera/IMU: " << (ov.empty ? std::string("none") : formatSpan(ov)) << "; the IMU "
      << coverage(im, fr) << "\n";
 }
 
-void describeGroundTruth(const EurocDataset& ds, std::ostream& os) {
-  const CsvStats& st = ds.groundTruthStats();
-  if (ds.hasGroundTruth()) {
-    os << "ground truth: " << ds.groundTruth().size() << " rows in " << st.file << "\n";
-    os << "  time span: " << formatSpan(ds.groundTruthSpan()) << "; " << coverage(ds.groundTruthSpan(), ds.frameSpan())
-       << "\n";
-    os << "  bad rows: " << badRows(st) << "\n";
-  } else if (st.present) {
-    os << "ground truth: " << st.file << " has no usable row (" << badRows(st) << ")\n";
-  } else {
-    os << "ground truth: none in mav0 (no state_groundtruth_estimate0/data.csv)\n";
+void describeBagTopics(const std::string& path, std::ostream& os) {
+  const BagInfo info = readBagInfo(path);
+  TimeSpan span;
+  if (info.messages > 0) span = TimeSpan{info.begin, info.end, false};
+  os << "bag: " << info.path << ": " << info.messages << " messages, " << info.topics.size() << " topics, "
+     << formatSpan(span) << "\n";
+  for (const BagTopicInfo& t : info.topics) {
+    os << "  " << t.topic << " [" << t.datatype << "]: " << t.messages << " messages";
+    if (t.rate_hz > 0) os << ", " << fmt("%.2f", t.rate_hz) << " Hz";
+    if (!t.image_format.empty()) os << ", " << t.image_format;
+    os << "\n";
   }
 }
 
-bool describeCalibration(const EurocDataset& ds, std::ostream& os) {
+void describeGroundTruth(const Sequence& seq, std::ostream& os) {
+  const auto* euroc = dynamic_cast<const EurocSequence*>(&seq);
+  if (seq.hasGroundTruth()) {
+    os << "ground truth: " << seq.groundTruth().size() << " rows";
+    if (euroc) os << " in " << euroc->dataset().groundTruthStats().file;
+    os << "\n  time span: " << formatSpan(seq.groundTruthSpan()) << "; " << coverage(seq.groundTruthSpan(), seq.frameSpan())
+       << "\n";
+    if (euroc) os << "  bad rows: " << badRows(euroc->dataset().groundTruthStats()) << "\n";
+  } else if (euroc && euroc->dataset().groundTruthStats().present) {
+    const CsvStats& st = euroc->dataset().groundTruthStats();
+    os << "ground truth: " << st.file << " has no usable row (" << badRows(st) << ")\n";
+  } else if (euroc) {
+    os << "ground truth: none in mav0 (no state_groundtruth_estimate0/data.csv)\n";
+  } else {
+    os << "ground truth: none in the sequence\n";
+  }
+}
+
+bool describeCalibration(const Sequence& ds, std::ostream& os) {
   const CalibrationFiles files = ds.calibrationFiles();
   bool valid = true;
   os << "calibration:\n";

@@ -1,11 +1,12 @@
 #pragma once
-// Human-readable description of an EuRoC/ASL dataset (what `tptio info` prints), in sections
-// so that the caller can add its own lines between them (e.g. trajectory files read by the
-// results module, or a ROS bag description in place of the folder one).
+// Human-readable description of a recorded sequence (what `tptio info` prints), for an
+// EuRoC/ASL folder or a ROS1 bag (through the Sequence interface). It comes in sections so that
+// the caller can add its own lines between them (e.g. trajectory files read by the results module).
 #include <ostream>
 #include <string>
 
 #include "tptio/data/dataset.h"
+#include "tptio/data/sequence.h"
 
 namespace tptio {
 
@@ -22,13 +23,15 @@ std::string formatSpan(const TimeSpan& s);
 std::string summarizeCamera(const CameraCalibration& c);
 std::string summarizeImu(const ImuCalibration& c);
 
-/// Dataset folder, camera (frames, format, rate, span, bad rows), IMU (samples, rate, largest
-/// gap, span, bad rows) and their overlap.
-void describeStreams(const EurocDataset& ds, const DatasetInfoOptions& opt, std::ostream& os);
-/// The state_groundtruth_estimate0 stream, or its absence, and its overlap with the frames.
-void describeGroundTruth(const EurocDataset& ds, std::ostream& os);
+/// The source, camera (frames, format, rate, span, skipped input), IMU (samples, rate,
+/// largest gap, span, skipped input) and their overlap.
+void describeStreams(const Sequence& seq, const DatasetInfoOptions& opt, std::ostream& os);
+/// The topics of a ROS1 bag (type, messages, rate, image format). Throws InputError for a bad bag.
+void describeBagTopics(const std::string& bag, std::ostream& os);
+/// Ground truth (rows, span, coverage of the frames) or its absence.
+void describeGroundTruth(const Sequence& seq, std::ostream& os);
 /// Calibration files found, one summary line each, which ones are used, and consistency with
 /// the data. Returns false when a calibration file is malformed (its error is printed).
-bool describeCalibration(const EurocDataset& ds, std::ostream& os);
+bool describeCalibration(const Sequence& seq, std::ostream& os);
 
 }  // namespace tptio
