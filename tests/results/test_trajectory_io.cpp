@@ -7,6 +7,8 @@
 #include <fstream>
 #include <random>
 #include <string>
+#include <csignal>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "tptio/core/error.h"
@@ -140,6 +142,25 @@ TEST(Tum, StreamingWriterLeavesAReadableFileBeforeClose) {
   w.close();
   EXPECT_EQ(w.written(), 5u);
   EXPECT_THROW(w.write(traj[0]), std::logic_error);
+}
+
+TEST(Tum, AKilledWriterLeavesEveryCompletedPose) {
+  const Trajectory traj = randomTrajectory(50, 9, 1403715274302140000LL);
+  const std::string p = tmpPath("killed.txt");
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {  // child: write, then die without closing or flushing anything else
+    TumWriter w(p, "T_w_b: killed run");
+    for (const auto& pose : traj) w.write(pose);
+    ::kill(::getpid(), SIGKILL);
+    ::_exit(0);  // not reached
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFSIGNALED(status));
+  const Trajectory back = readTrajectory(p);
+  ASSERT_EQ(back.size(), traj.size());
+  EXPECT_EQ(back.back().t, traj.back().t);
 }
 
 TEST(Tum, WriterReportsUncreatableFile) {

@@ -396,7 +396,10 @@ std::string formatTable(const EvalResult& r) {
   };
   row("  trans [m]", r.ate_trans_m);
   row("  rot [deg]", r.ate_rot_deg);
-  std::snprintf(b, sizeof(b), "  ATE rmse = %.3f %% of the gt path length\n\n", r.ate_percent_of_length);
+  if (std::isfinite(r.ate_percent_of_length))
+    std::snprintf(b, sizeof(b), "  ATE rmse = %.3f %% of the gt path length\n\n", r.ate_percent_of_length);
+  else
+    std::snprintf(b, sizeof(b), "  ATE rmse as %% of the gt path length: n/a (the gt does not move)\n\n");
   os << b;
   std::snprintf(b, sizeof(b), "%-16s %6s %9s %9s %9s %9s %8s %9s %9s %9s %9s\n", "RPE segment", "count",
                 "t rmse", "t mean", "t median", "t max", "t drift", "r rmse", "r mean", "r median", "r max");

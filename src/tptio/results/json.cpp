@@ -52,8 +52,8 @@ void JsonWriter::beforeValue() {
     return;
   }
   if (!first_.empty()) {
-    if (!first_.back()) out_ += inline_.back() ? ", " : ",";
-    if (!inline_.back()) newline();
+    if (!first_.back()) out_ += ',';
+    newline();
     first_.back() = false;
   }
 }
@@ -71,7 +71,6 @@ JsonWriter& JsonWriter::beginObject() {
   beforeValue();
   out_ += '{';
   first_.push_back(true);
-  inline_.push_back(false);
   return *this;
 }
 
@@ -79,7 +78,6 @@ void JsonWriter::close(char bracket) {
   if (first_.empty()) throw std::logic_error("JsonWriter: nothing to close");
   const bool empty = first_.back();
   first_.pop_back();
-  inline_.pop_back();
   if (!empty) newline();
   out_ += bracket;
 }
@@ -93,7 +91,6 @@ JsonWriter& JsonWriter::beginArray() {
   beforeValue();
   out_ += '[';
   first_.push_back(true);
-  inline_.push_back(false);
   return *this;
 }
 

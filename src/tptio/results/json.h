@@ -47,7 +47,6 @@ class JsonWriter {
   void close(char bracket);
   std::string out_;
   std::vector<bool> first_;  ///< per open container: nothing written in it yet
-  std::vector<bool> inline_;  ///< container written on one line
   bool after_key_ = false;
   int indent_;
 };
