@@ -1,13 +1,272 @@
-// PLACEHOLDER registration: replaced by the module that implements `tracking` (see issues).
+// `tptio bench tracking --scenario NAME [...]`: the frontends side by side on a simulated
+// sequence, scored against the simulator's ground truth.
+//
+// Every frame is rendered once and given to every frontend in turn (same process, interleaved),
+// with the IMU samples since the previous frame. Per frontend:
+//  * features/frame: mean features output on non-frozen frames;
+//  * track length: mean over all track ids of the frames each id was seen in;
+//  * error: for every feature continued from the previous output to this one, the distance (px)
+//    to where the simulator's ray casting puts the surface point seen at the previous pixel, from
+//    the camera pose at this frame's timestamp (so a zero-motion track on a frozen frame counts as
+//    an error); median and 95th percentile;
+//  * outliers: fraction of those with error > 1 px;
+//  * NUC survival: tracks alive at the last frame before each NUC freeze that are still alive at
+//    the first frame after it; gain-jump survival likewise across the injected gain jump
+//    (--gain-jump: counts -> C_ref + (1 + g)(counts - C_ref) from --gain-jump-at on);
+//  * median ms per frame of each stage; "track ms" is everything except detection.
+// A final block checks the issue's targets.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <sstream>
+
 #include "tptio/app/command.h"
+#include "tptio/core/error.h"
 #include "tptio/core/log.h"
+#include "tptio/frontend/frontend.h"
+#include "tptio/sim/simulator.h"
 
 namespace tptio::app {
-void addBenchTracking(CLI::App& app, Registry& reg) {
-  auto* sub = app.add_subcommand("tracking", "tracking accuracy/robustness/time per frontend");
-  reg.push_back({sub, [] {
-    TPTIO_LOG(Error) << "'tracking' is not implemented in this build yet";
-    return 1;
-  }});
+namespace {
+
+struct BenchTrackingArgs {
+  std::string scenario = "demo";
+  double duration = 10.0;
+  std::uint64_t seed = 1;
+  std::string frontends = "radiometric,radiometric-translation,radiometric-meannorm,opencv-lk";
+  bool noise_free = false;
+  double gain_jump = 0.3;
+  double gain_jump_at = -1.0;  // < 0: middle of the sequence
+  int max_features = 160;
+  std::string detector = "shi-tomasi";
+  std::string detector_model;
+  double outlier_px = 1.0;
+};
+
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return std::nan("");
+  const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
 }
+
+struct Eval {
+  std::unique_ptr<Frontend> fe;
+  std::map<std::int64_t, Vec2> prev;  // last non-frozen output
+  SE3 prev_T_w_c;
+  bool have_prev = false;
+  std::map<std::int64_t, int> final_length;
+  std::vector<double> errors;
+  long features = 0, frames = 0;
+  std::vector<double> t_pyr, t_pred, t_track, t_rej, t_det, t_tracking_total;
+  // Survival across events: ids alive before the event, checked at the first frame after.
+  long nuc_before = 0, nuc_survived = 0, nuc_events = 0;
+  long gain_before = 0, gain_survived = 0;
+  std::map<std::int64_t, Vec2> before_nuc;  // snapshot at the last frame before a freeze
+  bool waiting_nuc = false;
+};
+
+std::vector<std::string> splitCommas(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+int runBenchTracking(const BenchTrackingArgs& a) {
+  sim::SimConfig cfg = sim::scenarioConfig(a.scenario);
+  cfg.duration_s = a.duration;
+  cfg.seed = a.seed;
+  if (a.noise_free) {
+    cfg.sensor.noise = false;
+    cfg.sensor.fpn = false;
+  }
+  sim::Simulator simulator(cfg);
+  const auto& imu = simulator.imu().samples;
+  const CameraCalibration cam = simulator.cam0Calibration();
+  const Timestamp shift = fromSeconds(cam.timeshift_cam_imu);
+  const int n_frames = simulator.frameCount();
+  const double jump_at = a.gain_jump_at >= 0 ? a.gain_jump_at : 0.5 * a.duration;
+  const Timestamp t_jump = simulator.frameTime(0) + fromSeconds(jump_at);
+  const double c_ref = cfg.sensor.counts_at_reference;
+  const double max_count = std::pow(2.0, cfg.sensor.bits) - 1.0;
+
+  FrontendConfig fcfg;
+  fcfg.max_features = a.max_features;
+  fcfg.detector = a.detector;
+  fcfg.detector_model = a.detector_model;
+  std::vector<Eval> evals;
+  for (const auto& name : splitCommas(a.frontends)) {
+    Eval e;
+    try {
+      e.fe = makeFrontend(name, cam.camera, cam.T_c_i, fcfg);
+    } catch (const std::invalid_argument& ex) {
+      throw InputError(std::string("--frontends: ") + ex.what());
+    }
+    evals.push_back(std::move(e));
+  }
+  if (evals.empty()) throw InputError("--frontends: no frontend given");
+  std::printf("bench tracking: scenario %s, %.1f s, %d frames %dx%d, seed %llu, %s, gain jump %+.0f%% at %.1f s\n",
+              a.scenario.c_str(), a.duration, n_frames, cam.camera.width(), cam.camera.height(),
+              static_cast<unsigned long long>(a.seed), a.noise_free ? "noise-free (no noise, no FPN)" : "default noise",
+              100 * a.gain_jump, jump_at);
+
+  std::size_t imu_next = 0;
+  std::vector<ImuSample> batch;
+  bool prev_frozen = false, jump_done = a.gain_jump == 0.0;
+  long frozen_frames = 0;
+  double render_s = 0;
+  for (int k = 0; k < n_frames; ++k) {
+    const auto r0 = std::chrono::steady_clock::now();
+    sim::SimFrame f = simulator.frame(k);
+    render_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - r0).count();
+    const Timestamp t = f.t_ns + shift;  // IMU clock
+    batch.clear();
+    while (imu_next < imu.size() && imu[imu_next].t <= t) batch.push_back(imu[imu_next++]);
+    cv::Mat img = f.image;
+    const bool jump_now = !jump_done && f.t_ns >= t_jump && !f.frozen;
+    if (a.gain_jump != 0.0 && f.t_ns >= t_jump) {
+      cv::Mat g;
+      img.convertTo(g, CV_32F);
+      g = (g - c_ref) * (1.0 + a.gain_jump) + c_ref;
+      cv::min(cv::max(g, 0.0), max_count, g);
+      g.convertTo(img, CV_16U);
+    }
+    if (f.frozen) ++frozen_frames;
+    const bool nuc_starts = f.frozen && !prev_frozen;
+    const bool nuc_ended = !f.frozen && prev_frozen;
+    prev_frozen = f.frozen;
+    for (auto& e : evals) {
+      if (nuc_starts) {
+        e.before_nuc = e.prev;
+        e.waiting_nuc = true;
+      }
+      const FrameFeatures ff = e.fe->process(t, img, batch);
+      const auto& st = e.fe->lastStats();
+      if (!ff.frozen) {
+        e.t_pyr.push_back(st.timings.frozen_check + st.timings.pyramid);
+        e.t_pred.push_back(st.timings.prediction);
+        e.t_track.push_back(st.timings.tracking);
+        e.t_rej.push_back(st.timings.rejection);
+        e.t_det.push_back(st.timings.detection);
+        e.t_tracking_total.push_back(st.timings.trackingTotal());
+        e.features += static_cast<long>(ff.features.size());
+        ++e.frames;
+      }
+      std::map<std::int64_t, Vec2> cur;
+      for (const auto& o : ff.features) {
+        cur[o.id] = o.uv;
+        e.final_length[o.id] = o.track_length;
+        if (!e.have_prev) continue;
+        auto it = e.prev.find(o.id);
+        if (it == e.prev.end()) continue;
+        const auto truth = simulator.correspondence(e.prev_T_w_c, it->second, f.T_w_c_now);
+        if (truth) e.errors.push_back((*truth - o.uv).norm());
+      }
+      if (e.waiting_nuc && nuc_ended) {
+        long alive = 0;
+        for (const auto& kv : e.before_nuc) alive += cur.count(kv.first);
+        e.nuc_before += static_cast<long>(e.before_nuc.size());
+        e.nuc_survived += alive;
+        ++e.nuc_events;
+        e.waiting_nuc = false;
+      }
+      if (jump_now) {
+        long alive = 0;
+        for (const auto& kv : e.prev) alive += cur.count(kv.first);
+        e.gain_before += static_cast<long>(e.prev.size());
+        e.gain_survived += alive;
+      }
+      if (!ff.frozen) {
+        e.prev = std::move(cur);
+        e.prev_T_w_c = f.T_w_c_now;
+        e.have_prev = true;
+      }
+    }
+    if (jump_now) jump_done = true;
+  }
+
+  std::printf("rendered %d frames in %.1f s (%d frozen by NUC)\n\n", n_frames, render_s, static_cast<int>(frozen_frames));
+  std::printf("%-24s %9s %8s %9s %9s %8s %8s %8s | %7s %7s %7s %7s %7s %8s\n", "frontend", "feat/frm", "trk len",
+              "err med", "err p95", "outlier", "NUC srv", "gain srv", "pyr ms", "pred ms", "trk ms", "rej ms",
+              "det ms", "track ms");
+  double lk_len = std::nan("");
+  std::vector<double> lens;
+  for (auto& e : evals) {
+    double len = 0;
+    for (const auto& kv : e.final_length) len += kv.second;
+    len = e.final_length.empty() ? 0.0 : len / e.final_length.size();
+    lens.push_back(len);
+    if (e.fe->name() == "opencv-lk") lk_len = len;
+    long outliers = 0;
+    for (double x : e.errors) outliers += x > a.outlier_px;
+    auto pct = [](long num, long den) { return den > 0 ? 100.0 * num / den : std::nan(""); };
+    std::printf("%-24s %9.1f %8.2f %9.3f %9.3f %7.2f%% %7.1f%% %7.1f%% | %7.3f %7.3f %7.3f %7.3f %7.3f %8.3f\n",
+                e.fe->name().c_str(), e.frames ? double(e.features) / e.frames : 0.0, len,
+                quantile(e.errors, 0.5), quantile(e.errors, 0.95),
+                pct(outliers, static_cast<long>(e.errors.size())), pct(e.nuc_survived, e.nuc_before),
+                pct(e.gain_survived, e.gain_before), quantile(e.t_pyr, 0.5), quantile(e.t_pred, 0.5),
+                quantile(e.t_track, 0.5), quantile(e.t_rej, 0.5), quantile(e.t_det, 0.5),
+                quantile(e.t_tracking_total, 0.5));
+  }
+  std::printf("\nlost tracks by reason (whole run):\n");
+  for (auto& e : evals) {
+    const auto& l = e.fe->totalLost();
+    std::printf("  %-22s out_of_image %ld, not_converged %ld, low_zncc %ld, bad_template %ld, forward_backward %ld, "
+                "geometric %ld, crowded %ld, lk_failed %ld; NUC events %ld\n",
+                e.fe->name().c_str(), l.out_of_image, l.not_converged, l.low_zncc, l.bad_template, l.forward_backward,
+                l.geometric, l.crowded, l.lk_failed, e.nuc_events);
+  }
+  if (!std::isnan(lk_len) && lk_len > 0) {
+    std::printf("\ntrack length vs opencv-lk:");
+    for (std::size_t i = 0; i < evals.size(); ++i)
+      std::printf(" %s %.2fx;", evals[i].fe->name().c_str(), lens[i] / lk_len);
+    std::printf("\n");
+  }
+  // Targets of issue 4 for the default frontend.
+  for (std::size_t i = 0; i < evals.size(); ++i) {
+    auto& e = evals[i];
+    if (e.fe->name() != "radiometric") continue;
+    const double med = quantile(e.errors, 0.5), trk = quantile(e.t_tracking_total, 0.5);
+    std::printf("\ntargets (radiometric): tracking %.3f ms <= 2 ms: %s; median error %.3f px <= %.1f px: %s",
+                trk, trk <= 2.0 ? "yes" : "NO", med, a.noise_free ? 0.1 : 0.3,
+                med <= (a.noise_free ? 0.1 : 0.3) ? "yes" : "NO");
+    if (e.nuc_before > 0)
+      std::printf("; NUC survival %.1f%% >= 90%%: %s", 100.0 * e.nuc_survived / e.nuc_before,
+                  e.nuc_survived >= 0.9 * e.nuc_before ? "yes" : "NO");
+    if (e.gain_before > 0)
+      std::printf("; gain-jump survival %.1f%% >= 90%%: %s", 100.0 * e.gain_survived / e.gain_before,
+                  e.gain_survived >= 0.9 * e.gain_before ? "yes" : "NO");
+    if (!std::isnan(lk_len) && lk_len > 0)
+      std::printf("; track length %.2fx opencv-lk (target >= 1.5x on nuc_storm, low_contrast_hall)", lens[i] / lk_len);
+    std::printf("\n");
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+void addBenchTracking(CLI::App& bench, Registry& reg) {
+  auto a = std::make_shared<BenchTrackingArgs>();
+  auto* sub = bench.add_subcommand("tracking", "tracking accuracy/robustness/time per frontend on a simulated scenario");
+  sub->add_option("--scenario", a->scenario, "simulator scenario (tptio simulate --list)")->capture_default_str();
+  sub->add_option("--duration", a->duration, "seconds to simulate")->capture_default_str()->check(CLI::Range(1.0, 600.0));
+  sub->add_option("--seed", a->seed, "simulator seed")->capture_default_str();
+  sub->add_option("--frontends", a->frontends, "comma-separated frontends")->capture_default_str();
+  sub->add_flag("--noise-free", a->noise_free, "no temporal noise and no fixed-pattern noise");
+  sub->add_option("--gain-jump", a->gain_jump, "injected global gain change (0.3 = +30%; 0: none)")->capture_default_str();
+  sub->add_option("--gain-jump-at", a->gain_jump_at, "time of the gain jump, s (default: middle)");
+  sub->add_option("--max-features", a->max_features, "features per frontend")->capture_default_str();
+  sub->add_option("--detector", a->detector, "detector of the radiometric frontends")->capture_default_str();
+  sub->add_option("--detector-model", a->detector_model, "model file for learned detectors");
+  sub->add_option("--outlier-px", a->outlier_px, "error above which a track counts as an outlier")->capture_default_str();
+  reg.push_back({sub, [a] { return runBenchTracking(*a); }});
+}
+
 }  // namespace tptio::app
