@@ -363,6 +363,9 @@ TEST(Associate, EachGroundTruthPoseIsUsedOnce) {
   ASSERT_EQ(a.size(), 3u);
   EXPECT_EQ(a.est_index, (std::vector<std::size_t>{0, 2, 4}));
   EXPECT_EQ(a.gt_index, (std::vector<std::size_t>{0, 2, 4}));
+  // An unbounded tolerance matches every estimate to its nearest gt pose, still injectively.
+  const Association all = associate(gt, est, 1e12);
+  EXPECT_EQ(all.gt_index, (std::vector<std::size_t>{0, 2, 4}));
 }
 
 TEST(Evaluate, TooFewAssociatedPosesIsAnInputError) {

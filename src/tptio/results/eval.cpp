@@ -79,7 +79,9 @@ ErrorStats computeStats(std::vector<double> v) {
 Association associate(const Trajectory& gt, const Trajectory& est, double max_dt_s) {
   requireTimeOrder(gt, "ground-truth");
   requireTimeOrder(est, "estimated");
-  const Timestamp max_dt = static_cast<Timestamp>(std::llround(max_dt_s * 1e9));
+  // Clamped so that an absurd tolerance ("match anything") cannot overflow int64 ns.
+  const Timestamp max_dt = max_dt_s * 1e9 >= 9e18 ? std::numeric_limits<Timestamp>::max()
+                                                  : static_cast<Timestamp>(std::llround(max_dt_s * 1e9));
   // Candidate = nearest gt pose of each estimate. Nearest indices are non-decreasing in the
   // estimate index, so candidates competing for one gt pose are consecutive.
   struct Cand {
