@@ -115,6 +115,12 @@ TEST(Sensor, TemporalNoiseMatchesNetd) {
   std::vector<double> d(w * h);
   for (int i = 0; i < w * h; ++i) d[i] = (static_cast<double>(a[i]) - b[i]) / std::sqrt(2.0);
   const double measured_K = stdev(d) / cfg.counts_per_kelvin;
+  // Gaussian: no outliers beyond 6 sigma (a broken sampler gives NaN -> 0 counts, or spikes).
+  for (double x : d) ASSERT_LT(std::abs(x), 6.5 * cfg.netd_K * cfg.counts_per_kelvin + 1.0);
+  const double sd = stdev(d);
+  double kurt = 0;
+  for (double x : d) kurt += std::pow(x / sd, 4);
+  EXPECT_NEAR(kurt / d.size(), 3.0, 0.15);  // Gaussian kurtosis
   // Rounding adds 1/12 count^2 to each frame's variance.
   const double expected_K = std::sqrt(std::pow(cfg.netd_K * cfg.counts_per_kelvin, 2) + 1.0 / 12) / cfg.counts_per_kelvin;
   EXPECT_NEAR(measured_K, expected_K, 0.03 * expected_K);

@@ -108,7 +108,14 @@ void Renderer::render(const SE3& T_w_c, const SE3* T_w_c_lag, const RenderOption
   out->height = h_;
   out->temperature.resize(n);
   out->depth.resize(n);
-  out->flow.assign(T_w_c_lag ? 2 * n : 0, 0.0f);
+  out->flow.resize(T_w_c_lag ? 2 * n : 0);
+  // Bound of the image motion between now and the lag pose: rotation angle and baseline.
+  float lag_rot_px = 0.f, lag_baseline = 0.f;
+  if (T_w_c_lag) {
+    const SE3 d = T_w_c.inverse() * *T_w_c_lag;
+    lag_rot_px = static_cast<float>(so3::log(d.q).norm() / pixel_angle_) * 1.2f;
+    lag_baseline = static_cast<float>(d.t.norm() / pixel_angle_) * 1.2f;
+  }
   out->visible.resize(opt.visible ? n : 0);
   const Mat3f R_w_c = T_w_c.R().cast<float>();
   const Vec3f o = T_w_c.t.cast<float>();
@@ -121,6 +128,7 @@ void Renderer::render(const SE3& T_w_c, const SE3* T_w_c_lag, const RenderOption
   forEachTile([&](int x, int y, const std::vector<std::uint16_t>& list) {
     const size_t i = static_cast<size_t>(y) * w_ + x;
     const Vec3f& b = bearing_[i];
+    if (T_w_c_lag) out->flow[2 * i] = out->flow[2 * i + 1] = 0.0f;
     if (b.squaredNorm() == 0) {
       out->temperature[i] = opt.housing_K;
       out->depth[i] = 0;
@@ -128,8 +136,9 @@ void Renderer::render(const SE3& T_w_c, const SE3* T_w_c_lag, const RenderOption
       return;
     }
     const Vec3f d = R_w_c * b;
+    const Vec3f inv_d = d.cwiseInverse();
     Hit hit;
-    for (std::uint16_t pi : list) scene.intersectPrimitive(pi, origin_local_[pi], d, &hit);
+    for (std::uint16_t pi : list) scene.intersectPrimitive(pi, origin_local_[pi], d, inv_d, &hit);
     float T = scene.ambient_K, depth = 0.f;
     float range = 1e3f;
     if (hit.prim >= 0) {
@@ -139,11 +148,15 @@ void Renderer::render(const SE3& T_w_c, const SE3* T_w_c_lag, const RenderOption
       depth = hit.t * b.z();
       range = hit.t;
       if (T_w_c_lag) {
-        const Vec3f pl = R_cl_w * hit.p_w + t_cl_w;
-        Vec2 uv;
-        if (camera_.project(pl.cast<double>(), &uv)) {
-          out->flow[2 * i] = static_cast<float>(uv.x() - x);
-          out->flow[2 * i + 1] = static_cast<float>(uv.y() - y);
+        out->flow[2 * i] = out->flow[2 * i + 1] = 0.0f;
+        // Only where the smear can reach 0.2 px (the lag gather ignores less).
+        if (lag_rot_px + lag_baseline / std::max(depth, 0.05f) > 0.2f) {
+          const Vec3f pl = R_cl_w * hit.p_w + t_cl_w;
+          Vec2 uv;
+          if (camera_.project(pl.cast<double>(), &uv)) {
+            out->flow[2 * i] = static_cast<float>(uv.x() - x);
+            out->flow[2 * i + 1] = static_cast<float>(uv.y() - y);
+          }
         }
       }
       if (opt.visible) {
@@ -179,8 +192,9 @@ void Renderer::renderDepth(const SE3& T_w_c, std::vector<float>* depth) {
     const Vec3f& b = bearing_[i];
     if (b.squaredNorm() == 0) return;
     const Vec3f d = R_w_c * b;
+    const Vec3f inv_d = d.cwiseInverse();
     Hit hit;
-    for (std::uint16_t pi : list) scene.intersectPrimitive(pi, origin_local_[pi], d, &hit);
+    for (std::uint16_t pi : list) scene.intersectPrimitive(pi, origin_local_[pi], d, inv_d, &hit);
     if (hit.prim >= 0) (*depth)[i] = hit.t * b.z();
   });
 }

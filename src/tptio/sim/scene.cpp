@@ -27,9 +27,6 @@ inline std::uint32_t hash32(std::int32_t x, std::int32_t y, std::uint32_t seed) 
   h ^= h >> 16;
   return h;
 }
-inline float lattice(std::int32_t x, std::int32_t y, std::uint32_t seed) {
-  return static_cast<float>(hash32(x, y, seed) >> 8) * (2.0f / 16777216.0f) - 1.0f;
-}
 inline float fade(float t) { return t * t * (3.0f - 2.0f * t); }
 inline float clamp01(float x) { return x < 0.f ? 0.f : (x > 1.f ? 1.f : x); }
 /// Weight of a texture component of this wavelength: 1 when it spans >= 4 pixels, 0 at <= 2.
@@ -45,14 +42,46 @@ inline float boxWeight(float x, float lo, float hi, float soft) {
 }
 }  // namespace
 
+namespace {
+/// 256 x 256 lattice of uniform values in [-1, 1], shared by all noise: a seed selects an offset
+/// into it (the period, 256 lattice cells, is far beyond any visible repetition).
+struct NoiseLattice {
+  float v[256 * 256];
+  NoiseLattice() {
+    for (int i = 0; i < 256 * 256; ++i) v[i] = static_cast<float>(mix64(0x1a771ce0ULL + i) >> 40) * (2.0f / 16777216.0f) - 1.0f;
+  }
+};
+const NoiseLattice& lattice256() {
+  static const NoiseLattice l;
+  return l;
+}
+}  // namespace
+
+namespace {
+inline __attribute__((always_inline)) float noiseAt(const float* L, float x, float y, std::uint64_t seed) {
+  const float fx = std::floor(x), fy = std::floor(y);
+  const std::uint32_t s = static_cast<std::uint32_t>(seed * 0x9e3779b1u);
+  const std::uint32_t ix = static_cast<std::uint32_t>(static_cast<std::int32_t>(fx)) + (s & 255u);
+  const std::uint32_t iy = static_cast<std::uint32_t>(static_cast<std::int32_t>(fy)) + ((s >> 8) & 255u);
+  const float tx = fade(x - fx), ty = fade(y - fy);
+  const std::uint32_t x0 = ix & 255u, x1 = (ix + 1) & 255u, y0 = (iy & 255u) << 8, y1 = ((iy + 1) & 255u) << 8;
+  const float a = L[y0 | x0], b = L[y0 | x1], c = L[y1 | x0], d = L[y1 | x1];
+  const float ab = a + (b - a) * tx, cd = c + (d - c) * tx;
+  return ab + (cd - ab) * ty;
+}
+}  // namespace
+
 float valueNoise(float x, float y, std::uint64_t seed) {
   const float fx = std::floor(x), fy = std::floor(y);
-  const std::int32_t ix = static_cast<std::int32_t>(fx), iy = static_cast<std::int32_t>(fy);
+  const std::uint32_t s = static_cast<std::uint32_t>(seed * 0x9e3779b1u);
+  const std::uint32_t ix = static_cast<std::uint32_t>(static_cast<std::int32_t>(fx)) + (s & 255u);
+  const std::uint32_t iy = static_cast<std::uint32_t>(static_cast<std::int32_t>(fy)) + ((s >> 8) & 255u);
   const float tx = fade(x - fx), ty = fade(y - fy);
-  const std::uint32_t s = static_cast<std::uint32_t>(seed ^ (seed >> 32));
-  const float a = lattice(ix, iy, s), b = lattice(ix + 1, iy, s);
-  const float c = lattice(ix, iy + 1, s), d = lattice(ix + 1, iy + 1, s);
-  return (a + (b - a) * tx) + ((c + (d - c) * tx) - (a + (b - a) * tx)) * ty;
+  const float* L = lattice256().v;
+  const std::uint32_t x0 = ix & 255u, x1 = (ix + 1) & 255u, y0 = (iy & 255u) << 8, y1 = ((iy + 1) & 255u) << 8;
+  const float a = L[y0 | x0], b = L[y0 | x1], c = L[y1 | x0], d = L[y1 | x1];
+  const float ab = a + (b - a) * tx, cd = c + (d - c) * tx;
+  return ab + (cd - ab) * ty;
 }
 
 float Texture::sample(float u, float v, float footprint_px) const {
@@ -214,12 +243,26 @@ int Scene::addRing(const Vec3f& center, int axis, float r_in, float r_out, float
 
 void Scene::reseed(std::uint64_t seed) {
   for (size_t i = 0; i < materials.size(); ++i) materials[i].seed = hash64(seed, kStreamTexture, materials[i].seed, i);
+  prepare();
+}
+
+void Scene::prepare() {
+  for (Material& m : materials) {
+    std::stable_sort(m.decals.begin(), m.decals.end(), [](const Decal& a, const Decal& b) { return a.u0 < b.u0; });
+    m.decal_max_width_m = 0;
+    m.decal_max_soft_m = 0;
+    for (const Decal& d : m.decals) {
+      m.decal_max_width_m = std::max(m.decal_max_width_m, d.u1 - d.u0);
+      m.decal_max_soft_m = std::max(m.decal_max_soft_m, d.soft_m);
+    }
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
-bool Scene::intersectPrimitive(int idx, const Vec3f& o, const Vec3f& d_world, Hit* hit) const {
+bool Scene::intersectPrimitive(int idx, const Vec3f& o, const Vec3f& d_world, const Vec3f& inv_world, Hit* hit) const {
   const Primitive& p = prims[idx];
   const Vec3f d = p.rotated ? Vec3f(p.R_w_l.transpose() * d_world) : d_world;
+  const Vec3f inv_d = p.rotated ? Vec3f(d.cwiseInverse()) : inv_world;
   const Vec3f& h = p.half;
   switch (p.shape) {
     case Shape::Room: {
@@ -227,7 +270,7 @@ bool Scene::intersectPrimitive(int idx, const Vec3f& o, const Vec3f& d_world, Hi
       int axis = 0;
       for (int a = 0; a < 3; ++a) {
         if (d[a] == 0.f) continue;
-        const float t = ((d[a] > 0 ? h[a] : -h[a]) - o[a]) / d[a];
+        const float t = ((d[a] > 0 ? h[a] : -h[a]) - o[a]) * inv_d[a];
         if (t < best) {
           best = t;
           axis = a;
@@ -247,7 +290,7 @@ bool Scene::intersectPrimitive(int idx, const Vec3f& o, const Vec3f& d_world, Hi
       float tn = -kInf, tf = kInf;
       int axis = 0;
       for (int a = 0; a < 3; ++a) {
-        const float inv = 1.0f / d[a];
+        const float inv = inv_d[a];
         float t1 = (-h[a] - o[a]) * inv, t2 = (h[a] - o[a]) * inv;
         if (t1 > t2) std::swap(t1, t2);
         if (t1 > tn) {
@@ -354,7 +397,7 @@ bool Scene::intersect(const Vec3f& o, const Vec3f& d, Hit* hit, float t_max) con
   for (int i = 0; i < static_cast<int>(prims.size()); ++i) {
     const Primitive& p = prims[i];
     const Vec3f ol = p.rotated ? Vec3f(p.R_w_l.transpose() * (o - p.center)) : Vec3f(o - p.center);
-    intersectPrimitive(i, ol, d, hit);
+    intersectPrimitive(i, ol, d, d.cwiseInverse(), hit);
   }
   if (hit->prim < 0) return false;
   hit->p_w = o + hit->t * d;
@@ -364,12 +407,13 @@ bool Scene::intersect(const Vec3f& o, const Vec3f& d, Hit* hit, float t_max) con
 float Scene::temperature(const Hit& hit, float fp) const {
   const Material& m = materials[hit.material];
   const float u = hit.u, v = hit.v;
+  const float* L = lattice256().v;
   float T = m.base_K + m.grad_z_K_per_m * hit.p_w.z() + m.grad_u_K_per_m * u;
   if (m.low_amp_K > 0) {
     const float s = 1.0f / m.low_scale_m;
     T += m.low_amp_K * 1.6f *
-         (0.7f * valueNoise(u * s, v * s, m.seed) +
-          0.3f * lod(m.low_scale_m / 2.7f, fp) * valueNoise(u * s * 2.7f, v * s * 2.7f, m.seed + 1));
+         (0.7f * noiseAt(L, u * s, v * s, m.seed) +
+          0.3f * lod(m.low_scale_m / 2.7f, fp) * noiseAt(L, u * s * 2.7f, v * s * 2.7f, m.seed + 1));
   }
   if (m.patch_amp_K > 0) {
     const float w = lod(std::min(m.patch_u_m, m.patch_v_m), fp);
@@ -387,18 +431,26 @@ float Scene::temperature(const Hit& hit, float fp) const {
     const float w1 = lod(m.fine_scale_m, fp);
     if (w1 > 0) {
       T += m.fine_amp_K * 1.6f *
-           (0.65f * w1 * valueNoise(u * s, v * s, m.seed + 2) +
-            0.35f * lod(m.fine_scale_m / 2.3f, fp) * valueNoise(u * s * 2.3f + 17.1f, v * s * 2.3f, m.seed + 3));
+           (0.65f * w1 * noiseAt(L, u * s, v * s, m.seed + 2) +
+            0.35f * lod(m.fine_scale_m / 2.3f, fp) * noiseAt(L, u * s * 2.3f + 17.1f, v * s * 2.3f, m.seed + 3));
     }
   }
   if (m.stripe_amp_K > 0) T += m.stripe_amp_K * lod(m.stripe_period_m, fp) * std::sin(kTwoPi * u / m.stripe_period_m);
   if (m.texture >= 0 && m.texture < static_cast<int>(textures.size()))
     T += m.texture_amp_K *
          textures[m.texture].sample(u / m.texture_m_per_px, -v / m.texture_m_per_px, fp / m.texture_m_per_px);
-  for (const Decal& d : m.decals) {
-    const float soft = std::max(d.soft_m, fp);
-    if (u < d.u0 - soft || u > d.u1 + soft || v < d.v0 - soft || v > d.v1 + soft) continue;
-    T += d.delta_K * boxWeight(u, d.u0, d.u1, soft) * boxWeight(v, d.v0, d.v1, soft);
+  if (!m.decals.empty()) {
+    // Decals are sorted by u0 (Scene::prepare): visit only those that can reach u.
+    const float reach = std::max(m.decal_max_soft_m, fp);
+    auto it = std::upper_bound(m.decals.begin(), m.decals.end(), u + reach,
+                               [](float x, const Decal& d) { return x < d.u0; });
+    while (it != m.decals.begin()) {
+      const Decal& d = *--it;
+      if (d.u0 < u - m.decal_max_width_m - reach) break;
+      const float soft = std::max(d.soft_m, fp);
+      if (u < d.u0 - soft || u > d.u1 + soft || v < d.v0 - soft || v > d.v1 + soft) continue;
+      T += d.delta_K * boxWeight(u, d.u0, d.u1, soft) * boxWeight(v, d.v0, d.v1, soft);
+    }
   }
   const float g = 1.0f - hit.cos_incidence;
   const float g2 = g * g;

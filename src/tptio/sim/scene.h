@@ -51,7 +51,8 @@ struct Material {
   int texture = -1;          ///< index into Scene::textures, -1 = none
   float texture_m_per_px = 0.01f, texture_amp_K = 0.5f;
   float albedo = 0.5f, albedo_var = 0.25f;  ///< visible-light reflectance (cam1)
-  std::vector<Decal> decals;
+  std::vector<Decal> decals;  ///< sorted by u0 by Scene::prepare()
+  float decal_max_width_m = 0, decal_max_soft_m = 0;  ///< set by Scene::prepare()
   std::uint64_t seed = 0;  ///< texture randomness; the scene mixes in the scenario seed
 };
 
@@ -111,15 +112,17 @@ class Scene {
   int addRing(const Vec3f& center, int axis, float r_in, float r_out, float half_width, int material,
               const std::string& name = "ring");
 
-  /// Mixes `seed` into every material's texture seed (call once, after building).
+  /// Mixes `seed` into every material's texture seed and calls prepare() (once, after building).
   void reseed(std::uint64_t seed);
+  /// Sorts decals for lookup; call after editing materials.
+  void prepare();
 
   /// Nearest hit of the ray o + t d (d unit), t in (1e-4, t_max). False if nothing is hit.
   bool intersect(const Vec3f& o, const Vec3f& d, Hit* hit,
                  float t_max = std::numeric_limits<float>::infinity()) const;
   /// Intersection with one primitive, with the ray origin already in its local frame.
-  bool intersectPrimitive(int i, const Vec3f& o_local, const Vec3f& d_world, Hit* hit) const;
-  /// Fills p_w and the surface fields of a hit found by intersectPrimitive.
+  /// inv_d_world = 1 / d_world per component (shared by the axis-aligned primitives).
+  bool intersectPrimitive(int i, const Vec3f& o_local, const Vec3f& d_world, const Vec3f& inv_d_world, Hit* hit) const;
   /// Apparent temperature (K) of a hit; footprint_m = size of a pixel on the surface.
   float temperature(const Hit& hit, float footprint_m) const;
   /// Visible-light reflectance 0..1 (cam1).

@@ -5,7 +5,35 @@
 
 #include "tptio/sim/rng.h"
 
+#include <opencv2/imgproc.hpp>
+
 namespace tptio::sim {
+
+namespace {
+/// Standard normal quantiles at the 65536 midpoints (i + 0.5) / 65536: one 64-bit hash then gives
+/// four exact-distribution (to 16-bit resolution, tails to 4.3 sigma) normals with no
+/// transcendental function per pixel.
+struct NormalTable {
+  float q[65536];
+  NormalTable() {
+    for (int i = 0; i < 65536; ++i) {
+      const double p = (i + 0.5) / 65536.0;
+      // Bisection on Phi(x) = p (robust in the tails, where Newton from a rough start diverges).
+      double lo = -10.0, hi = 10.0;
+      for (int it = 0; it < 64; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (0.5 * std::erfc(-mid / std::sqrt(2.0)) < p ? lo : hi) = mid;
+      }
+      const double x = 0.5 * (lo + hi);
+      q[i] = static_cast<float>(x);
+    }
+  }
+};
+const NormalTable& normalTable() {
+  static const NormalTable t;
+  return t;
+}
+}  // namespace
 
 ThermalSensor::ThermalSensor(const ThermalSensorConfig& cfg, int width, int height, std::uint64_t seed, double t_end_s)
     : cfg_(cfg), w_(width), h_(height), seed_(seed) {
@@ -126,7 +154,8 @@ void ThermalSensor::buildEpoch(int epoch) {
 void ThermalSensor::optics(const RenderBuffers& r, std::vector<float>* out) const {
   const int w = r.width, h = r.height;
   const size_t n = static_cast<size_t>(w) * h;
-  std::vector<float> lagged(n);
+  std::vector<float>& lagged = lagged_;
+  lagged.resize(n);
   const float* T = r.temperature.data();
   const bool lag = !lag_s_.empty() && r.flow.size() == 2 * n;
   const float s_ref = static_cast<float>(lagReference());
@@ -160,30 +189,18 @@ void ThermalSensor::optics(const RenderBuffers& r, std::vector<float>* out) cons
   });
   out->resize(n);
   if (!(cfg_.blur_sigma_px > 0)) {
-    *out = std::move(lagged);
+    *out = lagged;
     return;
   }
   const int rad = std::max(1, static_cast<int>(std::ceil(2.5 * cfg_.blur_sigma_px)));
-  std::vector<float> kern(2 * rad + 1);
+  cv::Mat kern(2 * rad + 1, 1, CV_32F);
   float ks = 0;
-  for (int j = -rad; j <= rad; ++j) ks += kern[j + rad] = std::exp(-0.5f * j * j / static_cast<float>(cfg_.blur_sigma_px * cfg_.blur_sigma_px));
-  for (float& v : kern) v /= ks;
-  std::vector<float> tmp(n);
-  parallelFor(h, threads_, [&](int y) {
-    const float* row = lagged.data() + static_cast<size_t>(y) * w;
-    for (int x = 0; x < w; ++x) {
-      float acc = 0;
-      for (int j = -rad; j <= rad; ++j) acc += kern[j + rad] * row[std::clamp(x + j, 0, w - 1)];
-      tmp[static_cast<size_t>(y) * w + x] = acc;
-    }
-  });
-  parallelFor(h, threads_, [&](int y) {
-    for (int x = 0; x < w; ++x) {
-      float acc = 0;
-      for (int j = -rad; j <= rad; ++j) acc += kern[j + rad] * tmp[static_cast<size_t>(std::clamp(y + j, 0, h - 1)) * w + x];
-      (*out)[static_cast<size_t>(y) * w + x] = acc;
-    }
-  });
+  for (int j = -rad; j <= rad; ++j)
+    ks += kern.at<float>(j + rad) = std::exp(-0.5f * j * j / static_cast<float>(cfg_.blur_sigma_px * cfg_.blur_sigma_px));
+  kern /= ks;
+  const cv::Mat src(h, w, CV_32F, lagged.data());
+  cv::Mat dst(h, w, CV_32F, out->data());
+  cv::sepFilter2D(src, dst, CV_32F, kern, kern, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
 }
 
 void ThermalSensor::detect(const std::vector<float>& irr, std::uint64_t frame_index, double t, std::uint16_t* out) {
@@ -197,15 +214,16 @@ void ThermalSensor::detect(const std::vector<float>& irr, std::uint64_t frame_in
   const float Tref = static_cast<float>(cfg_.reference_K);
   const float sigma = cfg_.noise ? static_cast<float>(noiseCounts()) : 0.0f;
   const float maxv = static_cast<float>((1 << cfg_.bits) - 1);
+  const float* Q = normalTable().q;
   parallelFor(h_, threads_, [&](int y) {
-    for (int x = 0; x < w_; x += 2) {
-      const size_t i = static_cast<size_t>(y) * w_ + x;
-      float n0 = 0, n1 = 0;
-      if (sigma > 0) normalPair(hash64(seed_, kStreamTemporalNoise, frame_index, i), &n0, &n1);
-      const float nz[2] = {n0, n1};
-      for (int j = 0; j < 2 && x + j < w_; ++j) {
+    const size_t row = static_cast<size_t>(y) * w_;
+    for (int x = 0; x < w_; x += 4) {
+      const size_t i = row + x;
+      const std::uint64_t hsh = sigma > 0 ? hash64(seed_, kStreamTemporalNoise, frame_index, i) : 0;
+      for (int j = 0; j < 4 && x + j < w_; ++j) {
         const size_t p = i + j;
-        const float c = base + G * gain_map_[p] * (irr[p] - Tref) + offset0_[p] + drift_[p] * dt + sigma * nz[j];
+        const float nz = sigma > 0 ? Q[(hsh >> (16 * j)) & 0xffffu] : 0.0f;
+        const float c = base + G * gain_map_[p] * (irr[p] - Tref) + offset0_[p] + drift_[p] * dt + sigma * nz;
         out[p] = static_cast<std::uint16_t>(std::clamp(std::nearbyint(c), 0.0f, maxv));
       }
     }

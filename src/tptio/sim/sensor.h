@@ -98,6 +98,7 @@ class ThermalSensor {
   int epoch_ = -1;
   std::vector<float> offset0_;     ///< counts at the start of the epoch
   std::vector<float> drift_;       ///< counts per second
+  mutable std::vector<float> lagged_;  ///< scratch of optics()
 };
 
 }  // namespace tptio::sim

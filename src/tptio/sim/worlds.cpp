@@ -387,14 +387,14 @@ Scene buildMine() {
   const float amb = s.ambient_K;
   Material rock;
   rock.base_K = amb;
-  rock.low_amp_K = 0.45f;
-  rock.low_scale_m = 1.8f;
-  rock.patch_amp_K = 0.25f;  // strata and blocks
-  rock.patch_u_m = 0.9f;
-  rock.patch_v_m = 0.35f;
+  rock.low_amp_K = 0.5f;
+  rock.low_scale_m = 1.2f;
+  rock.patch_amp_K = 0.08f;  // faint strata
+  rock.patch_u_m = 2.5f;
+  rock.patch_v_m = 0.3f;
   rock.patch_stagger = true;
-  rock.fine_amp_K = 0.16f;  // rough, damp rock surface
-  rock.fine_scale_m = 0.05f;
+  rock.fine_amp_K = 0.2f;  // rough, damp rock surface
+  rock.fine_scale_m = 0.07f;
   rock.emissivity = 0.95f;
   rock.albedo = 0.25f;
   const int rock_m = s.addMaterial(rock);
