@@ -1,6 +1,7 @@
 #pragma once
 // Synthetic ground truth for the backend tests: an analytic smooth trajectory with exact IMU
 // readings from its derivatives (no simulator needed).
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -17,12 +18,52 @@ struct AnalyticTrajectory {
   double rot = 1.0;     ///< scales rotation
   Vec3 p0 = Vec3(0, 0, 1);
 
-  Vec3 pos(double t) const { return p0 + speed * Vec3(2.0 * std::sin(0.5 * t), 1.5 * (1.0 - std::cos(0.4 * t)), 0.3 * std::sin(0.9 * t)); }
-  Vec3 vel(double t) const { return speed * Vec3(1.0 * std::cos(0.5 * t), 0.6 * std::sin(0.4 * t), 0.27 * std::cos(0.9 * t)); }
-  Vec3 acc(double t) const { return speed * Vec3(-0.5 * std::sin(0.5 * t), 0.24 * std::cos(0.4 * t), -0.243 * std::sin(0.9 * t)); }
-  // Euler angles (roll, pitch, yaw) and their rates.
-  Vec3 euler(double t) const { return rot * Vec3(0.15 * std::sin(1.1 * t), 0.1 * std::sin(0.7 * t + 0.3), 0.6 * std::sin(0.3 * t)); }
-  Vec3 eulerRate(double t) const { return rot * Vec3(0.165 * std::cos(1.1 * t), 0.07 * std::cos(0.7 * t + 0.3), 0.18 * std::cos(0.3 * t)); }
+  /// Static until `static_until` (s), then a smooth ramp of `ramp` s into the motion; the
+  /// default (no static part) moves from the start.
+  double static_until = -1e300;
+  double ramp = 1.0;
+
+  // Motion as functions of warped time tau(t); p, Euler angles analytic in tau.
+  /// Head-bob amplitude (m) of a walking gait at `bob_hz` (0: smooth motion only).
+  double bob = 0.0;
+  double bob_hz = 1.8;
+  Vec3 P(double u) const {
+    const double w = 2 * M_PI * bob_hz;
+    return p0 + speed * Vec3(2.0 * std::sin(0.5 * u), 1.5 * (1.0 - std::cos(0.4 * u)), 0.3 * std::sin(0.9 * u)) +
+           bob * Vec3(0.3 * std::sin(0.5 * w * u), 0.5 * std::sin(0.5 * w * u + 1.0), std::sin(w * u));
+  }
+  Vec3 dP(double u) const {
+    const double w = 2 * M_PI * bob_hz;
+    return speed * Vec3(1.0 * std::cos(0.5 * u), 0.6 * std::sin(0.4 * u), 0.27 * std::cos(0.9 * u)) +
+           bob * Vec3(0.15 * w * std::cos(0.5 * w * u), 0.25 * w * std::cos(0.5 * w * u + 1.0), w * std::cos(w * u));
+  }
+  Vec3 ddP(double u) const {
+    const double w = 2 * M_PI * bob_hz;
+    return speed * Vec3(-0.5 * std::sin(0.5 * u), 0.24 * std::cos(0.4 * u), -0.243 * std::sin(0.9 * u)) -
+           bob * Vec3(0.075 * w * w * std::sin(0.5 * w * u), 0.125 * w * w * std::sin(0.5 * w * u + 1.0), w * w * std::sin(w * u));
+  }
+  Vec3 E(double u) const { return rot * Vec3(0.15 * std::sin(1.1 * u), 0.1 * std::sin(0.7 * u + 0.3), 0.6 * std::sin(0.3 * u)); }
+  Vec3 dE(double u) const { return rot * Vec3(0.165 * std::cos(1.1 * u), 0.07 * std::cos(0.7 * u + 0.3), 0.18 * std::cos(0.3 * u)); }
+  /// tau, dtau/dt, d2tau/dt2.
+  void warp(double t, double* tau, double* d1, double* d2) const {
+    if (static_until < -1e299) {
+      *tau = t; *d1 = 1; *d2 = 0;
+    } else if (t < static_until) {
+      *tau = 0; *d1 = 0; *d2 = 0;
+    } else if (t < static_until + ramp) {
+      const double u = (t - static_until) / ramp;
+      *tau = ramp * (u * u * u - 0.5 * u * u * u * u);
+      *d1 = 3 * u * u - 2 * u * u * u;
+      *d2 = (6 * u - 6 * u * u) / ramp;
+    } else {
+      *tau = 0.5 * ramp + (t - static_until - ramp); *d1 = 1; *d2 = 0;
+    }
+  }
+  Vec3 pos(double t) const { double a, b, c; warp(t, &a, &b, &c); return P(a); }
+  Vec3 vel(double t) const { double a, b, c; warp(t, &a, &b, &c); return dP(a) * b; }
+  Vec3 acc(double t) const { double a, b, c; warp(t, &a, &b, &c); return ddP(a) * b * b + dP(a) * c; }
+  Vec3 euler(double t) const { double a, b, c; warp(t, &a, &b, &c); return E(a); }
+  Vec3 eulerRate(double t) const { double a, b, c; warp(t, &a, &b, &c); return dE(a) * b; }
 
   Quat q(double t) const {
     const Vec3 e = euler(t);
@@ -84,5 +125,77 @@ inline std::vector<ImuSample> makeImu(const AnalyticTrajectory& traj, double t0,
   }
   return out;
 }
+
+/// Random landmarks on the walls of a box room and an emulated tracker: tracks persist while
+/// visible, new ones fill up to `max_features` per frame; normalized observations with noise.
+struct SyntheticCamera {
+  double focal = 230.0;
+  int width = 320, height = 256;
+  SE3 T_c_i;  ///< IMU -> camera
+  SyntheticCamera() {
+    // Camera looks along body +x; camera x = body -y, camera y = body -z.
+    Mat3 R_i_c;
+    R_i_c << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+    T_c_i = SE3(R_i_c, Vec3(0.05, 0.02, -0.01)).inverse();
+  }
+};
+
+class SyntheticScene {
+ public:
+  SyntheticScene(int num_points, std::uint32_t seed) : rng_(seed) {
+    std::uniform_real_distribution<double> U(0.0, 1.0);
+    const Vec3 lo(-9, -8, -2), hi(11, 11, 5);
+    for (int i = 0; i < num_points; ++i) {
+      Vec3 p(lo.x() + U(rng_) * (hi.x() - lo.x()), lo.y() + U(rng_) * (hi.y() - lo.y()), lo.z() + U(rng_) * (hi.z() - lo.z()));
+      const int wall = static_cast<int>(U(rng_) * 6) % 6;  // snap to one of the six walls
+      const int axis = wall / 2;
+      p[axis] = (wall % 2) ? hi[axis] : lo[axis];
+      points_.push_back(p);
+    }
+  }
+  /// Features of the frame at time t for IMU pose T_w_b.
+  FrameFeatures frame(Timestamp t, const SE3& T_w_b, const SyntheticCamera& cam, double pixel_noise,
+                      int max_features = 120) {
+    FrameFeatures f;
+    f.t = t;
+    const SE3 T_c_w = cam.T_c_i * T_w_b.inverse();
+    std::normal_distribution<double> N(0.0, pixel_noise / cam.focal);
+    auto visible = [&](int id, Vec2* xy) {
+      const Vec3 p = T_c_w * points_[id];
+      if (p.z() < 0.3) return false;
+      *xy = p.head<2>() / p.z();
+      return std::abs(xy->x()) < 0.5 * cam.width / cam.focal && std::abs(xy->y()) < 0.5 * cam.height / cam.focal;
+    };
+    std::vector<int> next;
+    for (int id : tracked_) {
+      Vec2 xy;
+      if (!visible(id, &xy)) continue;
+      next.push_back(id);
+    }
+    for (int id = 0; id < static_cast<int>(points_.size()) && static_cast<int>(next.size()) < max_features; ++id) {
+      const int pid = (id * 7919 + t / 1000000) % static_cast<int>(points_.size());
+      Vec2 xy;
+      if (std::find(next.begin(), next.end(), pid) != next.end() || !visible(pid, &xy)) continue;
+      next.push_back(pid);
+    }
+    tracked_ = next;
+    for (int id : tracked_) {
+      Vec2 xy;
+      visible(id, &xy);
+      FeatureObservation o;
+      o.id = id;
+      o.xy = xy + Vec2(N(rng_), N(rng_));
+      o.uv = Vec2(cam.focal * o.xy.x() + 0.5 * cam.width, cam.focal * o.xy.y() + 0.5 * cam.height);
+      f.features.push_back(o);
+    }
+    return f;
+  }
+  const std::vector<Vec3>& points() const { return points_; }
+
+ private:
+  std::mt19937 rng_;
+  std::vector<Vec3> points_;
+  std::vector<int> tracked_;
+};
 
 }  // namespace tptio::testing

@@ -189,6 +189,39 @@ bool ReprojectionFactor::Evaluate(double const* const* p, double* residuals,
   return true;
 }
 
+// ---------------------------------------------------------------- StatePriorFactor
+StatePriorFactor::StatePriorFactor(const double* pose0, const double* sb0, const StatePriorSigmas& s)
+    : p0_(arrayPosition(pose0)), q0_(arrayQuat(pose0)) {
+  for (int i = 0; i < 9; ++i) sb0_[i] = sb0[i];
+  w_ << Vec3::Constant(1.0 / s.position), 1.0 / s.tilt, 1.0 / s.tilt, 1.0 / s.yaw,
+      Vec3::Constant(1.0 / s.velocity), Vec3::Constant(1.0 / s.accel_bias), Vec3::Constant(1.0 / s.gyro_bias);
+}
+
+bool StatePriorFactor::Evaluate(double const* const* p, double* residuals, double** jacobians) const {
+  Eigen::Map<Vec15> r(residuals);
+  const Vec3 dth = so3::log(q0_.conjugate() * arrayQuat(p[0]));
+  const Mat3 R0 = q0_.toRotationMatrix();
+  r.segment<3>(0) = arrayPosition(p[0]) - p0_;
+  r.segment<3>(3) = R0 * dth;
+  for (int i = 0; i < 9; ++i) r[6 + i] = p[1][i] - sb0_[i];
+  r = w_.asDiagonal() * r;
+  if (!jacobians) return true;
+  if (jacobians[0]) {
+    Eigen::Map<Eigen::Matrix<double, 15, 7, Eigen::RowMajor>> J(jacobians[0]);
+    J.setZero();
+    J.block<3, 3>(0, 0).setIdentity();
+    J.block<3, 3>(3, 3) = R0 * so3::rightJacobianInverse(dth);
+    J = w_.asDiagonal() * J;
+  }
+  if (jacobians[1]) {
+    Eigen::Map<Eigen::Matrix<double, 15, 9, Eigen::RowMajor>> J(jacobians[1]);
+    J.setZero();
+    J.bottomRows<9>().setIdentity();
+    J = w_.asDiagonal() * J;
+  }
+  return true;
+}
+
 // ---------------------------------------------------------------- Marginalization
 void MarginalizationInfo::add(ResidualBlockInfo block) { blocks_.push_back(std::move(block)); }
 

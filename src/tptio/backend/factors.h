@@ -80,6 +80,32 @@ class ReprojectionFactor final : public ceres::SizedCostFunction<2, 7, 7, 7, 1, 
   double sqrt_info_;
 };
 
+/// Prior on the first state of the window at initialization: pose (position, tilt, yaw) and
+/// speed-bias, each with its standard deviation. Fixes the gauge (position, yaw) and keeps the
+/// weakly observable tilt/accelerometer-bias direction in place. Blocks (pose, speedbias).
+/// Rotation residual: R_w_b0 · Log(q0^-1 q), i.e. the rotation error in the world frame, so
+/// that roll/pitch (x, y) and yaw (z) get their own sigmas.
+struct StatePriorSigmas {
+  double position = 1e-3;   ///< m
+  double tilt = 0.01;       ///< rad (roll, pitch)
+  double yaw = 1e-3;        ///< rad
+  double velocity = 0.1;    ///< m/s
+  double accel_bias = 0.1;  ///< m/s^2
+  double gyro_bias = 0.01;  ///< rad/s
+};
+class StatePriorFactor final : public ceres::SizedCostFunction<15, 7, 9> {
+ public:
+  StatePriorFactor(const double* pose0, const double* speedbias0, const StatePriorSigmas& sigmas);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  Vec3 p0_;
+  Quat q0_;
+  Eigen::Matrix<double, 9, 1> sb0_;
+  Eigen::Matrix<double, 15, 1> w_;  ///< 1 / sigma per residual
+};
+
 /// One residual block of the problem being marginalized (VINS-style): the factor, its loss, its
 /// parameter block addresses and which of them are dropped.
 struct ResidualBlockInfo {

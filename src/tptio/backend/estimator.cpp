@@ -1,0 +1,698 @@
+#include "tptio/backend/estimator.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <unordered_map>
+
+#include "tptio/core/log.h"
+
+namespace tptio::backend {
+
+const char* toString(EstimatorStatus s) {
+  return s == EstimatorStatus::Tracking ? "tracking" : "initializing";
+}
+
+namespace {
+double msSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+constexpr double kMaxImuFactorDt = 10.0;  // s; longer IMU factors are not trusted
+}  // namespace
+
+Estimator::Estimator(const EstimatorConfig& config, const CameraModel& camera, const SE3& T_c_i)
+    : cfg_(config), camera_(camera), T_i_c_(T_c_i.inverse()) {
+  if (cfg_.window_size < 2) cfg_.window_size = 2;
+  focal_ = 0.5 * (camera.fx() + camera.fy());
+  if (!(focal_ > 0.0)) focal_ = 460.0;
+  g_w_ = Vec3(0, 0, -cfg_.gravity);
+  para_pose_.resize(cfg_.window_size + 1);
+  para_sb_.resize(cfg_.window_size + 1);
+  poseToArray(T_i_c_.t, T_i_c_.q, para_ex_.data());
+}
+
+SE3 Estimator::extrinsic() const { return SE3(arrayQuat(para_ex_.data()), arrayPosition(para_ex_.data())); }
+
+Vec3 Estimator::gyroBias() const {
+  if (!initialized_ || frames_.empty()) return bg_hint_;
+  return frames_.back().Bg;
+}
+
+NavState Estimator::stateOf(const Frame& f) const {
+  NavState s;
+  s.t = f.t;
+  s.T_w_b = SE3(f.Q, f.P);
+  s.v_w = f.V;
+  s.bias_accel = f.Ba;
+  s.bias_gyro = f.Bg;
+  return s;
+}
+
+NavState Estimator::latestState() const {
+  if (frames_.empty()) return NavState{};
+  return stateOf(frames_.back());
+}
+
+ceres::LossFunction* Estimator::makeLoss() const {
+  if (cfg_.robust_loss == "huber") return new ceres::HuberLoss(cfg_.robust_scale);
+  if (cfg_.robust_loss == "cauchy") return new ceres::CauchyLoss(cfg_.robust_scale);
+  return nullptr;
+}
+
+// ------------------------------------------------------------------------------------ IMU
+void Estimator::addImu(const ImuSample& s) {
+  const Timestamp last = !imu_queue_.empty() ? imu_queue_.back().t : (have_imu_ ? last_imu_.t : INT64_MIN);
+  if (s.t <= last) return;  // out of order or duplicate: ignored
+  imu_queue_.push_back(s);
+  imu_history_.push_back(s);
+  while (!imu_history_.empty() && imu_history_.front().t < s.t - fromSeconds(3.0)) imu_history_.pop_front();
+  if (!have_imu_) {
+    last_imu_ = s;
+    have_imu_ = true;
+  }
+}
+
+void Estimator::consumeImu(Timestamp t) {
+  while (!imu_queue_.empty() && imu_queue_.front().t <= t) {
+    const ImuSample s = imu_queue_.front();
+    imu_queue_.pop_front();
+    if (pending_ && s.t > pending_->endTime()) pending_->push(s);
+    last_imu_ = s;
+  }
+  if (last_imu_.t < t) {
+    ImuSample at;
+    if (!imu_queue_.empty()) {
+      at = interpolateImu(last_imu_, imu_queue_.front(), t);
+    } else {  // IMU not yet at the frame time: hold the last reading
+      at = last_imu_;
+      at.t = t;
+    }
+    if (pending_) pending_->push(at);
+    last_imu_ = at;
+  }
+}
+
+// ------------------------------------------------------------------------------------ frames
+void Estimator::insertFrame(const FrameFeatures& frame) {
+  Frame f;
+  f.t = frame.t;
+  f.visual = true;
+  if (!frames_.empty()) {
+    const Frame& p = frames_.back();
+    f.Ba = p.Ba;
+    f.Bg = p.Bg;
+    f.pre = std::move(pending_);
+    f.pre->predict(p.P, p.Q, p.V, p.Ba, p.Bg, g_w_, &f.P, &f.Q, &f.V);
+  } else {
+    f.Bg = bg_hint_;
+  }
+  const Timestamp t_prev = frames_.empty() ? frame.t : frames_.back().t;
+  frames_.push_back(std::move(f));
+  pending_ = std::make_unique<Preintegration>(last_imu_, frames_.back().Ba, frames_.back().Bg, cfg_.imu_noise);
+  features_.addFrame(static_cast<int>(frames_.size()) - 1, frame.t, t_prev, frame);
+}
+
+FrameResult Estimator::addFrame(const FrameFeatures& frame) {
+  FrameResult r;
+  r.state.t = frame.t;
+  if (!have_imu_) return r;  // nothing to integrate yet
+  if (!frames_.empty() && frame.t <= frames_.back().t) return r;
+  if (pending_ && frame.t <= pending_->endTime() && pending_->samples().size() > 1) return r;
+  const bool visual = !frame.frozen && !frame.features.empty();
+
+  if (frames_.empty()) {
+    pending_.reset();
+    consumeImu(frame.t);
+    if (!visual) return r;
+    insertFrame(frame);
+    std::string why;
+    if (tryStaticInit(&why)) {
+      initialized_ = true;
+      ++init_count_;
+      r.initialized_now = true;
+      r.valid = true;
+      r.state = stateOf(frames_.back());
+      last_output_ = r.state;
+      have_last_output_ = true;
+      last_visual_t_ = frame.t;
+    }
+    return r;
+  }
+  consumeImu(frame.t);
+
+  if (!visual) {
+    if (!initialized_) return r;
+    const Frame& b = frames_.back();
+    Vec3 P, V;
+    Quat Q;
+    pending_->predict(b.P, b.Q, b.V, b.Ba, b.Bg, g_w_, &P, &Q, &V);
+    r.valid = true;
+    r.imu_only = true;
+    r.state.T_w_b = SE3(Q, P);
+    r.state.v_w = V;
+    r.state.bias_accel = b.Ba;
+    r.state.bias_gyro = b.Bg;
+    if (toSeconds(frame.t - last_visual_t_) > cfg_.max_imu_only_s) {
+      reset("visual outage longer than " + std::to_string(cfg_.max_imu_only_s) + " s");
+      r.reset = true;
+      r.valid = false;
+      return r;
+    }
+    last_output_ = r.state;
+    have_last_output_ = true;
+    return r;
+  }
+
+  insertFrame(frame);
+  const int n = static_cast<int>(frames_.size());
+  // Keyframe decision on the second-newest frame (VINS): enough parallax against the third
+  // newest, or too few continued tracks in the newest.
+  Margin margin = Margin::Old;
+  if (n >= 3) {
+    int continued = 0;
+    for (const auto& f : frame.features) {
+      auto it = features_.tracks().find(f.id);
+      if (it != features_.tracks().end() && it->second.obs.size() > 1) ++continued;
+    }
+    int cnt = 0;
+    const double par = features_.parallax(n - 3, n - 2, &cnt) * kParallaxFocal;
+    const bool keyframe = continued < cfg_.keyframe_min_tracks || cnt == 0 || par >= cfg_.keyframe_parallax_px;
+    margin = keyframe ? Margin::Old : Margin::SecondNew;
+  }
+  r.keyframe = margin == Margin::Old;
+
+  if (!initialized_) {
+    std::string why;
+    if (tryInitialize(&why)) {
+      initialized_ = true;
+      ++init_count_;
+      r.initialized_now = true;
+    } else {
+      TPTIO_LOG(Debug) << "estimator: no initialization at t=" << toSeconds(frame.t) << ": " << why;
+      if (n == cfg_.window_size + 1) slideWithoutPrior(margin);
+      return r;
+    }
+  }
+  const bool full = static_cast<int>(frames_.size()) == cfg_.window_size + 1;
+
+  reintegrateIfBiasMoved();
+  triangulateTracks();
+  optimize(&r);
+  const int outliers = removeOutliers();
+  r.outliers_removed = outliers;
+  if (outliers >= cfg_.min_outliers_to_resolve && cfg_.resolve_after_outliers) {
+    FrameResult r2;
+    optimize(&r2);
+    r.solve_ms += r2.solve_ms;
+    r.features_used = r2.features_used;
+  }
+  std::string why;
+  if (detectFailure(&why)) {
+    reset(why);
+    r.reset = true;
+    r.valid = false;
+    return r;
+  }
+  r.valid = true;
+  r.state = stateOf(frames_.back());
+  r.state.t = frame.t;
+  last_output_ = r.state;
+  have_last_output_ = true;
+  last_visual_t_ = frame.t;
+  if (full) {
+    const auto t0 = std::chrono::steady_clock::now();
+    marginalizeAndSlide(margin, &r);
+    r.marginalization_ms = msSince(t0);
+  }
+  pending_->repropagate(frames_.back().Ba, frames_.back().Bg);
+  return r;
+}
+
+// ------------------------------------------------------------------------------------ init
+bool Estimator::tryInitialize(std::string* why) {
+  if (tryStaticInit(why)) return true;
+  if (static_cast<int>(frames_.size()) == cfg_.window_size + 1 && tryDynamicInit(why)) return true;
+  return false;
+}
+
+bool Estimator::tryStaticInit(std::string* why) {
+  const StationarityResult st =
+      detectStationary(imu_history_, frames_.back().t, cfg_.static_window_s, cfg_.static_max_accel_std,
+                       cfg_.static_max_gyro_std, cfg_.gravity);
+  if (!st.stationary) {
+    *why = "not stationary";
+    return false;
+  }
+  const int n = static_cast<int>(frames_.size());
+  if (n >= 2) {
+    int cnt = 0;
+    const double flow = features_.parallax(0, n - 1, &cnt) * kParallaxFocal;
+    if (cnt > 0 && flow > cfg_.static_max_flow_px) {
+      *why = "IMU still but features move";
+      return false;
+    }
+  }
+  // Keep only the newest frame: it is the origin of the world.
+  if (n > 1) {
+    std::vector<Frame> keep;
+    keep.push_back(std::move(frames_.back()));
+    frames_ = std::move(keep);
+    features_.keepFrom(n - 1);
+  }
+  Frame& f = frames_.back();
+  f.pre.reset();
+  f.P.setZero();
+  f.V.setZero();
+  f.Q = gravityAlignedRotation(st.mean_accel);
+  f.Bg = st.mean_gyro;
+  f.Ba.setZero();
+  for (auto& [id, tr] : features_.tracks()) tr.inv_depth = -1.0;
+  pending_->repropagate(f.Ba, f.Bg);
+  reanchorAfterReset();
+  setInitialPrior(cfg_.static_init_prior);
+  TPTIO_LOG(Info) << "estimator: static initialization at t=" << toSeconds(f.t) << " s (accel std "
+                  << st.accel_std << " m/s^2, gyro bias " << f.Bg.transpose() << " rad/s)";
+  return true;
+}
+
+bool Estimator::tryDynamicInit(std::string* why) {
+  const int n = static_cast<int>(frames_.size());
+  std::vector<Mat3> R_b0_bk(n, Mat3::Identity());
+  std::vector<const Preintegration*> pres(n, nullptr);
+  for (int k = 1; k < n; ++k) {
+    pres[k] = frames_[k].pre.get();
+    R_b0_bk[k] = R_b0_bk[k - 1] * frames_[k].pre->correctedGamma(bg_hint_).toRotationMatrix();
+  }
+  SfmOptions opt;
+  opt.min_parallax = cfg_.init_min_parallax_px / kParallaxFocal;
+  opt.min_tracks = cfg_.init_min_tracks;
+  opt.ransac_threshold = 3.0 * cfg_.pixel_sigma / focal_;
+  opt.reproj_threshold = 3.0 * cfg_.pixel_sigma / focal_;
+  SfmResult sfm;
+  if (!solveSfm(features_, n, R_b0_bk, T_i_c_, opt, &sfm, why)) return false;
+  AlignmentResult al;
+  if (!alignVisualInertial(pres, sfm, T_i_c_, cfg_.gravity, bg_hint_, &al, why)) return false;
+  for (int k = 0; k < n; ++k) {
+    Frame& f = frames_[k];
+    f.Q = al.q_w_b[k];
+    f.P = al.p_w_b[k];
+    f.V = al.v_w[k];
+    f.Bg = al.bg;
+    f.Ba.setZero();
+    if (f.pre) f.pre->repropagate(f.Ba, al.bg);
+  }
+  pending_->repropagate(Vec3::Zero(), al.bg);
+  for (auto& [id, tr] : features_.tracks()) {
+    tr.inv_depth = -1.0;
+    tr.outlier = false;
+  }
+  reanchorAfterReset();
+  setInitialPrior(cfg_.dynamic_init_prior);
+  TPTIO_LOG(Info) << "estimator: dynamic initialization at t=" << toSeconds(frames_.back().t)
+                  << " s (scale " << al.scale << ", gyro bias " << al.bg.transpose() << ", "
+                  << sfm.points_l.size() << " points)";
+  return true;
+}
+
+void Estimator::reanchorAfterReset() {
+  if (!reanchor_ || !have_last_output_ || frames_.empty()) return;
+  reanchor_ = false;
+  // Continue from the last output (position and yaw) so the trajectory stays continuous.
+  const Frame& f0 = frames_.front();
+  const double dt = toSeconds(f0.t - last_output_.t);
+  const Vec3 p_target = last_output_.T_w_b.t + last_output_.v_w * std::max(0.0, dt);
+  const double dyaw = yawOf(last_output_.T_w_b.R()) - yawOf(f0.Q.toRotationMatrix());
+  const Quat Rz(Eigen::AngleAxisd(dyaw, Vec3::UnitZ()));
+  const Vec3 p0 = f0.P;
+  for (auto& f : frames_) {
+    f.P = Rz * (f.P - p0) + p_target;
+    f.V = Rz * f.V;
+    f.Q = (Rz * f.Q).normalized();
+  }
+}
+
+void Estimator::setInitialPrior(const StatePriorSigmas& sigmas) {
+  toParams();
+  auto info = std::make_shared<MarginalizationInfo>();
+  ResidualBlockInfo rb;
+  rb.cost = std::make_shared<StatePriorFactor>(para_pose_[0].data(), para_sb_[0].data(), sigmas);
+  rb.blocks = {para_pose_[0].data(), para_sb_[0].data()};
+  info->add(rb);
+  if (info->marginalize())
+    prior_ = info;
+  else
+    prior_.reset();
+}
+
+void Estimator::reset(const std::string& why) {
+  ++reset_count_;
+  TPTIO_LOG(Warn) << "estimator: failure at t=" << (frames_.empty() ? 0.0 : toSeconds(frames_.back().t))
+                  << " s (" << why << "): reset #" << reset_count_ << ", re-initializing";
+  const Vec3 bg = frames_.empty() ? Vec3::Zero() : frames_.back().Bg;
+  bg_hint_ = (bg.allFinite() && bg.norm() < cfg_.max_gyro_bias) ? bg : Vec3::Zero();
+  frames_.clear();
+  features_.clear();
+  prior_.reset();
+  pending_.reset();
+  para_depth_.clear();
+  initialized_ = false;
+  reanchor_ = have_last_output_;
+}
+
+// ------------------------------------------------------------------------------------ solve
+CameraPoses Estimator::cameraPoses() const {
+  CameraPoses c;
+  const Mat3 R_ic = T_i_c_.R();
+  for (const auto& f : frames_) {
+    c.R_w_c.push_back(f.Q.toRotationMatrix() * R_ic);
+    c.p_w_c.push_back(f.P + f.Q * T_i_c_.t);
+  }
+  return c;
+}
+
+void Estimator::triangulateTracks() {
+  const CameraPoses cam = cameraPoses();
+  const double min_angle = cfg_.min_triangulation_angle_deg * M_PI / 180.0;
+  for (auto& [id, tr] : features_.tracks()) {
+    if (tr.outlier || tr.inv_depth > 0.0 || tr.obs.size() < 2) continue;
+    std::vector<Mat3> R;
+    std::vector<Vec3> p;
+    std::vector<Vec2> xy;
+    for (const auto& o : tr.obs) {
+      R.push_back(cam.R_w_c[o.slot]);
+      p.push_back(cam.p_w_c[o.slot]);
+      xy.push_back(o.xy);
+    }
+    Vec3 X;
+    if (!triangulate(R, p, xy, &X, min_angle)) continue;
+    const int a = tr.anchor();
+    const double z = (cam.R_w_c[a].transpose() * (X - cam.p_w_c[a])).z();
+    if (z >= cfg_.min_depth && z <= cfg_.max_depth) tr.inv_depth = 1.0 / z;
+  }
+}
+
+void Estimator::reintegrateIfBiasMoved() {
+  for (size_t k = 1; k < frames_.size(); ++k) {
+    Preintegration* pre = frames_[k].pre.get();
+    const Frame& i = frames_[k - 1];
+    if ((i.Ba - pre->linearizedBa()).norm() > cfg_.reintegrate_accel_bias ||
+        (i.Bg - pre->linearizedBg()).norm() > cfg_.reintegrate_gyro_bias)
+      pre->repropagate(i.Ba, i.Bg);
+  }
+}
+
+void Estimator::toParams() {
+  for (size_t k = 0; k < frames_.size(); ++k) {
+    const Frame& f = frames_[k];
+    poseToArray(f.P, f.Q, para_pose_[k].data());
+    auto& sb = para_sb_[k];
+    for (int i = 0; i < 3; ++i) {
+      sb[i] = f.V[i];
+      sb[3 + i] = f.Ba[i];
+      sb[6 + i] = f.Bg[i];
+    }
+  }
+}
+
+void Estimator::fromParams() {
+  for (size_t k = 0; k < frames_.size(); ++k) {
+    Frame& f = frames_[k];
+    f.P = arrayPosition(para_pose_[k].data());
+    f.Q = arrayQuat(para_pose_[k].data());
+    const auto& sb = para_sb_[k];
+    f.V = Vec3(sb[0], sb[1], sb[2]);
+    f.Ba = Vec3(sb[3], sb[4], sb[5]);
+    f.Bg = Vec3(sb[6], sb[7], sb[8]);
+  }
+}
+
+void Estimator::optimize(FrameResult* r) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const int n = static_cast<int>(frames_.size());
+  const Vec3 P0_before = frames_[0].P;
+  const double yaw0_before = yawOf(frames_[0].Q.toRotationMatrix());
+  toParams();
+
+  ceres::Problem::Options po;
+  po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+  po.manifold_ownership = ceres::TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  auto* pose_manifold = new PoseManifold;
+  for (int k = 0; k < n; ++k) {
+    problem.AddParameterBlock(para_pose_[k].data(), kPoseSize, pose_manifold);
+    problem.AddParameterBlock(para_sb_[k].data(), kSpeedBiasSize);
+  }
+  problem.AddParameterBlock(para_ex_.data(), kPoseSize, pose_manifold);
+  problem.AddParameterBlock(td_.data(), 1);
+  if (!cfg_.estimate_extrinsic) problem.SetParameterBlockConstant(para_ex_.data());
+  if (!cfg_.estimate_time_offset) problem.SetParameterBlockConstant(td_.data());
+  if (prior_) problem.AddResidualBlock(new MarginalizationFactor(prior_), nullptr, prior_->keptBlocks());
+  for (int k = 1; k < n; ++k) {
+    if (frames_[k].pre->dt() > kMaxImuFactorDt) continue;
+    problem.AddResidualBlock(new ImuFactor(frames_[k].pre.get(), g_w_), nullptr, para_pose_[k - 1].data(),
+                             para_sb_[k - 1].data(), para_pose_[k].data(), para_sb_[k].data());
+  }
+  // Tracks: longest first, at most max_features.
+  std::vector<FeatureTrack*> use;
+  for (auto& [id, tr] : features_.tracks())
+    if (!tr.outlier && tr.inv_depth > 0.0 && static_cast<int>(tr.obs.size()) >= cfg_.min_track_observations)
+      use.push_back(&tr);
+  std::stable_sort(use.begin(), use.end(),
+                   [](const FeatureTrack* a, const FeatureTrack* b) { return a->obs.size() > b->obs.size(); });
+  if (static_cast<int>(use.size()) > cfg_.max_features) use.resize(cfg_.max_features);
+  para_depth_.clear();
+  ceres::LossFunction* loss = makeLoss();
+  const double sqrt_info = focal_ / cfg_.pixel_sigma;
+  for (FeatureTrack* tr : use) {
+    double* depth = &para_depth_[tr->id];
+    *depth = tr->inv_depth;
+    const auto& a = tr->obs.front();
+    for (size_t j = 1; j < tr->obs.size(); ++j) {
+      const auto& o = tr->obs[j];
+      problem.AddResidualBlock(new ReprojectionFactor(a.xy, o.xy, a.vel, o.vel, sqrt_info), loss,
+                               para_pose_[a.slot].data(), para_pose_[o.slot].data(), para_ex_.data(), depth,
+                               td_.data());
+    }
+  }
+  if (loss && use.empty()) delete loss;
+  r->features_used = static_cast<int>(use.size());
+
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_SCHUR;
+  so.trust_region_strategy_type = ceres::DOGLEG;
+  so.max_num_iterations = cfg_.max_iterations;
+  if (cfg_.max_solver_time_s > 0.0) so.max_solver_time_in_seconds = cfg_.max_solver_time_s;
+  so.num_threads = cfg_.num_threads;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  solver_failed_ = summary.termination_type == ceres::FAILURE || !summary.IsSolutionUsable();
+  if (!solver_failed_) {
+    fromParams();
+    if (!prior_) {
+      // No prior: position and yaw are unobservable; keep frame 0 where it was.
+      const double dyaw = yaw0_before - yawOf(frames_[0].Q.toRotationMatrix());
+      const Quat Rz(Eigen::AngleAxisd(dyaw, Vec3::UnitZ()));
+      const Vec3 p0 = frames_[0].P;
+      for (auto& f : frames_) {
+        f.P = Rz * (f.P - p0) + P0_before;
+        f.V = Rz * f.V;
+        f.Q = (Rz * f.Q).normalized();
+      }
+    }
+    for (FeatureTrack* tr : use) {
+      const double d = para_depth_[tr->id];
+      if (!(d > 0.0)) {
+        tr->outlier = true;  // behind the camera: not a consistent track
+        tr->inv_depth = -1.0;
+      } else if (d > 1.0 / cfg_.min_depth || d < 1.0 / cfg_.max_depth) {
+        tr->inv_depth = -1.0;  // implausible depth: re-triangulate later
+      } else {
+        tr->inv_depth = d;
+      }
+    }
+  }
+  r->solve_ms += msSince(t0);
+}
+
+int Estimator::removeOutliers() {
+  const CameraPoses cam = cameraPoses();
+  const double sigma = cfg_.pixel_sigma / focal_;
+  int removed = 0;
+  for (auto& [id, tr] : features_.tracks()) {
+    if (tr.outlier || tr.inv_depth <= 0.0 || tr.obs.size() < 2) continue;
+    const auto& a = tr.obs.front();
+    const Vec3 p_w = cam.R_w_c[a.slot] * (Vec3(a.xy.x(), a.xy.y(), 1.0) / tr.inv_depth) + cam.p_w_c[a.slot];
+    std::vector<size_t> bad;
+    for (size_t j = 1; j < tr.obs.size(); ++j) {
+      const auto& o = tr.obs[j];
+      const Vec3 p = cam.R_w_c[o.slot].transpose() * (p_w - cam.p_w_c[o.slot]);
+      const double chi2 = p.z() > 1e-6 ? ((p.head<2>() / p.z() - o.xy) / sigma).squaredNorm() : 1e12;
+      if (chi2 > cfg_.outlier_chi2) bad.push_back(j);
+    }
+    if (bad.empty()) continue;
+    removed += static_cast<int>(bad.size());
+    if (2 * bad.size() >= tr.obs.size() - 1) {
+      tr.outlier = true;
+      continue;
+    }
+    for (auto it = bad.rbegin(); it != bad.rend(); ++it) tr.obs.erase(tr.obs.begin() + static_cast<long>(*it));
+  }
+  return removed;
+}
+
+bool Estimator::detectFailure(std::string* why) const {
+  if (solver_failed_) {
+    *why = "solver failure";
+    return true;
+  }
+  const Frame& f = frames_.back();
+  if (!f.P.allFinite() || !f.V.allFinite() || !f.Q.coeffs().allFinite()) {
+    *why = "non-finite state";
+    return true;
+  }
+  if (f.Ba.norm() > cfg_.max_accel_bias) {
+    *why = "accelerometer bias " + std::to_string(f.Ba.norm()) + " m/s^2";
+    return true;
+  }
+  if (f.Bg.norm() > cfg_.max_gyro_bias) {
+    *why = "gyroscope bias " + std::to_string(f.Bg.norm()) + " rad/s";
+    return true;
+  }
+  if (f.V.norm() > cfg_.max_speed) {
+    *why = "speed " + std::to_string(f.V.norm()) + " m/s";
+    return true;
+  }
+  if (have_last_output_ && initialized_) {
+    const double dt = toSeconds(f.t - last_output_.t);
+    const double jump = (f.P - last_output_.T_w_b.t).norm();
+    if (dt < 1.0 && jump > cfg_.max_position_jump_m + last_output_.v_w.norm() * dt) {
+      *why = "position jump " + std::to_string(jump) + " m";
+      return true;
+    }
+    const double ang = so3::log(last_output_.T_w_b.q.conjugate() * f.Q).norm() * 180.0 / M_PI;
+    if (dt < 1.0 && ang > cfg_.max_rotation_jump_deg) {
+      *why = "rotation jump " + std::to_string(ang) + " deg";
+      return true;
+    }
+  }
+  return false;
+}
+
+// ------------------------------------------------------------------------------------ window
+void Estimator::removeFrame(int slot, bool merge_imu) {
+  const int n = static_cast<int>(frames_.size());
+  if (merge_imu && slot + 1 < n) {
+    // The dropped frame's IMU data joins the next frame's preintegration.
+    Preintegration* merged = frames_[slot].pre.get();
+    if (merged) {
+      const auto& next = frames_[slot + 1].pre->samples();
+      for (size_t k = 1; k < next.size(); ++k) merged->push(next[k]);
+      frames_[slot + 1].pre = std::move(frames_[slot].pre);
+    }
+  }
+  frames_.erase(frames_.begin() + slot);
+  if (!frames_.empty()) frames_.front().pre.reset();
+}
+
+void Estimator::slideWithoutPrior(Margin m) {
+  const int n = static_cast<int>(frames_.size());
+  if (m == Margin::Old) {
+    removeFrame(0, false);
+    features_.removeSlot(0, nullptr);
+  } else {
+    removeFrame(n - 2, true);
+    features_.removeSlot(n - 2, nullptr);
+  }
+}
+
+void Estimator::marginalizeAndSlide(Margin m, FrameResult* r) {
+  const int n = static_cast<int>(frames_.size());
+  toParams();
+  const CameraPoses cam = cameraPoses();
+  auto info = std::make_shared<MarginalizationInfo>();
+  std::unordered_map<double*, double*> shift;
+  bool any = false;
+  if (m == Margin::Old) {
+    double* pose0 = para_pose_[0].data();
+    double* sb0 = para_sb_[0].data();
+    if (prior_) {
+      ResidualBlockInfo rb;
+      rb.cost = std::make_shared<MarginalizationFactor>(prior_);
+      rb.blocks = prior_->keptBlocks();
+      for (size_t i = 0; i < rb.blocks.size(); ++i)
+        if (rb.blocks[i] == pose0 || rb.blocks[i] == sb0) rb.drop.push_back(static_cast<int>(i));
+      info->add(rb);
+      any = true;
+    }
+    if (n > 1 && frames_[1].pre->dt() <= kMaxImuFactorDt) {
+      ResidualBlockInfo rb;
+      rb.cost = std::make_shared<ImuFactor>(frames_[1].pre.get(), g_w_);
+      rb.blocks = {pose0, sb0, para_pose_[1].data(), para_sb_[1].data()};
+      rb.drop = {0, 1};
+      info->add(rb);
+      any = true;
+    }
+    const double sqrt_info = focal_ / cfg_.pixel_sigma;
+    for (auto& [id, tr] : features_.tracks()) {
+      if (tr.anchor() != 0 || tr.outlier || tr.obs.size() < 2) continue;
+      auto it = para_depth_.find(id);
+      if (it == para_depth_.end() || tr.inv_depth <= 0.0) continue;
+      it->second = tr.inv_depth;
+      const auto& a = tr.obs.front();
+      for (size_t j = 1; j < tr.obs.size(); ++j) {
+        const auto& o = tr.obs[j];
+        ResidualBlockInfo rb;
+        rb.cost = std::make_shared<ReprojectionFactor>(a.xy, o.xy, a.vel, o.vel, sqrt_info);
+        rb.loss.reset(makeLoss());
+        rb.blocks = {pose0, para_pose_[o.slot].data(), para_ex_.data(), &it->second, td_.data()};
+        rb.drop = {0, 3};
+        info->add(rb);
+        any = true;
+      }
+    }
+    for (int k = 1; k < n; ++k) {
+      shift[para_pose_[k].data()] = para_pose_[k - 1].data();
+      shift[para_sb_[k].data()] = para_sb_[k - 1].data();
+    }
+  } else {
+    double* pose_sn = para_pose_[n - 2].data();
+    double* sb_sn = para_sb_[n - 2].data();
+    if (prior_) {
+      const auto& kept = prior_->keptBlocks();
+      if (std::find(kept.begin(), kept.end(), pose_sn) != kept.end() ||
+          std::find(kept.begin(), kept.end(), sb_sn) != kept.end()) {
+        ResidualBlockInfo rb;
+        rb.cost = std::make_shared<MarginalizationFactor>(prior_);
+        rb.blocks = kept;
+        for (size_t i = 0; i < kept.size(); ++i)
+          if (kept[i] == pose_sn || kept[i] == sb_sn) rb.drop.push_back(static_cast<int>(i));
+        info->add(rb);
+        any = true;
+      }
+    }
+    shift[para_pose_[n - 1].data()] = para_pose_[n - 2].data();
+    shift[para_sb_[n - 1].data()] = para_sb_[n - 2].data();
+  }
+  if (any) {
+    if (info->marginalize()) {
+      info->remap(shift);
+      prior_ = info;
+    } else {
+      prior_.reset();
+    }
+  } else if (prior_) {
+    prior_->remap(shift);  // second-new frame not in the prior: addresses only
+  }
+  // The prior's linearization point stays as stored; the kept blocks' current values are
+  // copied to their new slots by toParams() at the next solve.
+  if (m == Margin::Old) {
+    removeFrame(0, false);
+    features_.removeSlot(0, &cam);
+  } else {
+    removeFrame(n - 2, true);
+    features_.removeSlot(n - 2, &cam);
+  }
+  (void)r;
+}
+
+}  // namespace tptio::backend

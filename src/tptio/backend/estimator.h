@@ -1,0 +1,185 @@
+#pragma once
+// Tightly coupled thermal-inertial sliding-window estimator (paper Section III-D): keyframes
+// with reprojection factors of the tracked features (inverse depth in the anchor frame), IMU
+// preintegration factors and a marginalization prior, solved with Ceres (VINS-Mono style).
+//
+// Frames: world w is gravity-aligned (z up, gravity (0, 0, -g)), its origin and yaw are the
+// IMU pose at initialization. The state of a frame is T_w_b of the IMU (body) frame b.
+// Camera: T_c_i (Kalibr T_cam_imu) maps IMU coordinates into the camera frame.
+//
+// Usage: feed IMU samples in time order with addImu(), and each frame's features (image time
+// in the IMU clock) with addFrame() once the IMU has reached the frame time (missing IMU is
+// held constant). Single-threaded; one instance per sequence.
+#include <ceres/ceres.h>
+
+#include <array>
+#include <deque>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "tptio/backend/factors.h"
+#include "tptio/backend/feature_table.h"
+#include "tptio/backend/imu_noise.h"
+#include "tptio/backend/initialization.h"
+#include "tptio/backend/preintegration.h"
+#include "tptio/camera/camera.h"
+#include "tptio/core/types.h"
+
+namespace tptio::backend {
+
+struct EstimatorConfig {
+  // --- window and keyframes
+  int window_size = 10;                ///< keyframes in the window (N); N+1 frames are held
+  // Parallax thresholds are in pixels at a 460 px focal length (VINS-Mono's convention), i.e.
+  // angles: threshold / 460 rad, independent of the camera's resolution.
+  double keyframe_parallax_px = 10.0;  ///< mean parallax making the second-newest a keyframe
+  int keyframe_min_tracks = 20;        ///< fewer continued tracks than this: keyframe
+  // --- measurements
+  ImuNoise imu_noise;                  ///< continuous-time (Kalibr) IMU noise
+  double gravity = 9.81;               ///< m/s^2
+  double pixel_sigma = 1.5;            ///< reprojection noise, px (std)
+  std::string robust_loss = "cauchy";  ///< "cauchy", "huber" or "none"
+  double robust_scale = 1.0;           ///< loss scale in standard deviations
+  int max_features = 200;              ///< at most this many tracks in the optimization
+  int min_track_observations = 2;      ///< a track enters the solve with this many frames
+  double min_depth = 0.1;              ///< m, features nearer are rejected
+  double max_depth = 200.0;            ///< m, features farther are rejected
+  double min_triangulation_angle_deg = 0.5;  ///< parallax needed to triangulate a track
+  // --- solver
+  int max_iterations = 8;
+  double max_solver_time_s = 0.0;  ///< wall-clock limit per solve; 0: none (deterministic replay)
+  int num_threads = 1;
+  // --- outliers: chi-square gate on the whitened 2-dof reprojection residual
+  double outlier_chi2 = 5.991;         ///< 95% of chi2(2)
+  bool resolve_after_outliers = true;  ///< re-solve once when outliers were removed
+  int min_outliers_to_resolve = 3;
+  // --- online calibration (off: the extrinsic and time offset are held constant)
+  bool estimate_extrinsic = false;
+  bool estimate_time_offset = false;
+  // --- re-integration of a preintegration when its bias moved further than this
+  double reintegrate_accel_bias = 0.05;  ///< m/s^2
+  double reintegrate_gyro_bias = 0.005;  ///< rad/s
+  // --- initialization
+  double static_window_s = 1.0;      ///< IMU span tested for stationarity
+  double static_max_accel_std = 0.1; ///< m/s^2 per axis
+  double static_max_gyro_std = 0.02; ///< rad/s per axis
+  double static_max_flow_px = 2.0;   ///< mean feature motion over the window while static (px @460)
+  double init_min_parallax_px = 20.0;  ///< SfM base pair parallax, rotation compensated (px @460)
+  int init_min_tracks = 25;            ///< SfM base pair correspondences
+  // --- prior on the first state at initialization (see StatePriorFactor)
+  StatePriorSigmas static_init_prior{1e-3, 0.005, 1e-3, 0.01, 0.1, 0.005};
+  StatePriorSigmas dynamic_init_prior{1e-3, 0.05, 1e-3, 0.3, 0.1, 0.01};
+  // --- failure detection (a failure resets and re-initializes)
+  double max_accel_bias = 1.5;       ///< m/s^2
+  double max_gyro_bias = 0.5;        ///< rad/s
+  double max_position_jump_m = 2.0;  ///< between consecutive frames after a solve
+  double max_rotation_jump_deg = 45.0;
+  double max_speed = 30.0;           ///< m/s
+  double max_imu_only_s = 5.0;       ///< visual outage longer than this: the estimate is marked lost
+};
+
+enum class EstimatorStatus { Initializing, Tracking };
+
+/// What addFrame() returns.
+struct FrameResult {
+  bool valid = false;       ///< state is meaningful (initialized)
+  NavState state;           ///< IMU frame in the world at the frame time
+  bool keyframe = false;    ///< the previous frame was kept as keyframe
+  bool imu_only = false;    ///< no visual update at this frame (frozen / no features)
+  bool reset = false;       ///< a failure was detected at this frame and the estimator reset
+  bool initialized_now = false;
+  int features_used = 0;
+  int outliers_removed = 0;
+  double solve_ms = 0.0;
+  double marginalization_ms = 0.0;
+};
+
+class Estimator {
+ public:
+  Estimator(const EstimatorConfig& config, const CameraModel& camera, const SE3& T_c_i);
+
+  void addImu(const ImuSample& s);
+  FrameResult addFrame(const FrameFeatures& frame);
+
+  EstimatorStatus status() const { return initialized_ ? EstimatorStatus::Tracking : EstimatorStatus::Initializing; }
+  int resetCount() const { return reset_count_; }
+  int initCount() const { return init_count_; }
+  /// Latest gyro bias estimate (rad/s), zero before initialization; the frontend's gyro prior.
+  Vec3 gyroBias() const;
+  /// Latest state (valid when status() == Tracking).
+  NavState latestState() const;
+  const EstimatorConfig& config() const { return cfg_; }
+  /// Current extrinsic T_i_c and time offset estimate (s).
+  SE3 extrinsic() const;
+  double timeOffset() const { return td_[0]; }
+
+ private:
+  struct Frame {
+    Timestamp t = 0;
+    Vec3 P = Vec3::Zero(), V = Vec3::Zero(), Ba = Vec3::Zero(), Bg = Vec3::Zero();
+    Quat Q = Quat::Identity();
+    std::unique_ptr<Preintegration> pre;  ///< from the previous frame to this one
+    bool visual = false;
+  };
+  enum class Margin { Old, SecondNew };
+
+  void consumeImu(Timestamp t);
+  void insertFrame(const FrameFeatures& frame);
+  bool tryInitialize(std::string* why);
+  bool tryStaticInit(std::string* why);
+  bool tryDynamicInit(std::string* why);
+  void triangulateTracks();
+  void optimize(FrameResult* r);
+  int removeOutliers();
+  bool detectFailure(std::string* why) const;
+  void marginalizeAndSlide(Margin m, FrameResult* r);
+  void slideWithoutPrior(Margin m);
+  void removeFrame(int slot, bool merge_imu);
+  void reset(const std::string& why);
+  void toParams();
+  void fromParams();
+  CameraPoses cameraPoses() const;
+  void reintegrateIfBiasMoved();
+  ceres::LossFunction* makeLoss() const;
+  NavState stateOf(const Frame& f) const;
+  void reanchorAfterReset();
+  void setInitialPrior(const StatePriorSigmas& sigmas);
+
+  EstimatorConfig cfg_;
+  CameraModel camera_;
+  SE3 T_i_c_;
+  double focal_ = 460.0;
+  static constexpr double kParallaxFocal = 460.0;
+  Vec3 g_w_;
+
+  std::deque<ImuSample> imu_queue_;    ///< not yet integrated
+  std::deque<ImuSample> imu_history_;  ///< recent samples for stationarity tests
+  std::unique_ptr<Preintegration> pending_;  ///< newest window frame -> latest IMU time
+  ImuSample last_imu_;
+  bool have_imu_ = false;
+
+  std::vector<Frame> frames_;
+  FeatureTable features_;
+  bool initialized_ = false;
+  int reset_count_ = 0;
+  int init_count_ = 0;
+  Vec3 bg_hint_ = Vec3::Zero();  ///< gyro bias carried over a reset
+  bool have_last_output_ = false;
+  NavState last_output_;
+  bool reanchor_ = false;        ///< after a reset, continue from last_output_ (position, yaw)
+
+  // Ceres parameter blocks (stable addresses; slot k of the window).
+  std::vector<std::array<double, 7>> para_pose_;
+  std::vector<std::array<double, 9>> para_sb_;
+  std::array<double, 7> para_ex_{};
+  std::array<double, 1> td_{{0.0}};
+  std::map<std::int64_t, double> para_depth_;
+  std::shared_ptr<MarginalizationInfo> prior_;
+  Timestamp last_visual_t_ = 0;
+  bool solver_failed_ = false;
+};
+
+const char* toString(EstimatorStatus s);
+
+}  // namespace tptio::backend

@@ -1,0 +1,98 @@
+#include "tptio/backend/feature_table.h"
+
+namespace tptio::backend {
+
+int FeatureTable::addFrame(int slot, Timestamp t, Timestamp t_prev, const FrameFeatures& frame) {
+  int continued = 0;
+  const double dt = toSeconds(t - t_prev);
+  for (const auto& f : frame.features) {
+    WindowObservation o;
+    o.slot = slot;
+    o.xy = f.xy;
+    auto it = tracks_.find(f.id);
+    if (it == tracks_.end()) {
+      FeatureTrack tr;
+      tr.id = f.id;
+      tr.obs.push_back(o);
+      tracks_.emplace(f.id, std::move(tr));
+      continue;
+    }
+    auto& tr = it->second;
+    if (tr.lastSlot() >= slot) continue;  // duplicate id in one frame: keep the first
+    if (tr.lastSlot() == slot - 1 && dt > 0.0) {
+      o.vel = (o.xy - tr.obs.back().xy) / dt;
+      if (tr.obs.size() == 1) tr.obs.back().vel = o.vel;
+    }
+    tr.obs.push_back(o);
+    ++continued;
+  }
+  return continued;
+}
+
+double FeatureTable::parallax(int a, int b, int* count) const {
+  double sum = 0.0;
+  int n = 0;
+  for (const auto& [id, tr] : tracks_) {
+    const auto* oa = tr.at(a);
+    const auto* ob = tr.at(b);
+    if (!oa || !ob) continue;
+    sum += (oa->xy - ob->xy).norm();
+    ++n;
+  }
+  if (count) *count = n;
+  return n > 0 ? sum / n : 0.0;
+}
+
+void FeatureTable::removeSlot(int slot, const CameraPoses* poses) {
+  for (auto it = tracks_.begin(); it != tracks_.end();) {
+    auto& tr = it->second;
+    const bool was_anchor = tr.anchor() == slot;
+    Vec3 p_w = Vec3::Zero();
+    const bool move_depth = was_anchor && tr.inv_depth > 0.0 && poses && tr.obs.size() > 1;
+    if (move_depth) {
+      const auto& o = tr.obs.front();
+      p_w = poses->R_w_c[o.slot] * (Vec3(o.xy.x(), o.xy.y(), 1.0) / tr.inv_depth) + poses->p_w_c[o.slot];
+    }
+    for (size_t k = 0; k < tr.obs.size(); ++k)
+      if (tr.obs[k].slot == slot) {
+        tr.obs.erase(tr.obs.begin() + static_cast<long>(k));
+        break;
+      }
+    if (tr.obs.empty()) {
+      it = tracks_.erase(it);
+      continue;
+    }
+    if (was_anchor) {
+      tr.inv_depth = -1.0;
+      if (move_depth) {
+        const int s = tr.obs.front().slot;
+        const Vec3 p_c = poses->R_w_c[s].transpose() * (p_w - poses->p_w_c[s]);
+        if (p_c.z() > 1e-3) tr.inv_depth = 1.0 / p_c.z();
+      }
+    }
+    for (auto& o : tr.obs)
+      if (o.slot > slot) --o.slot;
+    ++it;
+  }
+}
+
+void FeatureTable::keepFrom(int keep_from) {
+  for (auto it = tracks_.begin(); it != tracks_.end();) {
+    auto& obs = it->second.obs;
+    std::vector<WindowObservation> kept;
+    for (auto o : obs)
+      if (o.slot >= keep_from) {
+        o.slot -= keep_from;
+        kept.push_back(o);
+      }
+    if (kept.empty()) {
+      it = tracks_.erase(it);
+      continue;
+    }
+    if (kept.front().slot != obs.front().slot - keep_from) it->second.inv_depth = -1.0;
+    obs = std::move(kept);
+    ++it;
+  }
+}
+
+}  // namespace tptio::backend

@@ -1,0 +1,60 @@
+#pragma once
+// The features of the sliding window: per track id, its observations by window slot and its
+// inverse depth in the anchor (first observing) camera frame.
+#include <cstdint>
+#include <map>
+#include <vector>
+
+#include "tptio/core/types.h"
+
+namespace tptio::backend {
+
+struct WindowObservation {
+  int slot = 0;               ///< window slot of the frame (0 = oldest)
+  Vec2 xy = Vec2::Zero();     ///< undistorted normalized coordinates
+  Vec2 vel = Vec2::Zero();    ///< image-plane velocity, normalized units per second
+};
+
+struct FeatureTrack {
+  std::int64_t id = -1;
+  std::vector<WindowObservation> obs;  ///< increasing slots; obs.front() is the anchor
+  double inv_depth = -1.0;             ///< <= 0: not triangulated
+  bool outlier = false;
+  int anchor() const { return obs.front().slot; }
+  int lastSlot() const { return obs.back().slot; }
+  const WindowObservation* at(int slot) const {
+    for (const auto& o : obs)
+      if (o.slot == slot) return &o;
+    return nullptr;
+  }
+};
+
+/// Camera poses T_w_c of the window slots, used to move depths between anchors.
+struct CameraPoses {
+  std::vector<Mat3> R_w_c;
+  std::vector<Vec3> p_w_c;
+};
+
+class FeatureTable {
+ public:
+  /// Adds the observations of the frame in `slot` (= the newest). Returns the number of its
+  /// features that continue a track already in the table.
+  int addFrame(int slot, Timestamp t, Timestamp t_prev, const FrameFeatures& frame);
+  /// Mean parallax (normalized units) between slots a and b over tracks seen in both; sets
+  /// *count to their number.
+  double parallax(int a, int b, int* count) const;
+  /// Removes the frame in `slot`; tracks anchored there get a new anchor (depth moved using
+  /// `poses` when known), slots above `slot` shift down by one.
+  void removeSlot(int slot, const CameraPoses* poses);
+  /// Keeps only tracks with observations in slot >= keep_from, renumbering slots from 0.
+  void keepFrom(int keep_from);
+  void clear() { tracks_.clear(); }
+
+  std::map<std::int64_t, FeatureTrack>& tracks() { return tracks_; }
+  const std::map<std::int64_t, FeatureTrack>& tracks() const { return tracks_; }
+
+ private:
+  std::map<std::int64_t, FeatureTrack> tracks_;
+};
+
+}  // namespace tptio::backend

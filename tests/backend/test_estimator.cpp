@@ -1,0 +1,154 @@
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <iostream>
+
+#include "synthetic.h"
+#include "tptio/backend/estimator.h"
+
+using namespace tptio;
+using namespace tptio::backend;
+using namespace tptio::testing;
+
+namespace {
+
+struct RunResult {
+  int frames = 0, valid = 0, resets = 0;
+  double first_valid_t = -1.0;
+  double rms = 0.0, max_err = 0.0, path = 0.0;
+  Vec3 final_bg = Vec3::Zero();
+};
+
+struct RunOptions {
+  double duration = 12.0;
+  double pixel_noise = 0.5;
+  bool imu_noise = true;
+  double freeze_from = -1.0, freeze_to = -1.0;  // frames in [from, to) are frozen
+  Vec3 bg = Vec3(0.004, -0.003, 0.002);
+  Vec3 ba = Vec3(0.03, -0.02, 0.04);
+};
+
+// Runs the estimator on the analytic trajectory and compares each valid state with the ground
+// truth after aligning the first valid pose (translation + yaw: the unobservable gauge).
+AnalyticTrajectory walk() {
+  AnalyticTrajectory tr;
+  tr.bob = 0.03;
+  return tr;
+}
+
+RunResult run(const AnalyticTrajectory& tr, const RunOptions& opt, EstimatorConfig cfg = {}) {
+  SyntheticCamera cam;
+  SyntheticScene scene(1500, 11);
+  ImuNoise noise;
+  cfg.imu_noise = noise;
+  CameraModel model(cam.width, cam.height, cam.focal, cam.focal, cam.width / 2.0, cam.height / 2.0,
+                    Distortion::None, {});
+  Estimator est(cfg, model, cam.T_c_i);
+  std::mt19937 rng(99);
+  const double rate = 200.0;
+  const auto imu = makeImu(tr, 0.0, opt.duration + 0.1, rate, opt.imu_noise ? &noise : nullptr,
+                           opt.imu_noise ? &rng : nullptr, opt.ba, opt.bg);
+  RunResult res;
+  size_t next_imu = 0;
+  bool aligned = false;
+  SE3 T_align;
+  double sq = 0.0;
+  Vec3 last_p = tr.pos(0.0);
+  for (int k = 0; k * (1.0 / 30.0) < opt.duration; ++k) {
+    const double t = 0.05 + k / 30.0;
+    const Timestamp ts = fromSeconds(t);
+    while (next_imu < imu.size() && imu[next_imu].t <= ts + fromSeconds(0.006)) est.addImu(imu[next_imu++]);
+    FrameFeatures f = scene.frame(ts, SE3(tr.q(t), tr.pos(t)), cam, opt.pixel_noise);
+    if (t >= opt.freeze_from && t < opt.freeze_to) {
+      f.frozen = true;
+      f.features.clear();
+    }
+    const FrameResult r = est.addFrame(f);
+    ++res.frames;
+    res.path += (tr.pos(t) - last_p).norm();
+    last_p = tr.pos(t);
+    if (r.reset) ++res.resets;
+    if (!r.valid) continue;
+    const SE3 T_gt(tr.q(t), tr.pos(t));
+    if (!aligned) {
+      // yaw + translation that map the estimate onto the truth at the first valid frame
+      const double dyaw = yawOf(T_gt.R()) - yawOf(r.state.T_w_b.R());
+      const Quat Rz(Eigen::AngleAxisd(dyaw, Vec3::UnitZ()));
+      T_align = SE3(Rz, T_gt.t - Rz * r.state.T_w_b.t);
+      aligned = true;
+      res.first_valid_t = t;
+    }
+    const Vec3 p = T_align * r.state.T_w_b.t;
+    const double e = (p - T_gt.t).norm();
+    if (std::getenv("TPTIO_EST_DEBUG") && k % 10 == 0)
+      std::cout << "t " << t << " err " << e << " v " << (r.state.v_w - T_align.q * tr.vel(t)).norm() * 0 + (T_align.q * r.state.v_w - tr.vel(t)).norm()
+ << " tilt " << ((T_align.q * r.state.T_w_b.q) * Vec3::UnitZ()).cross(T_gt.q * Vec3::UnitZ()).norm()
+                << " bg " << r.state.bias_gyro.transpose()
+                << " ba " << r.state.bias_accel.transpose() << " used " << r.features_used << " solve " << r.solve_ms << " ms\n";
+    sq += e * e;
+    res.max_err = std::max(res.max_err, e);
+    ++res.valid;
+    res.final_bg = r.state.bias_gyro;
+  }
+  res.rms = res.valid ? std::sqrt(sq / res.valid) : 1e9;
+  return res;
+}
+
+}  // namespace
+
+TEST(Estimator, MovingStartInitializesAndTracks) {
+  AnalyticTrajectory tr = walk();
+  const RunResult r = run(tr, RunOptions{});
+  EXPECT_EQ(r.resets, 0);
+  EXPECT_GT(r.first_valid_t, 0.0);
+  EXPECT_LT(r.first_valid_t, 3.0);
+  EXPECT_GT(r.valid, r.frames * 3 / 4);
+  // ~10 m path, 0.5 px noise at f = 230 px, tactical IMU: the window reaches a few % of the
+  // path (see the report: accuracy here is limited by the weak tilt/bias direction).
+  EXPECT_LT(r.rms, 0.35) << "path " << r.path;
+  EXPECT_LT(r.max_err, 0.7);
+  EXPECT_LT((r.final_bg - RunOptions{}.bg).norm(), 5e-3);
+}
+
+TEST(Estimator, StaticStartInitializesFromImu) {
+  AnalyticTrajectory tr = walk();
+  tr.static_until = 2.0;
+  tr.ramp = 1.0;
+  const RunResult r = run(tr, RunOptions{});
+  EXPECT_EQ(r.resets, 0);
+  EXPECT_GT(r.first_valid_t, 0.75);
+  EXPECT_LT(r.first_valid_t, 2.0);  // before the motion starts: static initialization
+  EXPECT_LT(r.rms, 0.35) << "path " << r.path;
+}
+
+TEST(Estimator, VisualOutagePropagatesOnImuAndResumes) {
+  AnalyticTrajectory tr = walk();
+  RunOptions opt;
+  opt.freeze_from = 6.0;
+  opt.freeze_to = 6.5;  // a NUC freeze of 0.5 s
+  const RunResult r = run(tr, opt);
+  EXPECT_EQ(r.resets, 0);
+  EXPECT_GT(r.valid, r.frames * 3 / 4);
+  EXPECT_LT(r.rms, 0.35);
+}
+#include "tptio/core/log.h"
+TEST(EstimatorDebug, DISABLED_Verbose) {
+  log::setLevel(log::Level::Debug);
+  AnalyticTrajectory tr = walk();
+  if (std::getenv("STATIC")) tr.static_until = 2.0;
+  RunOptions o;
+  o.duration = std::getenv("DUR") ? std::atof(std::getenv("DUR")) : 5.0;
+  if (std::getenv("NOISEFREE")) { o.imu_noise = false; o.pixel_noise = 0.0; o.ba.setZero(); o.bg.setZero(); }
+  if (std::getenv("PIXNOISE")) o.pixel_noise = std::atof(std::getenv("PIXNOISE"));
+  if (std::getenv("NOIMUNOISE")) o.imu_noise = false;
+  if (std::getenv("NOBIAS")) { o.ba.setZero(); o.bg.setZero(); }
+  EstimatorConfig cfg;
+  if (std::getenv("MINANG")) cfg.min_triangulation_angle_deg = std::atof(std::getenv("MINANG"));
+  if (std::getenv("SIGMA")) cfg.pixel_sigma = std::atof(std::getenv("SIGMA"));
+  if (std::getenv("NOOUT")) cfg.outlier_chi2 = 1e12;
+  if (std::getenv("LOSS")) cfg.robust_loss = std::getenv("LOSS");
+  if (std::getenv("WIN")) cfg.window_size = std::atoi(std::getenv("WIN"));
+  if (std::getenv("ITERS")) { cfg.max_iterations = std::atoi(std::getenv("ITERS")); cfg.max_solver_time_s = 10; }
+  const RunResult r = run(tr, o, cfg);
+  std::cout << "rms " << r.rms << " first " << r.first_valid_t << "\n";
+}

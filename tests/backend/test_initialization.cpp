@@ -1,0 +1,97 @@
+#include <gtest/gtest.h>
+
+#include "synthetic.h"
+#include "tptio/backend/initialization.h"
+
+using namespace tptio;
+using namespace tptio::backend;
+using namespace tptio::testing;
+
+namespace {
+// A window of frames over [t0, t0 + span] with exact IMU preintegrations and tracked features.
+struct Window {
+  std::vector<double> t;
+  FeatureTable features;
+  std::vector<std::unique_ptr<Preintegration>> pre;
+};
+Window makeWindow(const AnalyticTrajectory& tr, const SyntheticCamera& cam, double t0, int n, double dt,
+                  double pixel_noise, const Vec3& bg) {
+  Window w;
+  SyntheticScene scene(1500, 3);
+  const auto imu = makeImu(tr, t0, t0 + (n - 1) * dt + 0.01, 200.0, nullptr, nullptr, Vec3::Zero(), bg);
+  size_t next = 0;
+  for (int k = 0; k < n; ++k) {
+    const double t = t0 + k * dt;
+    w.t.push_back(t);
+    const FrameFeatures f = scene.frame(fromSeconds(t), SE3(tr.q(t), tr.pos(t)), cam, pixel_noise);
+    w.features.addFrame(k, f.t, fromSeconds(k ? w.t[k - 1] : t), f);
+    if (k == 0) {
+      w.pre.emplace_back();
+      while (next < imu.size() && imu[next].t <= f.t) ++next;
+      continue;
+    }
+    ImuSample a = imu[next - 1];
+    a.t = fromSeconds(w.t[k - 1]);
+    auto p = std::make_unique<Preintegration>(a, Vec3::Zero(), Vec3::Zero(), ImuNoise{});
+    while (next < imu.size() && imu[next].t <= f.t) p->push(imu[next++]);
+    w.pre.push_back(std::move(p));
+  }
+  return w;
+}
+}  // namespace
+
+TEST(Initialization, SfmRecoversCameraMotionUpToScale) {
+  AnalyticTrajectory tr;
+  tr.bob = 0.03;  // walking gait: accelerations make the scale observable
+  SyntheticCamera cam;
+  const int n = 11;
+  Window w = makeWindow(tr, cam, 1.0, n, 0.2, 0.3, Vec3::Zero());
+  std::vector<Mat3> R_b0_bk(n, Mat3::Identity());
+  for (int k = 1; k < n; ++k) R_b0_bk[k] = R_b0_bk[k - 1] * w.pre[k]->gamma().toRotationMatrix();
+  SfmOptions opt;
+  opt.min_parallax = 20.0 / 460.0;
+  SfmResult sfm;
+  std::string why;
+  const SE3 T_i_c = cam.T_c_i.inverse();
+  ASSERT_TRUE(solveSfm(w.features, n, R_b0_bk, T_i_c, opt, &sfm, &why)) << why;
+  // Truth: camera poses relative to frame l.
+  const SE3 T_w_cl = SE3(tr.q(w.t[sfm.l]), tr.pos(w.t[sfm.l])) * T_i_c;
+  std::vector<Vec3> p_true(n);
+  for (int k = 0; k < n; ++k) {
+    const SE3 T_l_ck = T_w_cl.inverse() * (SE3(tr.q(w.t[k]), tr.pos(w.t[k])) * T_i_c);
+    p_true[k] = T_l_ck.t;
+    EXPECT_LT(so3::log(Quat(sfm.R_l_c[k]).conjugate() * T_l_ck.q).norm(), 5e-3) << k;
+  }
+  const double s = p_true[n - 1].norm() / sfm.p_l_c[n - 1].norm();
+  for (int k = 0; k < n; ++k) EXPECT_LT((s * sfm.p_l_c[k] - p_true[k]).norm(), 0.02) << k;
+
+  std::vector<const Preintegration*> pres(n, nullptr);
+  for (int k = 1; k < n; ++k) pres[k] = w.pre[k].get();
+  AlignmentResult al;
+  ASSERT_TRUE(alignVisualInertial(pres, sfm, T_i_c, 9.81, Vec3::Zero(), &al, &why)) << why;
+  EXPECT_NEAR(al.scale, s, 0.1 * s);
+  for (int k = 0; k < n; ++k) {
+    // Compare velocity in the body frame and gravity direction (roll/pitch) with the truth.
+    const Vec3 vb_true = tr.q(w.t[k]).conjugate() * tr.vel(w.t[k]);
+    const Vec3 vb = al.q_w_b[k].conjugate() * al.v_w[k];
+    EXPECT_LT((vb - vb_true).norm(), 0.1) << k;
+    const Vec3 up_true = tr.q(w.t[k]).conjugate() * Vec3::UnitZ();
+    const Vec3 up = al.q_w_b[k].conjugate() * Vec3::UnitZ();
+    EXPECT_LT((up - up_true).norm(), 0.02) << k;
+  }
+}
+
+TEST(Initialization, StationaryDetection) {
+  AnalyticTrajectory tr;
+  tr.static_until = 2.0;
+  ImuNoise noise;
+  std::mt19937 rng(1);
+  const auto imu = makeImu(tr, 0.0, 4.0, 200.0, &noise, &rng, Vec3(0.02, 0, 0), Vec3(0.003, -0.002, 0.001));
+  std::deque<ImuSample> q(imu.begin(), imu.end());
+  const auto still = detectStationary(q, fromSeconds(1.9), 1.0, 0.1, 0.02, 9.81);
+  EXPECT_TRUE(still.stationary);
+  EXPECT_LT((still.mean_gyro - Vec3(0.003, -0.002, 0.001)).norm(), 5e-4);
+  const Quat q_w_b = gravityAlignedRotation(still.mean_accel);
+  EXPECT_LT(((q_w_b * Vec3::UnitZ()) - (removeYaw(tr.q(0.0)) * Vec3::UnitZ())).norm(), 0.01);
+  EXPECT_FALSE(detectStationary(q, fromSeconds(3.9), 1.0, 0.1, 0.02, 9.81).stationary);
+}
