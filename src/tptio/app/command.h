@@ -21,6 +21,8 @@ void addEval(CLI::App& app, Registry& reg);
 void addDetect(CLI::App& app, Registry& reg);
 void addTrack(CLI::App& app, Registry& reg);
 void addInfo(CLI::App& app, Registry& reg);
+void addConvert(CLI::App& app, Registry& reg);  // cmd_convert.cpp
+void addReport(CLI::App& app, Registry& reg);   // cmd_report.cpp
 void addBench(CLI::App& app, Registry& reg);  // cmd_bench.cpp, calls the four below
 void addBenchSimulate(CLI::App& bench, Registry& reg);   // bench_simulate.cpp
 void addBenchTracking(CLI::App& bench, Registry& reg);   // bench_tracking.cpp

@@ -25,6 +25,8 @@ int main(int argc, char** argv) {
   app::addTrack(app, reg);
   app::addBench(app, reg);
   app::addInfo(app, reg);
+  app::addConvert(app, reg);
+  app::addReport(app, reg);
 
   try {
     app.parse(argc, argv);
