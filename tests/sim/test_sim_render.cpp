@@ -214,7 +214,9 @@ TEST(Sensor, NucFreezesThenResetsPattern) {
   }
   // Frozen frames are never at frame 0 and the non-frozen ones all differ from their successor.
   for (size_t k = 1; k < frames.size(); ++k) {
-    if (!frames[k].frozen) EXPECT_GT(cv::norm(frames[k].image, frames[k - 1].image, cv::NORM_INF), 0.0);
+    if (!frames[k].frozen) {
+      EXPECT_GT(cv::norm(frames[k].image, frames[k - 1].image, cv::NORM_INF), 0.0);
+    }
   }
 }
 

@@ -94,9 +94,9 @@ SimConfig scenarioConfig(const std::string& name) {
     c.world = "corridor";
     c.motion = "corridor_walk";
     const bool heavy = name == "corridor_smoke_heavy";
-    c.smoke.lwir_extinction_per_m = heavy ? 0.10 : 0.025;
+    c.smoke.lwir_extinction_per_m = heavy ? 0.15 : 0.03;
     c.smoke.visible_extinction_per_m = heavy ? 3.0 : 0.4;
-    c.smoke.smoke_dK = heavy ? 2.5 : 1.0;
+    c.smoke.smoke_dK = heavy ? 3.0 : 1.0;
     c.cam1 = false;
   } else if (name == "mine_tunnel") {
     c.duration_s = 110;
@@ -361,7 +361,7 @@ void writeScenarioYaml(const std::string& path, const SimConfig& c) {
   y << YAML::Key << "gain_event_sigma" << YAML::Value << s.gain_event_sigma;
   y << YAML::Key << "offset_event_sigma_K" << YAML::Value << s.offset_event_sigma_K;
   y << YAML::Key << "time_constant_s" << YAML::Value << s.time_constant_s;
-  y << YAML::Key << "lag_samples" << YAML::Value << s.lag_samples;
+  y << YAML::Key << "lag_max_samples" << YAML::Value << s.lag_max_samples;
   y << YAML::Key << "blur_sigma_px" << YAML::Value << s.blur_sigma_px;
   y << YAML::Key << "noise" << YAML::Value << s.noise;
   y << YAML::Key << "fpn" << YAML::Value << s.fpn;

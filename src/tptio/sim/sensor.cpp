@@ -62,10 +62,13 @@ ThermalSensor::ThermalSensor(const ThermalSensorConfig& cfg, int width, int heig
       t += -std::log(1.0 - rng.uniform()) / rate;
     }
   }
-  if (cfg_.time_constant_s > 0 && cfg_.lag_samples > 1)
-    for (int k = 0; k < cfg_.lag_samples; ++k) {
-      const double q = (k + 0.5) / cfg_.lag_samples;
-      lag_s_.push_back(-cfg_.time_constant_s * std::log(1.0 - q));
+  if (cfg_.time_constant_s > 0 && cfg_.lag_max_samples >= 4)
+    for (int K = 4; K <= cfg_.lag_max_samples; K *= 2) {
+      // Equal-weight samples at the exponential's quantiles, as fractions of the flow's time.
+      std::vector<float> tab;
+      for (int k = 0; k < K; ++k)
+        tab.push_back(static_cast<float>(-std::log(1.0 - (k + 0.5) / K) * cfg_.time_constant_s / lagReference()));
+      lag_tables_.push_back(tab);
     }
   gain_map_.assign(static_cast<size_t>(w_) * h_, 1.0f);
   if (cfg_.fpn)
@@ -157,8 +160,8 @@ void ThermalSensor::optics(const RenderBuffers& r, std::vector<float>* out) cons
   std::vector<float>& lagged = lagged_;
   lagged.resize(n);
   const float* T = r.temperature.data();
-  const bool lag = !lag_s_.empty() && r.flow.size() == 2 * n;
-  const float s_ref = static_cast<float>(lagReference());
+  const bool lag = !lag_tables_.empty() && r.flow.size() == 2 * n;
+  const int ntab = static_cast<int>(lag_tables_.size());
   auto bilinear = [&](float x, float y) {
     x = std::clamp(x, 0.0f, static_cast<float>(w - 1));
     y = std::clamp(y, 0.0f, static_cast<float>(h - 1));
@@ -179,12 +182,15 @@ void ThermalSensor::optics(const RenderBuffers& r, std::vector<float>* out) cons
         lagged[i] = T[i];
         continue;
       }
+      // Enough samples that the smear over the main mass (2 tau = the flow's length) has no gaps
+      // over 1 px: 4, 8, 16 or 32 of them.
+      const float len = std::sqrt(fx * fx + fy * fy);
+      int j = 0;
+      while (j + 1 < ntab && static_cast<float>(lag_tables_[j].size()) < len) ++j;
+      const std::vector<float>& tab = lag_tables_[j];
       float acc = 0;
-      for (double s : lag_s_) {
-        const float a = static_cast<float>(s) / s_ref;
-        acc += bilinear(x - a * fx, y - a * fy);
-      }
-      lagged[i] = acc / static_cast<float>(lag_s_.size());
+      for (float a : tab) acc += bilinear(x - a * fx, y - a * fy);
+      lagged[i] = acc / static_cast<float>(tab.size());
     }
   });
   out->resize(n);

@@ -43,7 +43,7 @@ struct ThermalSensorConfig {
   double gain_event_sigma = 0.04;        ///< relative gain change std
   double offset_event_sigma_K = 0.6;     ///< offset change std
   double time_constant_s = 0.010;   ///< tau; 0 disables the lag
-  int lag_samples = 4;
+  int lag_max_samples = 32;        ///< samples of the lag kernel for the fastest motion (4..32)
   double blur_sigma_px = 0.7;       ///< 0 disables
   bool noise = true;                ///< false: no temporal noise
   bool fpn = true;                  ///< false: no fixed-pattern noise, no drift
@@ -72,10 +72,9 @@ class ThermalSensor {
   int epochAt(double t) const;
   double gainAt(double t) const;
   double offsetCountsAt(double t) const;  ///< O(t), counts
-  /// Exponential-quantile sample times (s before the frame) used for the lag, and the lag
-  /// reference time that the renderer's flow is computed for (the largest sample time).
-  const std::vector<double>& lagSampleTimes() const { return lag_s_; }
-  double lagReference() const { return lag_s_.empty() ? 0.0 : lag_s_.back(); }
+  /// The time before the frame (2 tau) that the renderer's flow is computed for; the lag kernel's
+  /// samples are placed along that flow, scaled linearly (0 when the lag is off).
+  double lagReference() const { return cfg_.time_constant_s > 0 ? 2.0 * cfg_.time_constant_s : 0.0; }
 
   /// Steps 1-2 on a rendered frame: lag smear along the flow and optical blur. Output: K.
   void optics(const RenderBuffers& rendered, std::vector<float>* irradiance_K) const;
@@ -93,7 +92,7 @@ class ThermalSensor {
   int threads_ = 1;
   std::vector<NucEvent> nucs_;
   std::vector<GainEvent> gains_;
-  std::vector<double> lag_s_;
+  std::vector<std::vector<float>> lag_tables_;  ///< 4, 8, 16, 32 samples: time / lagReference()
   std::vector<float> gain_map_;    ///< 1 + g_ij
   int epoch_ = -1;
   std::vector<float> offset0_;     ///< counts at the start of the epoch
