@@ -464,7 +464,8 @@ TEST(YamlUtil, FormatDoubleIsShortExactAndYaml11Float) {
   // exponent needs a sign.
   const std::regex yaml11Float(R"(^[-+]?([0-9][0-9_]*)?\.[0-9_]*([eE][-+][0-9]+)?$)");
   const std::vector<std::pair<double, std::string>> known = {
-      {0.1, "0.1"}, {2.0, "2.0"}, {1e-5, "1.0e-05"}, {-0.0, "-0.0"}, {458.654, "458.654"}, {1.5e20, "1.5e+20"}};
+      {0.1, "0.1"}, {2.0, "2.0"}, {1e-5, "1.0e-05"}, {-0.0, "-0.0"}, {458.654, "458.654"}, {1.5e20, "1.5e+20"},
+      {200.0, "200.0"}, {1e-4, "0.0001"}, {2.0e-3, "0.002"}, {1234567.0, "1234567.0"}, {-1.76187114e-05, "-1.76187114e-05"}};
   for (const auto& [v, s] : known) EXPECT_EQ(yaml::formatDouble(v), s);
   const double values[] = {1.0 / 3, -2.0 / 7, 1.76187114e-05, 6.02214076e23, 123456789.0, 5e-324,
                            std::numeric_limits<double>::max(), 0.1 + 0.2};

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -212,10 +214,19 @@ Eigen::Matrix4d checkedTransform(const Eigen::Matrix4d& T, const std::string& fi
 std::string formatDouble(double v) {
   if (!std::isfinite(v)) throw std::invalid_argument("formatDouble: non-finite value");
   char buf[64];
-  for (int precision = 1; precision <= 17; ++precision) {
-    std::snprintf(buf, sizeof buf, "%.*g", precision, v);
+  // Fewest significant digits that read back exactly.
+  int digits = 1;
+  for (; digits < 17; ++digits) {
+    std::snprintf(buf, sizeof buf, "%.*e", digits - 1, v);
     if (std::strtod(buf, nullptr) == v) break;
   }
+  std::snprintf(buf, sizeof buf, "%.*e", digits - 1, v);
+  const int exponent = std::atoi(std::strchr(buf, 'e') + 1);
+  // Plain decimals for ordinary magnitudes (200 -> "200.0", not "2e+02"), exponent otherwise.
+  if (exponent >= -4 && exponent < 16)
+    std::snprintf(buf, sizeof buf, "%.*f", std::max(digits - 1 - exponent, 0), v);
+  else
+    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
   std::string s = buf;
   const std::size_t e = s.find_first_of("eE");
   const bool hasDot = s.find('.') != std::string::npos;
