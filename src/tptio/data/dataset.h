@@ -136,7 +136,7 @@ class EurocDataset {
   const std::vector<Measurement>& stream() const { return stream_; }
 
   /// Loads frame i from disk (lazy; nothing is cached). Never throws for a bad file: see
-  /// LoadedImage. Throws std::out_of_range for a bad index.
+  /// LoadedImage. Throws std::out_of_range for a bad index. Safe to call from several threads.
   LoadedImage loadFrame(std::size_t i) const;
   /// Format of the first frame that loads (reads at most a few files); nullopt when none of
   /// the first 10 frames loads.
