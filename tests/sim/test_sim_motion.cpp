@@ -178,9 +178,11 @@ TEST(Imu, NoiseAndBiasWalkMatchKalibrUnits) {
 TEST(Trajectory, InterpolatedPosesFollowTheInput) {
   // Poses of a smooth analytic motion at 100 Hz -> spline at 0.05 s -> compare.
   Trajectory poses;
-  auto pose = [](double t) {
+  // The body's x axis points up, as EuRoC's IMU: pitch -90 deg, singular for plain Euler angles.
+  const Mat3 x_up = eulerToRotation(0.0, -M_PI / 2, 0.0);
+  auto pose = [&](double t) {
     const Vec3 p(std::sin(0.5 * t), 0.3 * t, 1.0 + 0.1 * std::cos(t));
-    return SE3(eulerToRotation(0.4 * t, 0.1 * std::sin(t), 0.05 * t), p);
+    return SE3(Mat3(eulerToRotation(0.4 * t, 0.1 * std::sin(t), 0.05 * t) * x_up), p);
   };
   for (int i = 0; i <= 1000; ++i) poses.push_back({1000000000LL * 100 + i * 10000000LL, pose(i * 0.01)});
   Timestamp t0;
@@ -191,5 +193,9 @@ TEST(Trajectory, InterpolatedPosesFollowTheInput) {
     const SE3 ref = pose(t);
     EXPECT_LT((s.T_w_b.t - ref.t).norm(), 1e-3);
     EXPECT_LT(so3::log(Mat3(s.T_w_b.R().transpose() * ref.R())).norm(), 1e-3);
+    // Body rate matches the numeric derivative of the interpolated attitude.
+    const double h = 1e-5;
+    const Vec3 w_num = so3::log(Mat3(traj.at(t - h).T_w_b.R().transpose() * traj.at(t + h).T_w_b.R())) / (2 * h);
+    EXPECT_LT((s.omega_b - w_num).norm(), 1e-5);
   }
 }

@@ -145,12 +145,13 @@ MotionState BodyTrajectory::at(double t) const {
   const Mat3 Rz = Eigen::AngleAxisd(f[kYaw], Vec3::UnitZ()).toRotationMatrix();
   const Mat3 Ry = Eigen::AngleAxisd(f[kPitch], Vec3::UnitY()).toRotationMatrix();
   const Mat3 Rx = Eigen::AngleAxisd(f[kRoll], Vec3::UnitX()).toRotationMatrix();
-  s.T_w_b = SE3(Rz * Ry * Rx, Vec3(f[kX], f[kY], f[kZ]));
+  s.T_w_b = SE3(Mat3(Rz * Ry * Rx * mount_), Vec3(f[kX], f[kY], f[kZ]));
   s.v_w = Vec3(d[kX], d[kY], d[kZ]);
   s.a_w = Vec3(dd[kX], dd[kY], dd[kZ]);
   // R = Rz Ry Rx: R^T dR = Rx^T Ry^T hat(z) Ry Rx yaw' + Rx^T hat(y) Rx pitch' + hat(x) roll'.
-  s.omega_b = Rx.transpose() * Ry.transpose() * Vec3::UnitZ() * d[kYaw] +
-              Rx.transpose() * Vec3::UnitY() * d[kPitch] + Vec3::UnitX() * d[kRoll];
+  const Vec3 omega_e = Rx.transpose() * Ry.transpose() * Vec3::UnitZ() * d[kYaw] +
+                       Rx.transpose() * Vec3::UnitY() * d[kPitch] + Vec3::UnitX() * d[kRoll];
+  s.omega_b = mount_.transpose() * omega_e;
   return s;
 }
 
@@ -342,6 +343,7 @@ BodyTrajectory interpolatePoses(const Trajectory& poses, double dt, Timestamp* t
     rows.push_back({t, p.T_w_b.t, p.T_w_b.q});
   }
   if (rows.size() < 2 || rows.back().t < 3 * dt) throw InputError("trajectory: too short to interpolate");
+  const Mat3 mount = rows.front().q.toRotationMatrix();
   std::array<std::vector<double>, 6> s;
   size_t k = 0;
   Vec3 prev(0, 0, 0);
@@ -352,7 +354,7 @@ BodyTrajectory interpolatePoses(const Trajectory& poses, double dt, Timestamp* t
     const double u = std::clamp((t - a.t) / (b.t - a.t), 0.0, 1.0);
     const Vec3 p = a.p + u * (b.p - a.p);
     const Quat q = a.q.slerp(u, b.q);
-    Vec3 e = rotationToEuler(q.toRotationMatrix());
+    Vec3 e = rotationToEuler(q.toRotationMatrix() * mount.transpose());
     if (!s[3].empty()) {  // unwrap yaw and roll
       e.x() = prev.x() + wrapPi(e.x() - prev.x());
       e.z() = prev.z() + wrapPi(e.z() - prev.z());
@@ -365,7 +367,9 @@ BodyTrajectory interpolatePoses(const Trajectory& poses, double dt, Timestamp* t
   }
   std::array<UniformBSpline, 6> ch;
   for (int c = 0; c < 6; ++c) ch[c] = UniformBSpline::interpolating(0.0, dt, s[c]);
-  return BodyTrajectory(ch, UniformBSpline(0.0, dt, {0, 0, 0, 0}), {});
+  BodyTrajectory traj(ch, UniformBSpline(0.0, dt, {0, 0, 0, 0}), {});
+  traj.setMount(mount);
+  return traj;
 }
 
 }  // namespace tptio::sim

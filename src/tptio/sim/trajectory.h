@@ -79,12 +79,16 @@ class BodyTrajectory {
   double tEnd() const;
   /// Shifts time: the new trajectory at t is this one at t + offset (for moving-start variants).
   BodyTrajectory shifted(double offset) const;
+  /// R_w_b = R_euler * R_mount: a constant rotation after the Euler channels, so that any
+  /// attitude can be represented away from pitch = +-90 deg (e.g. EuRoC's IMU, x axis up).
+  void setMount(const Mat3& R_mount) { mount_ = R_mount; }
 
  private:
   std::array<UniformBSpline, 6> ch_;
   UniformBSpline env_;
   std::vector<Oscillation> osc_;
   double offset_ = 0.0;
+  Mat3 mount_ = Mat3::Identity();
 };
 
 /// Z-Y-X Euler angles (yaw, pitch, roll) of R = Rz(yaw) Ry(pitch) Rx(roll), and back.
@@ -136,7 +140,8 @@ class PathBuilder {
 
 /// Interpolates stamped poses of the body in the world (e.g. a TUM ground truth): resampled at
 /// `dt` (linear / slerp) and passed through by the B-spline channels. Trajectory time 0 is the
-/// first pose (*t_first_ns). Euler angles: a trajectory must stay away from pitch = +-90 deg.
+/// first pose (*t_first_ns). Attitude: Euler angles relative to the first pose's attitude
+/// (R_mount), so only a rig that tilts by 90 deg from its initial attitude is a problem.
 BodyTrajectory interpolatePoses(const Trajectory& poses, double dt, Timestamp* t_first_ns);
 
 }  // namespace tptio::sim
