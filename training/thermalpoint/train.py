@@ -37,6 +37,10 @@ def parse_args(argv=None):
     p.add_argument("--pos-weight", type=float, default=1.0, help="Eq. 1 positive weight (1 = paper)")
     p.add_argument("--desc-weight", type=float, default=1.0)
     p.add_argument("--homographies", type=int, default=24, help="homographic adaptation samples")
+    p.add_argument("--ha-threshold", type=float, default=0.005,
+                   help="min aggregated probability of a homographic-adaptation label")
+    p.add_argument("--max-real-frames", type=int, default=0,
+                   help="use at most this many (evenly spaced) training frames in stage 2 (0: all)")
     p.add_argument("--no-sift", action="store_true", help="disable the SIFT pseudo-labels (ablation)")
     p.add_argument("--noise-set", default=None, help="cache file of the FPN noise set (default: runs/cache)")
     p.add_argument("--threads", type=int, default=2)
@@ -140,6 +144,9 @@ def main(argv=None):
 
     # ---- pseudo-labels on real frames ----
     train_files, held = list_real_images(a.data)
+    if a.max_real_frames > 0 and len(train_files) > a.max_real_frames:
+        idx = np.linspace(0, len(train_files) - 1, a.max_real_frames).round().astype(int)
+        train_files = [train_files[i] for i in idx]
     if not train_files:
         log(f"no real frames in {a.data}: stage 2 uses synthetic pairs only")
     real_imgs = [load_real(f) for f in train_files]
@@ -154,7 +161,7 @@ def main(argv=None):
         stage1.load_state_dict(torch.load(s1)["model"] if os.path.exists(s1) else net.state_dict())
         tic = time.time()
         real_pts = make_pseudo_labels(stage1, real_imgs, a.seed, n_homographies=a.homographies,
-                                      n_sift=0 if a.no_sift else 150, log=log)
+                                      rel_threshold=a.ha_threshold, n_sift=0 if a.no_sift else 150, log=log)
         np.savez_compressed(lab_path, **{f"p{i}": p for i, p in enumerate(real_pts)})
         log(f"pseudo-labels for {len(real_imgs)} frames ({len(held)} held out) in {time.time() - tic:.0f} s, "
             f"mean {np.mean([len(p) for p in real_pts]):.0f} points")
