@@ -1,13 +1,87 @@
-// PLACEHOLDER registration: replaced by the module that implements `run` (see issues).
+// `tptio run DATASET [--calib camchain.yaml] [--imu imu.yaml] [--config tptio.yaml] [--out DIR]
+//  [--frontend NAME] [--realtime] [--print-config]`: the odometry over a recorded sequence.
+// Writes OUT/trajectory_tum.txt (T_w_b of the IMU frame in the gravity-aligned world, one line
+// per frame with a pose, streamed), OUT/timing.csv (per frame and stage) and OUT/run.log, shows
+// progress, and prints ATE/RPE (posyaw) at the end when the dataset has ground truth.
+// Ctrl-C stops cleanly: the trajectory written so far stays valid (exit code 130).
+#include <atomic>
+#include <csignal>
+#include <iostream>
+
 #include "tptio/app/command.h"
+#include "tptio/app/progress.h"
+#include "tptio/core/error.h"
 #include "tptio/core/log.h"
+#include "tptio/odometry/config.h"
+#include "tptio/odometry/run.h"
 
 namespace tptio::app {
+namespace {
+std::atomic<bool> g_interrupted{false};
+extern "C" void onSignal(int) { g_interrupted = true; }
+
+struct RunArgs {
+  std::string dataset, calib, imu, config, out = "tptio_out", frontend;
+  bool realtime = false, print_config = false;
+  int max_frames = 0;
+};
+}  // namespace
+
+/// Shared by run, demo and bench: the configuration with the command-line overrides.
+odometry::OdometryConfig resolveConfig(const std::string& config_path, const std::string& frontend, bool realtime,
+                                       int max_frames) {
+  odometry::OdometryConfig cfg = config_path.empty() ? odometry::OdometryConfig{} : odometry::loadOdometryConfig(config_path);
+  if (!frontend.empty()) cfg.frontend_name = frontend;
+  if (realtime) cfg.pipeline.realtime = true;
+  if (max_frames > 0) cfg.pipeline.max_frames = max_frames;
+  return cfg;
+}
+
 void addRun(CLI::App& app, Registry& reg) {
+  auto a = std::make_shared<RunArgs>();
   auto* sub = app.add_subcommand("run", "run the odometry on an EuRoC/ASL folder or a ROS1 bag");
-  reg.push_back({sub, [] {
-    TPTIO_LOG(Error) << "'run' is not implemented in this build yet";
-    return 1;
+  sub->add_option("dataset", a->dataset, "EuRoC/ASL folder or ROS1 bag");
+  sub->add_option("--calib", a->calib, "Kalibr camchain.yaml (default: the one next to the dataset)");
+  sub->add_option("--imu", a->imu, "Kalibr imu.yaml (default: the one next to the dataset)");
+  sub->add_option("--config", a->config, "tptio.yaml (see --print-config for every field)");
+  sub->add_option("--out", a->out, "output folder")->capture_default_str();
+  sub->add_option("--frontend", a->frontend, "frontend name (overrides the config)");
+  sub->add_flag("--realtime", a->realtime, "frontend and backend threads, frames paced at their timestamps");
+  sub->add_option("--max-frames", a->max_frames, "stop after this many frames");
+  sub->add_flag("--print-config", a->print_config, "print the resolved configuration (tptio.yaml) and exit");
+  reg.push_back({sub, [a] {
+    const odometry::OdometryConfig cfg = resolveConfig(a->config, a->frontend, a->realtime, a->max_frames);
+    if (a->print_config) {
+      std::cout << odometry::toYaml(cfg);
+      return 0;
+    }
+    if (a->dataset.empty()) throw InputError("run: DATASET is required (an EuRoC/ASL folder or a ROS1 bag)");
+    odometry::RunRequest req;
+    req.dataset = a->dataset;
+    req.camchain = a->calib;
+    req.imu_yaml = a->imu;
+    req.out = a->out;
+    req.config = cfg;
+    g_interrupted = false;
+    std::signal(SIGINT, onSignal);
+    std::signal(SIGTERM, onSignal);
+    Progress progress("run", 0);
+    const odometry::RunReport rep = odometry::runDataset(
+        req, [&](std::size_t done, std::size_t total) {
+          progress.setTotal(total);
+          progress.update(done);
+        },
+        [] { return g_interrupted.load(); });
+    progress.finish();
+    std::signal(SIGINT, SIG_DFL);
+    std::signal(SIGTERM, SIG_DFL);
+    std::cout << odometry::formatSummary(rep);
+    if (g_interrupted) {
+      TPTIO_LOG(Warn) << "run: interrupted; outputs flushed";
+      return static_cast<int>(kExitInterrupted);
+    }
+    return 0;
   }});
 }
+
 }  // namespace tptio::app

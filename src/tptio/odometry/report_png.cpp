@@ -125,11 +125,12 @@ cv::Mat renderFigure(const Figure& f) {
   for (const auto& m : f.markers)
     if (!m.label.empty() && !seen[m.label]) seen[m.label] = true, legend.push_back({m.label, m.color});
   if (!legend.empty()) {
-    const double x = L.plotRight() - 150;
+    const double box = results::plot::legendWidth(legend);
+    const double x = L.plotRight() - box + 2;
     double y = L.plotTop() + 14;
-    cv::rectangle(img, pt(x - 6, L.plotTop() + 3), pt(x + 146, L.plotTop() + 7 + 16.0 * legend.size()),
+    cv::rectangle(img, pt(x - 6, L.plotTop() + 3), pt(x - 6 + box, L.plotTop() + 7 + 16.0 * legend.size()),
                   {255, 255, 255}, cv::FILLED);
-    cv::rectangle(img, pt(x - 6, L.plotTop() + 3), pt(x + 146, L.plotTop() + 7 + 16.0 * legend.size()),
+    cv::rectangle(img, pt(x - 6, L.plotTop() + 3), pt(x - 6 + box, L.plotTop() + 7 + 16.0 * legend.size()),
                   {204, 204, 204}, 1);
     for (const auto& [label, col] : legend) {
       cv::line(img, pt(x, y - 4), pt(x + 18, y - 4), bgr(col), 3);

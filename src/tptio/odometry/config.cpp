@@ -1,0 +1,187 @@
+#include "tptio/odometry/config.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <functional>
+#include <map>
+#include <sstream>
+
+#include "tptio/core/error.h"
+
+namespace tptio::odometry {
+namespace {
+
+struct Field {
+  std::function<void(const YAML::Node&, const std::string&)> parse;
+  std::function<std::string()> value;
+  std::string doc;
+};
+using Section = std::vector<std::pair<std::string, Field>>;
+
+std::string lineOf(const YAML::Node& n) {
+  const auto m = n.Mark();
+  return m.line >= 0 ? std::to_string(m.line + 1) : "";
+}
+
+template <typename T>
+Field num(T* p, const std::string& doc) {
+  Field f;
+  f.parse = [p](const YAML::Node& n, const std::string& where) {
+    try {
+      if (!n.IsScalar()) throw YAML::Exception(n.Mark(), "not a scalar");
+      *p = n.as<T>();
+    } catch (const YAML::Exception&) {
+      throw InputError(where + ": expected " + (std::is_same_v<T, bool> ? "true/false" : std::is_integral_v<T> ? "an integer" : "a number") +
+                       ", got '" + (n.IsScalar() ? n.Scalar() : std::string("a non-scalar")) + "'");
+    }
+  };
+  f.value = [p] {
+    std::ostringstream os;
+    if constexpr (std::is_same_v<T, bool>)
+      os << (*p ? "true" : "false");
+    else
+      os << *p;
+    return os.str();
+  };
+  f.doc = doc;
+  return f;
+}
+Field str(std::string* p, const std::string& doc) {
+  Field f;
+  f.parse = [p](const YAML::Node& n, const std::string& where) {
+    if (!n.IsScalar()) throw InputError(where + ": expected a string");
+    *p = n.Scalar();
+  };
+  f.value = [p] { return "\"" + *p + "\""; };
+  f.doc = doc;
+  return f;
+}
+
+std::map<std::string, Section> schema(OdometryConfig& c) {
+  auto& fe = c.frontend;
+  auto& e = c.estimator;
+  auto& p = c.pipeline;
+  std::map<std::string, Section> s;
+  s["frontend"] = {
+      {"name", str(&c.frontend_name, "radiometric | radiometric-meannorm | radiometric-translation | radiometric-noimu | opencv-lk")},
+      {"detector", str(&fe.detector, "shi-tomasi | thermalpoint | fast | ... (detector_factory.h)")},
+      {"detector_model", str(&fe.detector_model, "ThermalPoint model path (empty: the default)")},
+      {"max_features", num(&fe.max_features, "features kept per frame")},
+      {"nms_radius", num(&fe.nms_radius, "px between features")},
+      {"border", num(&fe.border, "px, no detections closer to the image edge")},
+      {"use_imu_prior", num(&fe.use_imu_prior, "gyro rotation as the tracker's initial guess")},
+      {"forward_backward", num(&fe.forward_backward, "track back and compare")},
+      {"fb_threshold_px", num(&fe.fb_threshold_px, "forward-backward distance threshold, px")},
+      {"ransac_threshold_px", num(&fe.ransac_threshold_px, "epipolar RANSAC threshold, px")},
+  };
+  s["estimator"] = {
+      {"window_size", num(&e.window_size, "keyframes in the sliding window")},
+      {"keyframe_parallax_px", num(&e.keyframe_parallax_px, "keyframe parallax, px at a 460 px focal length")},
+      {"keyframe_min_tracks", num(&e.keyframe_min_tracks, "fewer continued tracks: keyframe")},
+      {"gravity", num(&e.gravity, "m/s^2")},
+      {"pixel_sigma", num(&e.pixel_sigma, "reprojection noise std, px")},
+      {"robust_loss", str(&e.robust_loss, "cauchy | huber | none")},
+      {"robust_scale", num(&e.robust_scale, "loss scale in standard deviations")},
+      {"max_features", num(&e.max_features, "tracks in the optimization at most")},
+      {"min_depth", num(&e.min_depth, "m")},
+      {"max_depth", num(&e.max_depth, "m")},
+      {"min_triangulation_angle_deg", num(&e.min_triangulation_angle_deg, "parallax to triangulate a track")},
+      {"max_iterations", num(&e.max_iterations, "solver iterations per frame")},
+      {"max_solver_time_s", num(&e.max_solver_time_s, "solver wall-time limit (0: none, deterministic)")},
+      {"num_threads", num(&e.num_threads, "Ceres threads")},
+      {"outlier_chi2", num(&e.outlier_chi2, "chi-square gate (2 dof) on reprojection residuals")},
+      {"estimate_extrinsic", num(&e.estimate_extrinsic, "online camera-IMU extrinsic calibration")},
+      {"estimate_time_offset", num(&e.estimate_time_offset, "online camera-IMU time offset")},
+      {"static_window_s", num(&e.static_window_s, "IMU span tested for a static start")},
+      {"static_max_accel_std", num(&e.static_max_accel_std, "m/s^2, static start threshold")},
+      {"static_max_gyro_std", num(&e.static_max_gyro_std, "rad/s, static start threshold")},
+      {"init_min_parallax_px", num(&e.init_min_parallax_px, "dynamic initialization parallax, px at 460 px")},
+      {"init_min_tracks", num(&e.init_min_tracks, "dynamic initialization correspondences")},
+      {"max_accel_bias", num(&e.max_accel_bias, "failure: accelerometer bias above, m/s^2")},
+      {"max_gyro_bias", num(&e.max_gyro_bias, "failure: gyroscope bias above, rad/s")},
+      {"max_position_jump_m", num(&e.max_position_jump_m, "failure: jump between frames, m")},
+      {"max_rotation_jump_deg", num(&e.max_rotation_jump_deg, "failure: rotation jump between frames, deg")},
+      {"max_speed", num(&e.max_speed, "failure: speed above, m/s")},
+      {"max_imu_only_s", num(&e.max_imu_only_s, "visual outage longer than this resets, s")},
+  };
+  s["pipeline"] = {
+      {"realtime", num(&p.realtime, "false: deterministic replay; true: two threads, bounded queue")},
+      {"queue_size", num(&p.queue_size, "real-time queue length (full: drop the oldest frame, keep its IMU)")},
+      {"realtime_speed", num(&p.realtime_speed, "real-time playback speed (0: as fast as possible)")},
+      {"max_frames", num(&p.max_frames, "stop after this many frames (0: all)")},
+  };
+  return s;
+}
+
+OdometryConfig parseNode(const YAML::Node& root, const std::string& name) {
+  OdometryConfig c;
+  if (!root || root.IsNull()) return c;
+  if (!root.IsMap()) throw InputError(where(name, 0, "expected a map with sections frontend, estimator, pipeline"));
+  auto sch = schema(c);
+  for (const auto& kv : root) {
+    const std::string sec = kv.first.as<std::string>();
+    auto it = sch.find(sec);
+    if (it == sch.end())
+      throw InputError(name + ":" + lineOf(kv.first) + ": " + sec + ": unknown section (expected frontend, estimator, pipeline)");
+    if (kv.second.IsNull()) continue;
+    if (!kv.second.IsMap()) throw InputError(name + ":" + lineOf(kv.second) + ": " + sec + ": expected a map");
+    for (const auto& f : kv.second) {
+      const std::string key = f.first.as<std::string>();
+      const std::string field = sec + "." + key;
+      auto fit = std::find_if(it->second.begin(), it->second.end(), [&](const auto& p) { return p.first == key; });
+      if (fit == it->second.end()) throw InputError(name + ":" + lineOf(f.first) + ": " + field + ": unknown field");
+      fit->second.parse(f.second, name + ":" + lineOf(f.second) + ": " + field);
+    }
+  }
+  if (c.estimator.window_size < 2) throw InputError(name + ": estimator.window_size: must be at least 2");
+  if (c.pipeline.queue_size < 1) throw InputError(name + ": pipeline.queue_size: must be at least 1");
+  if (c.estimator.pixel_sigma <= 0) throw InputError(name + ": estimator.pixel_sigma: must be positive");
+  return c;
+}
+
+}  // namespace
+
+OdometryConfig parseOdometryConfig(const std::string& text, const std::string& name) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw InputError(name + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg);
+  }
+  return parseNode(root, name);
+}
+
+OdometryConfig loadOdometryConfig(const std::string& path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw InputError(path + ": cannot read the configuration file");
+  } catch (const YAML::Exception& e) {
+    throw InputError(path + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg);
+  }
+  return parseNode(root, path);
+}
+
+std::string toYaml(const OdometryConfig& config) {
+  OdometryConfig c = config;
+  auto sch = schema(c);
+  std::ostringstream os;
+  os << "# tptio configuration (resolved). Every field is optional; defaults shown.\n";
+  for (const char* sec : {"frontend", "estimator", "pipeline"}) {
+    os << sec << ":\n";
+    for (const auto& [key, f] : sch[sec]) os << "  " << key << ": " << f.value() << "  # " << f.doc << "\n";
+  }
+  return os.str();
+}
+
+backend::ImuNoise toImuNoise(const ImuCalibration& imu) {
+  backend::ImuNoise n;
+  n.accel_noise_density = imu.accelerometer_noise_density;
+  n.gyro_noise_density = imu.gyroscope_noise_density;
+  n.accel_random_walk = imu.accelerometer_random_walk;
+  n.gyro_random_walk = imu.gyroscope_random_walk;
+  return n;
+}
+
+}  // namespace tptio::odometry

@@ -1,0 +1,275 @@
+#include "tptio/odometry/pipeline.h"
+
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+
+#include "tptio/core/error.h"
+#include "tptio/core/log.h"
+
+namespace tptio::odometry {
+namespace {
+using Clock = std::chrono::steady_clock;
+double msBetween(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+backend::EstimatorConfig withNoise(backend::EstimatorConfig e, const ImuCalibration& imu) {
+  e.imu_noise = toImuNoise(imu);
+  return e;
+}
+}  // namespace
+
+Odometry::Odometry(const OdometryConfig& config, const CameraCalibration& camera, const ImuCalibration& imu)
+    : cfg_(config) {
+  try {
+    frontend_ = makeFrontend(config.frontend_name, camera.camera, camera.T_c_i, config.frontend);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(std::string("frontend: ") + e.what());
+  }
+  estimator_ = std::make_unique<backend::Estimator>(withNoise(config.estimator, imu), camera.camera, camera.T_c_i);
+}
+
+FrameRecord Odometry::process(Timestamp t, const cv::Mat& image, const std::vector<ImuSample>& imu_since_last) {
+  FrameRecord rec;
+  rec.t = t;
+  const auto t0 = Clock::now();
+  FrameFeatures ff = frontend_->process(t, image, imu_since_last, estimator_->gyroBias());
+  ff.t = t;
+  const auto t1 = Clock::now();
+  for (const auto& s : imu_since_last) estimator_->addImu(s);
+  const backend::FrameResult r = estimator_->addFrame(ff);
+  const auto t2 = Clock::now();
+  rec.frontend_ms = msBetween(t0, t1);
+  rec.backend_ms = msBetween(t1, t2);
+  rec.valid = r.valid;
+  rec.state = r.state;
+  rec.state.t = t;
+  rec.frozen = ff.frozen;
+  rec.imu_only = r.imu_only;
+  rec.keyframe = r.keyframe;
+  rec.reset = r.reset;
+  rec.features = static_cast<int>(ff.features.size());
+  rec.features_used = r.features_used;
+  rec.status = estimator_->status();
+  return rec;
+}
+
+namespace {
+
+struct Packet {
+  Timestamp t = 0, t_file = 0;
+  cv::Mat image;
+  std::vector<ImuSample> imu;
+  Clock::time_point available;
+  double load_ms = 0;
+};
+
+bool loadChecked(const Sequence& seq, std::size_t i, const CameraCalibration& cam, cv::Mat* image, RunStats* st) {
+  LoadedImage li = seq.loadFrame(i);
+  if (!li.ok()) {
+    TPTIO_LOG(Warn) << li.error << " (frame skipped)";
+    ++st->skipped;
+    return false;
+  }
+  if (li.image.cols != cam.camera.width() || li.image.rows != cam.camera.height()) {
+    TPTIO_LOG(Warn) << seq.frames()[i].path << ": image is " << li.image.cols << "x" << li.image.rows
+                    << ", calibration says " << cam.camera.width() << "x" << cam.camera.height() << " (frame skipped)";
+    ++st->skipped;
+    return false;
+  }
+  *image = li.image;
+  return true;
+}
+
+RunStats runReplay(const Sequence& seq, const OdometryConfig& config, const CameraCalibration& camera,
+                   const ImuCalibration& imu, const std::function<void(const FrameRecord&)>& on_frame,
+                   const std::function<bool()>& stop) {
+  RunStats st;
+  const auto start = Clock::now();
+  Odometry odo(config, camera, imu);
+  std::vector<ImuSample> batch;
+  for (const Measurement& m : seq.stream()) {
+    if (stop && stop()) break;
+    if (m.kind == Measurement::Kind::Imu) {
+      batch.push_back(seq.imu()[m.index]);
+      continue;
+    }
+    if (config.pipeline.max_frames > 0 && st.frames >= config.pipeline.max_frames) break;
+    const auto t0 = Clock::now();
+    cv::Mat image;
+    if (!loadChecked(seq, m.index, camera, &image, &st)) continue;
+    const auto t1 = Clock::now();
+    FrameRecord rec = odo.process(seq.frames()[m.index].t, image, batch);
+    batch.clear();
+    rec.t_file = seq.frames()[m.index].t_file;
+    rec.load_ms = msBetween(t0, t1);
+    rec.total_ms = msBetween(t0, Clock::now());
+    rec.latency_ms = rec.total_ms;
+    ++st.frames;
+    st.valid += rec.valid;
+    st.frozen += rec.frozen;
+    st.resets += rec.reset;
+    if (on_frame) on_frame(rec);
+  }
+  st.resets = odo.estimator().resetCount();
+  st.initializations = odo.estimator().initCount();
+  st.wall_s = std::chrono::duration<double>(Clock::now() - start).count();
+  return st;
+}
+
+RunStats runRealtime(const Sequence& seq, const OdometryConfig& config, const CameraCalibration& camera,
+                     const ImuCalibration& imu, const std::function<void(const FrameRecord&)>& on_frame,
+                     const std::function<bool()>& stop) {
+  RunStats st;
+  const auto start = Clock::now();
+  Odometry odo(config, camera, imu);
+  // The frontend runs in the reader thread; the estimator in the backend thread. The gyro bias
+  // travels back under a mutex.
+  struct Tracked {
+    Packet p;
+    FrameFeatures ff;
+    double frontend_ms = 0;
+  };
+  std::mutex mu;
+  std::condition_variable cv;
+  std::deque<Tracked> queue;
+  bool done = false;
+  Vec3 gyro_bias = Vec3::Zero();
+  long dropped = 0;
+  const std::size_t cap = static_cast<std::size_t>(std::max(1, config.pipeline.queue_size));
+
+  std::thread backend([&] {
+    for (;;) {
+      Tracked item;
+      {
+        std::unique_lock<std::mutex> lock(mu);
+        cv.wait(lock, [&] { return done || !queue.empty(); });
+        if (queue.empty()) return;
+        item = std::move(queue.front());
+        queue.pop_front();
+      }
+      const auto t0 = Clock::now();
+      for (const auto& s : item.p.imu) odo.estimator().addImu(s);
+      const backend::FrameResult r = odo.estimator().addFrame(item.ff);
+      const auto t1 = Clock::now();
+      FrameRecord rec;
+      rec.t = item.p.t;
+      rec.t_file = item.p.t_file;
+      rec.valid = r.valid;
+      rec.state = r.state;
+      rec.state.t = item.p.t;
+      rec.frozen = item.ff.frozen;
+      rec.imu_only = r.imu_only;
+      rec.keyframe = r.keyframe;
+      rec.reset = r.reset;
+      rec.features = static_cast<int>(item.ff.features.size());
+      rec.features_used = r.features_used;
+      rec.status = odo.estimator().status();
+      rec.load_ms = item.p.load_ms;
+      rec.frontend_ms = item.frontend_ms;
+      rec.backend_ms = msBetween(t0, t1);
+      rec.total_ms = rec.load_ms + rec.frontend_ms + rec.backend_ms;
+      rec.latency_ms = msBetween(item.p.available, t1);
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        gyro_bias = odo.estimator().gyroBias();
+        ++st.frames;
+        st.valid += rec.valid;
+        st.frozen += rec.frozen;
+      }
+      if (on_frame) on_frame(rec);
+    }
+  });
+
+  std::vector<ImuSample> batch;
+  Timestamp t_first = -1;
+  long handed = 0;
+  try {
+    for (const Measurement& m : seq.stream()) {
+      if (stop && stop()) break;
+      if (m.kind == Measurement::Kind::Imu) {
+        batch.push_back(seq.imu()[m.index]);
+        continue;
+      }
+      if (config.pipeline.max_frames > 0 && handed >= config.pipeline.max_frames) break;
+      const FrameRef& ref = seq.frames()[m.index];
+      if (t_first < 0) t_first = ref.t;
+      if (config.pipeline.realtime_speed > 0) {  // the frame "arrives" at its recorded time
+        const auto due = start + std::chrono::nanoseconds(static_cast<long long>(
+                                     static_cast<double>(ref.t - t_first) / config.pipeline.realtime_speed));
+        std::this_thread::sleep_until(due);
+      }
+      Packet p;
+      p.available = Clock::now();
+      p.t = ref.t;
+      p.t_file = ref.t_file;
+      RunStats load_stats;
+      if (!loadChecked(seq, m.index, camera, &p.image, &load_stats)) {
+        st.skipped += load_stats.skipped;
+        continue;
+      }
+      p.load_ms = msBetween(p.available, Clock::now());
+      p.imu = std::move(batch);
+      batch.clear();
+      Vec3 bg;
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        bg = gyro_bias;
+      }
+      const auto t0 = Clock::now();
+      Tracked item;
+      item.ff = odo.frontend().process(p.t, p.image, p.imu, bg);
+      item.ff.t = p.t;
+      item.frontend_ms = msBetween(t0, Clock::now());
+      p.image.release();
+      item.p = std::move(p);
+      ++handed;
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        if (queue.size() >= cap) {
+          // Drop the oldest waiting frame; its IMU samples go in front of the next one's.
+          Tracked old = std::move(queue.front());
+          queue.pop_front();
+          auto& next_imu = queue.empty() ? item.p.imu : queue.front().p.imu;
+          next_imu.insert(next_imu.begin(), old.p.imu.begin(), old.p.imu.end());
+          ++dropped;
+        }
+        queue.push_back(std::move(item));
+      }
+      cv.notify_one();
+    }
+  } catch (...) {
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      done = true;
+    }
+    cv.notify_one();
+    backend.join();
+    throw;
+  }
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    done = true;
+  }
+  cv.notify_one();
+  backend.join();
+  st.dropped = dropped;
+  st.resets = odo.estimator().resetCount();
+  st.initializations = odo.estimator().initCount();
+  st.wall_s = std::chrono::duration<double>(Clock::now() - start).count();
+  return st;
+}
+
+}  // namespace
+
+RunStats runSequence(const Sequence& seq, const OdometryConfig& config, const CameraCalibration& camera,
+                     const ImuCalibration& imu, const std::function<void(const FrameRecord&)>& on_frame,
+                     const std::function<bool()>& stop) {
+  return config.pipeline.realtime ? runRealtime(seq, config, camera, imu, on_frame, stop)
+                                  : runReplay(seq, config, camera, imu, on_frame, stop);
+}
+
+}  // namespace tptio::odometry

@@ -1,0 +1,178 @@
+#include "tptio/odometry/run.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <numeric>
+#include <sstream>
+
+#include "tptio/core/error.h"
+#include "tptio/core/log.h"
+#include "tptio/data/calibration.h"
+#include "tptio/data/sequence.h"
+#include "tptio/results/trajectory_io.h"
+
+namespace tptio::odometry {
+namespace fs = std::filesystem;
+namespace {
+
+double mean(const std::vector<double>& v) { return v.empty() ? 0.0 : std::accumulate(v.begin(), v.end(), 0.0) / v.size(); }
+double p95(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(0.95 * (v.size() - 1) + 0.5));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
+
+struct LogFileGuard {
+  explicit LogFileGuard(const std::string& p) { if (!p.empty()) log::setFile(p); active = !p.empty(); }
+  ~LogFileGuard() { if (active) log::setFile(""); }
+  bool active = false;
+};
+
+}  // namespace
+
+RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t, std::size_t)>& progress,
+                     const std::function<bool()>& stop) {
+  RunReport rep;
+  std::error_code ec;
+  fs::create_directories(req.out, ec);
+  if (ec) throw InputError(req.out + ": cannot create the output folder: " + ec.message());
+  rep.log_path = req.write_log ? (fs::path(req.out) / "run.log").string() : "";
+  LogFileGuard log_guard(rep.log_path);
+
+  SequenceOptions so;
+  auto seq = openSequence(req.dataset, so);
+  const CalibrationFiles found = seq->calibrationFiles();
+  std::optional<CameraCalibration> cam;
+  std::optional<ImuCalibration> imu;
+  std::string cam_src, imu_src;
+  if (!req.camchain.empty()) {
+    cam = loadCamchain(req.camchain);
+    cam_src = req.camchain;
+  }
+  if (!req.imu_yaml.empty()) {
+    imu = loadImuYaml(req.imu_yaml);
+    imu_src = req.imu_yaml;
+  }
+  if (!cam || !imu) {
+    const DatasetCalibration dc = loadDatasetCalibration(found);
+    if (!cam && dc.camera) {
+      cam = dc.camera;
+      cam_src = dc.camera_source;
+    }
+    if (!imu && dc.imu) {
+      imu = dc.imu;
+      imu_src = dc.imu_source;
+    }
+  }
+  if (!cam)
+    throw InputError(req.dataset + ": no camera calibration (give --calib camchain.yaml, or put camchain.yaml next to mav0/)");
+  if (!imu) {
+    TPTIO_LOG(Warn) << req.dataset << ": no IMU noise file (imu.yaml); using the default tactical-grade noise";
+    imu = ImuCalibration{};
+    imu_src = "(defaults)";
+  }
+  if (cam->timeshift_cam_imu != 0.0) {
+    so.dataset.timeshift_cam_imu = cam->timeshift_cam_imu;
+    seq = openSequence(req.dataset, so);
+  }
+  TPTIO_LOG(Info) << "run: " << seq->describe() << ", " << seq->frames().size() << " frames, " << seq->imu().size()
+                  << " IMU samples; camera " << cam_src << ", IMU " << imu_src << ", frontend "
+                  << req.config.frontend_name << (req.config.pipeline.realtime ? ", real-time mode" : ", replay mode");
+  if (seq->frames().empty()) throw InputError(req.dataset + ": no camera frames");
+
+  rep.trajectory_path = (fs::path(req.out) / "trajectory_tum.txt").string();
+  rep.timing_path = (fs::path(req.out) / "timing.csv").string();
+  results::TumWriter tum(rep.trajectory_path, "T_w_b: pose of the IMU frame in a gravity-aligned world frame (z up)");
+  std::FILE* timing = std::fopen(rep.timing_path.c_str(), "w");
+  if (!timing) throw InputError(rep.timing_path + ": cannot open for writing");
+  std::fprintf(timing, "timestamp_ns,status,valid,frozen,keyframe,reset,features,features_used,load_ms,frontend_ms,"
+                       "backend_ms,total_ms,latency_ms\n");
+
+  std::vector<double> tot, fe, be, ld, lat;
+  Trajectory est;
+  const std::size_t total = req.config.pipeline.max_frames > 0
+                                ? std::min<std::size_t>(req.config.pipeline.max_frames, seq->frames().size())
+                                : seq->frames().size();
+  std::size_t done = 0;
+  Timestamp t_begin = -1, t_end = -1;
+  auto on_frame = [&](const FrameRecord& r) {
+    std::fprintf(timing, "%lld,%s,%d,%d,%d,%d,%d,%d,%.3f,%.3f,%.3f,%.3f,%.3f\n", static_cast<long long>(r.t_file),
+                 backend::toString(r.status), r.valid, r.frozen, r.keyframe, r.reset, r.features, r.features_used,
+                 r.load_ms, r.frontend_ms, r.backend_ms, r.total_ms, r.latency_ms);
+    if (r.reset) TPTIO_LOG(Warn) << "run: estimator reset at t=" << results::formatSeconds(r.t) << " s; trajectory gap until re-initialized";
+    if (r.valid) {
+      tum.write(r.t, r.state.T_w_b);
+      est.push_back({r.t, r.state.T_w_b});
+    }
+    tot.push_back(r.total_ms);
+    fe.push_back(r.frontend_ms);
+    be.push_back(r.backend_ms);
+    ld.push_back(r.load_ms);
+    lat.push_back(r.latency_ms);
+    if (t_begin < 0) t_begin = r.t;
+    t_end = r.t;
+    ++done;
+    if (progress) progress(done, total);
+  };
+  try {
+    rep.stats = runSequence(*seq, req.config, *cam, *imu, on_frame, stop);
+  } catch (...) {
+    std::fclose(timing);
+    throw;
+  }
+  std::fclose(timing);
+  tum.close();
+  rep.mean_total_ms = mean(tot);
+  rep.p95_total_ms = p95(tot);
+  rep.mean_frontend_ms = mean(fe);
+  rep.p95_frontend_ms = p95(fe);
+  rep.mean_backend_ms = mean(be);
+  rep.p95_backend_ms = p95(be);
+  rep.mean_load_ms = mean(ld);
+  rep.p95_latency_ms = p95(lat);
+  rep.sequence_s = t_begin >= 0 ? toSeconds(t_end - t_begin) : 0.0;
+
+  if (seq->hasGroundTruth()) {
+    Trajectory gt;
+    for (const auto& s : seq->groundTruth()) gt.push_back({s.t, s.T_w_b});
+    try {
+      results::EvalOptions eo;
+      eo.alignment = results::Alignment::PosYaw;
+      rep.eval = results::evaluate(gt, est, eo);
+    } catch (const InputError& e) {
+      rep.eval_error = e.what();
+    }
+  } else {
+    rep.eval_error = "no ground truth in the dataset";
+  }
+  TPTIO_LOG(Debug) << "run: finished";
+  return rep;
+}
+
+std::string formatSummary(const RunReport& r) {
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(2);
+  const auto& s = r.stats;
+  os << "frames " << s.frames << " (" << s.valid << " with a pose, " << s.frozen << " frozen, " << s.skipped
+     << " skipped, " << s.dropped << " dropped), initializations " << s.initializations << ", resets " << s.resets
+     << "\n";
+  os << "time per frame, ms: mean " << r.mean_total_ms << ", p95 " << r.p95_total_ms << " (frontend " << r.mean_frontend_ms
+     << ", backend " << r.mean_backend_ms << ", load " << r.mean_load_ms << "); real-time factor "
+     << (s.wall_s > 0 ? r.sequence_s / s.wall_s : 0.0) << "x\n";
+  if (r.eval) {
+    const auto& e = *r.eval;
+    os << std::setprecision(3) << "ATE (posyaw) RMSE " << e.ate_trans_m.rmse << " m (" << std::setprecision(2)
+       << e.ate_percent_of_length << " % of " << e.path_length_m << " m), " << e.ate_rot_deg.rmse << " deg; RPE per frame "
+       << std::setprecision(4) << e.rpe_frame_trans_m.rmse << " m, " << e.rpe_frame_rot_deg.rmse << " deg\n";
+  } else {
+    os << "no evaluation: " << r.eval_error << "\n";
+  }
+  os << "wrote " << r.trajectory_path << ", " << r.timing_path << (r.log_path.empty() ? "" : ", " + r.log_path) << "\n";
+  return os.str();
+}
+
+}  // namespace tptio::odometry
