@@ -351,6 +351,20 @@ TEST(RosbagSequence, CompressedPng16AndBadMessagesDoNotThrow) {
   EXPECT_TRUE(sameImage(seq->loadFrame(2).image, pattern16(2)));
 }
 
+TEST(RosbagSequence, CalibrationFoundNextToTheBag) {
+  TempDir dir;
+  const ThermalBag ref(dir.file("run1.bag"));
+  test::writeText(dir.file("camchain-imucam-run.yaml"), "cam0: {}\n");
+  test::writeText(dir.file("imu.yaml"), "imu0: {}\n");
+  CalibrationFiles c = openSequence(ref.path)->calibrationFiles();
+  EXPECT_EQ(c.camchain, dir.file("camchain-imucam-run.yaml"));
+  EXPECT_EQ(c.imu_yaml, dir.file("imu.yaml"));
+  // A folder named like the bag takes precedence.
+  test::writeText(dir.file("run1/camchain.yaml"), "cam0: {}\n");
+  c = calibrationFilesFor(ref.path);
+  EXPECT_EQ(c.camchain, dir.file("run1/camchain.yaml"));
+}
+
 TEST(RosbagInfo, TopicsTypesCountsRates) {
   TempDir dir;
   const ThermalBag ref(dir.file("thermal.bag"));

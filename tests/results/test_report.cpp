@@ -115,6 +115,23 @@ TEST(RunFiles, WritersAndReadersRoundTrip) {
   EXPECT_TRUE(warn.empty());
 }
 
+TEST(RunFiles, FrontendRowOfAFrame) {
+  FrameFeatures ff;
+  ff.t = 42;
+  ff.frozen = true;
+  for (int len : {1, 4, 10}) {
+    FeatureObservation o;
+    o.track_length = len;
+    ff.features.push_back(o);
+  }
+  const FrontendRow r = frontendRowOf(ff);
+  EXPECT_EQ(r.t, 42);
+  EXPECT_EQ(r.num_features, 3);
+  EXPECT_DOUBLE_EQ(r.mean_track_length, 5.0);
+  EXPECT_TRUE(r.frozen);
+  EXPECT_DOUBLE_EQ(frontendRowOf(FrameFeatures{}).mean_track_length, 0.0);
+}
+
 TEST(RunFiles, BadRowsAreSkippedWithFileAndLine) {
   Tmp d;
   std::ofstream(d.file("frontend.csv")) << "timestamp_ns,num_features,mean_track_length,frozen\n"

@@ -484,16 +484,7 @@ LoadedImage RosbagSequence::loadFrame(std::size_t i) const {
   return li;
 }
 
-CalibrationFiles RosbagSequence::calibrationFiles() const {
-  const fs::path p(path_);
-  const fs::path named = p.parent_path() / p.stem();
-  std::error_code ec;
-  if (fs::is_directory(named, ec)) {
-    const CalibrationFiles c = findCalibrationFiles(named.string());
-    if (c.hasCamera() || c.hasImu()) return c;
-  }
-  return findCalibrationFiles(p.parent_path().empty() ? std::string(".") : p.parent_path().string());
-}
+CalibrationFiles RosbagSequence::calibrationFiles() const { return calibrationFilesFor(path_); }
 
 ConvertStats writeSequenceToBag(const Sequence& seq, const std::string& bag_path, const BagWriteOptions& options,
                                 const ConvertProgress& progress) {

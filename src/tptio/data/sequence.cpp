@@ -131,6 +131,19 @@ bool isRosbagFile(const std::string& path) {
   return in.gcount() == 13 && std::string(magic, 13) == "#ROSBAG V2.0\n";
 }
 
+CalibrationFiles calibrationFilesFor(const std::string& path) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) return findCalibrationFiles(path);
+  // A bag: a folder named like the bag without ".bag" first, then the folder holding the bag.
+  const fs::path p(path);
+  const fs::path named = p.parent_path() / p.stem();
+  if (fs::is_directory(named, ec)) {
+    const CalibrationFiles c = findCalibrationFiles(named.string());
+    if (c.hasCamera() || c.hasImu()) return c;
+  }
+  return findCalibrationFiles(p.parent_path().empty() ? std::string(".") : p.parent_path().string());
+}
+
 std::unique_ptr<Sequence> openSequence(const std::string& path, const SequenceOptions& options) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw InputError(path + ": no such file or folder");

@@ -106,6 +106,10 @@ struct SequenceOptions {
 /// True when `path` is a ROS1 bag file (reads the "#ROSBAG V2.0" magic; a missing file is not).
 bool isRosbagFile(const std::string& path);
 
+/// The calibration files that the sequence at `path` would find (Sequence::calibrationFiles),
+/// without opening it: e.g. to read timeshift_cam_imu before openSequence.
+CalibrationFiles calibrationFilesFor(const std::string& path);
+
 /// Opens a folder (EuRoC/ASL) or a ROS1 bag (by its magic bytes, else by the ".bag" extension).
 /// Throws InputError when the path does not exist, is neither, or cannot be read; a bag when the
 /// build has no ROS bag support -> InputError "built without ROS bag support".

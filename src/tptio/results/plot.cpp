@@ -33,6 +33,12 @@ std::string num(double v) {
 
 }  // namespace
 
+double legendWidth(const std::vector<std::pair<std::string, std::string>>& entries) {
+  std::size_t longest = 0;
+  for (const auto& e : entries) longest = std::max(longest, e.first.size());
+  return 36.0 + 6.2 * static_cast<double>(longest);
+}
+
 const char* color(int i) {
   static const char* kPalette[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd",
                                    "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
@@ -126,7 +132,10 @@ Layout computeLayout(const Figure& f) {
     }
   } else {
     L.x = niceAxis(xlo, xhi, 8);
-    L.y = niceAxis(ylo, yhi, 5);
+    // Headroom so that a curve at its maximum does not run along the frame (and under the legend).
+    const double pad = 0.06 * (yhi - ylo);
+    const bool anchored = ylo == 0.0;  // counts, errors and histograms keep their 0 baseline
+    L.y = niceAxis(anchored ? ylo : ylo - pad, yhi + pad, 5);
   }
   return L;
 }
@@ -264,8 +273,9 @@ std::string renderSvg(const Figure& f) {
     if (!m.label.empty() && !seen[m.label]) seen[m.label] = true, legend.push_back({m.label, m.color});
   if (!legend.empty()) {
     double y = L.plotTop() + 14;
-    const double x = L.plotRight() - 150;
-    o << "<g class=\"legend\"><rect x=\"" << num(x - 6) << "\" y=\"" << num(L.plotTop() + 3) << "\" width=\"152\" height=\""
+    const double box = legendWidth(legend);
+    const double x = L.plotRight() - box + 2;
+    o << "<g class=\"legend\"><rect x=\"" << num(x - 6) << "\" y=\"" << num(L.plotTop() + 3) << "\" width=\"" << num(box) << "\" height=\""
       << num(16.0 * legend.size() + 4) << "\" fill=\"#ffffff\" fill-opacity=\"0.85\" stroke=\"#ccc\"/>";
     for (const auto& [label, col] : legend) {
       o << "<line x1=\"" << num(x) << "\" y1=\"" << num(y - 4) << "\" x2=\"" << num(x + 18) << "\" y2=\"" << num(y - 4)

@@ -3,6 +3,7 @@
 // The same Figure is drawn to PNG by odometry/report_png.h (OpenCV), through the same Layout,
 // so that the PNG files and the HTML show identical plots.
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace tptio::results::plot {
@@ -57,6 +58,9 @@ struct Layout {
   double plotBottom() const { return height - bottom; }
 };
 Layout computeLayout(const Figure& f);
+
+/// Width in px of the legend box for these (label, color) entries (11 px sans-serif).
+double legendWidth(const std::vector<std::pair<std::string, std::string>>& entries);
 
 /// Palette: the i-th of 10 distinct colors.
 const char* color(int i);

@@ -202,6 +202,17 @@ std::vector<RunEvent> readEventsCsv(const std::string& path, std::vector<std::st
 
 // ---- writers ---------------------------------------------------------------------------------
 
+FrontendRow frontendRowOf(const FrameFeatures& frame) {
+  FrontendRow r;
+  r.t = frame.t;
+  r.num_features = static_cast<int>(frame.features.size());
+  double sum = 0;
+  for (const auto& f : frame.features) sum += f.track_length;
+  r.mean_track_length = frame.features.empty() ? 0.0 : sum / static_cast<double>(frame.features.size());
+  r.frozen = frame.frozen;
+  return r;
+}
+
 RunCsvWriter::~RunCsvWriter() { close(); }
 
 void RunCsvWriter::open(const std::string& path, const std::string& header) {
@@ -534,7 +545,9 @@ ReportResult buildReport(const ReportInputs& in, std::string* html_out) {
 
   // ---- HTML ----
   std::ostringstream h;
-  const std::string title = in.title.empty() ? "tptio run: " + fs::path(in.run_dir).filename().string() : in.title;
+  std::string folder_name = fs::absolute(run, ec).lexically_normal().filename().string();
+  if (folder_name.empty()) folder_name = fs::absolute(run, ec).lexically_normal().parent_path().filename().string();
+  const std::string title = in.title.empty() ? "tptio run: " + folder_name : in.title;
   h << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>" << html(title) << "</title>\n"
     << "<script>window.__tptioErrors=[];window.addEventListener('error',function(e){window.__tptioErrors.push("
        "String(e.message||e));});</script>\n<style>"

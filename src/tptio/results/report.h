@@ -36,6 +36,7 @@
 #include <vector>
 
 #include "tptio/core/time.h"
+#include "tptio/core/types.h"
 #include "tptio/results/eval.h"
 #include "tptio/results/plot.h"
 
@@ -59,6 +60,9 @@ struct RunEvent {
   std::string kind;     ///< nuc | reset | init | gap | ...
   std::string message;
 };
+
+/// The frontend.csv row of one frame: feature count, mean track length, frozen flag.
+FrontendRow frontendRowOf(const FrameFeatures& frame);
 
 /// Readers: throw InputError for a missing file or a wrong header; skip bad rows, appending
 /// "file:line: what" to *warnings (at most 10 per file, then a count).
