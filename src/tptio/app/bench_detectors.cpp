@@ -45,6 +45,7 @@ struct BenchArgs {
   int pairs_per_image = 1, max_images = 0, holdout_every = 0, time_reps = 15, threads = 1;
   unsigned seed = 1;
   double eps = 3.0;
+  float tp_threshold = 0.01f;
 };
 
 struct Setting {
@@ -162,6 +163,7 @@ std::unique_ptr<Detector> makeRow(const std::string& token, const BenchArgs& a) 
     ThermalPointConfig c;
     c.model_path = a.model;
     c.threads = a.threads;
+    c.candidate_threshold = a.tp_threshold;
     std::string rest = token.substr(12);
     if (rest.rfind("-half", 0) == 0) {
       c.half_resolution = true;
@@ -294,7 +296,8 @@ int runBench(const BenchArgs& a) {
   }
   std::ostringstream table;
   table << "detector benchmark: " << used << " images from " << a.images << ", " << a.pairs_per_image
-        << " pair(s) each, seed " << a.seed << ", eps " << a.eps << ", threads " << a.threads << "\n";
+        << " pair(s) each, seed " << a.seed << ", eps " << a.eps << ", threads " << a.threads
+        << ", ThermalPoint threshold " << a.tp_threshold << "\n";
   table << std::left << std::setw(34) << "detector" << std::right << std::setw(10) << "rep(a)" << std::setw(10)
         << "rep(b)" << std::setw(10) << "FPN hit" << std::setw(10) << "chance" << std::setw(12) << "ms 240x320"
         << std::setw(12) << "ms 640x512" << "\n";
@@ -335,6 +338,9 @@ void addBenchDetectors(CLI::App& bench, Registry& reg) {
   sub->add_option("--seed", a->seed, "random seed")->capture_default_str();
   sub->add_option("--time-reps", a->time_reps, "timing repetitions")->capture_default_str();
   sub->add_option("--threads", a->threads, "OpenCV threads (cv::setNumThreads)")->capture_default_str();
+  sub->add_option("--tp-threshold", a->tp_threshold,
+                  "ThermalPoint minimum pixel probability (the paper picks a fixed threshold per detector)")
+      ->capture_default_str();
   sub->add_option("--csv", a->csv, "also write the table as csv");
   reg.push_back({sub, [a] { return runBench(*a); }});
 }
