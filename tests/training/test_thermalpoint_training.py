@@ -92,7 +92,8 @@ class QuickTraining(unittest.TestCase):
                                env=env, capture_output=True, text=True, timeout=600)
             self.assertEqual(r.returncode, 0, r.stdout[-2000:] + r.stderr[-2000:])
             self.assertTrue(os.path.exists(os.path.join(out, "final.pt")))
-            rows = [l.split(",") for l in open(os.path.join(out, "losses.csv")).read().split()]
+            with open(os.path.join(out, "losses.csv")) as f:
+                rows = [l.split(",") for l in f.read().split()]
             self.assertGreater(len(rows), 10)
             self.assertTrue(all(np.isfinite(float(x[2])) for x in rows))
             net = cv2.dnn.readNetFromONNX(onnx)
