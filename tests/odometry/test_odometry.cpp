@@ -1,0 +1,74 @@
+// Odometry end to end on short simulated sequences. The simulator lives in another module, so
+// the sequences are written by the tptio binary (`tptio simulate`); without it the tests skip.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "tptio/core/error.h"
+#include "tptio/odometry/config.h"
+#include "tptio/odometry/run.h"
+
+using namespace tptio;
+using namespace tptio::odometry;
+namespace fs = std::filesystem;
+
+namespace {
+fs::path tempDir(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("tptio_test_odometry_" + name);
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+// Simulates a scenario at 320x256; returns false when the binary is missing or fails.
+bool simulate(const std::string& scenario, double duration, const fs::path& out, const std::string& extra = "") {
+  if (!fs::exists(TPTIO_BINARY)) return false;
+  const std::string cmd = std::string(TPTIO_BINARY) + " -q simulate --scenario " + scenario + " --duration " +
+                          std::to_string(duration) + " --resolution 320x256 --out " + out.string() + " " + extra +
+                          " > /dev/null 2>&1";
+  return std::system(cmd.c_str()) == 0;
+}
+RunReport runOn(const fs::path& data, const fs::path& out, const OdometryConfig& cfg = {}) {
+  RunRequest req;
+  req.dataset = data.string();
+  req.out = out.string();
+  req.config = cfg;
+  return runDataset(req);
+}
+}  // namespace
+
+TEST(OdometryConfig, DefaultsRoundTripAndErrorsNameTheField) {
+  OdometryConfig c;
+  c.estimator.window_size = 7;
+  c.frontend_name = "opencv-lk";
+  c.pipeline.realtime = true;
+  const OdometryConfig back = parseOdometryConfig(toYaml(c), "x.yaml");
+  EXPECT_EQ(back.estimator.window_size, 7);
+  EXPECT_EQ(back.frontend_name, "opencv-lk");
+  EXPECT_TRUE(back.pipeline.realtime);
+  EXPECT_DOUBLE_EQ(back.estimator.pixel_sigma, c.estimator.pixel_sigma);
+  try {
+    parseOdometryConfig("estimator:\n  window_size: ten\n", "bad.yaml");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.yaml:2: estimator.window_size"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(parseOdometryConfig("estimator:\n  no_such_field: 1\n", "bad.yaml"), InputError);
+  EXPECT_THROW(parseOdometryConfig("nonsense:\n  a: 1\n", "bad.yaml"), InputError);
+  EXPECT_THROW(loadOdometryConfig("/nonexistent/tptio.yaml"), InputError);
+}
+
+TEST(Odometry, DemoSequenceReachesAccuracy) {
+  const fs::path dir = tempDir("demo");
+  if (!simulate("demo", 12.0, dir / "data")) GTEST_SKIP() << "tptio binary not available to simulate";
+  const RunReport rep = runOn(dir / "data", dir / "run");
+  ASSERT_TRUE(rep.eval.has_value()) << rep.eval_error;
+  EXPECT_EQ(rep.stats.resets, 0);
+  EXPECT_GT(rep.stats.valid, rep.stats.frames * 2 / 3);
+  EXPECT_LT(rep.eval->ate_percent_of_length, 5.0) << "ATE " << rep.eval->ate_trans_m.rmse << " m over "
+                                                  << rep.eval->path_length_m << " m";
+  EXPECT_TRUE(fs::exists(dir / "run" / "trajectory_tum.txt"));
+  EXPECT_TRUE(fs::exists(dir / "run" / "timing.csv"));
+  EXPECT_TRUE(fs::exists(dir / "run" / "run.log"));
+}
