@@ -58,6 +58,7 @@ struct Row {
   std::unique_ptr<Detector> det;
   double rep[2] = {0, 0};
   int rep_n[2] = {0, 0};
+  double kp_sum[2] = {0, 0};  ///< keypoints per image (A and B), for each setting
   double fpn_hits = 0, fpn_total = 0, chance = 0;
   int chance_n = 0;
   std::vector<double> ms240, ms512;
@@ -236,6 +237,7 @@ int runBench(const BenchArgs& a) {
           o.nms_radius = settings[s].nms;
           o.border = 4;
           const auto ka = r.det->detect(A, maskA, o), kb = r.det->detect(B, maskB, o);
+          r.kp_sum[s] += 0.5 * double(ka.size() + kb.size());
           if (ka.empty() && kb.empty()) {
             r.rep_n[s] += 1;  // counts as 0
             continue;
@@ -300,12 +302,12 @@ int runBench(const BenchArgs& a) {
         << ", ThermalPoint threshold " << a.tp_threshold << "\n";
   table << std::left << std::setw(34) << "detector" << std::right << std::setw(10) << "rep(a)" << std::setw(10)
         << "rep(b)" << std::setw(10) << "FPN hit" << std::setw(10) << "chance" << std::setw(12) << "ms 240x320"
-        << std::setw(12) << "ms 640x512" << "\n";
+        << std::setw(12) << "ms 640x512" << std::setw(9) << "kp(a)" << std::setw(9) << "kp(b)" << "\n";
   std::ofstream csv;
   if (!a.csv.empty()) {
     csv.open(a.csv);
     if (!csv) throw InputError(where(a.csv, 0, "cannot write"));
-    csv << "detector,rep_a,rep_b,fpn_hit_rate,fpn_chance,ms_240x320,ms_640x512\n";
+    csv << "detector,rep_a,rep_b,fpn_hit_rate,fpn_chance,ms_240x320,ms_640x512,kp_a,kp_b\n";
   }
   for (const auto& r : rows) {
     const double ra = r.rep[0] / std::max(1, r.rep_n[0]), rb = r.rep[1] / std::max(1, r.rep_n[1]);
@@ -313,8 +315,11 @@ int runBench(const BenchArgs& a) {
     const double m240 = median(r.ms240), m512 = median(r.ms512);
     table << std::left << std::setw(34) << r.label << std::right << std::fixed << std::setprecision(3)
           << std::setw(10) << ra << std::setw(10) << rb << std::setw(10) << hit << std::setw(10) << ch
-          << std::setprecision(2) << std::setw(12) << m240 << std::setw(12) << m512 << "\n";
-    if (csv) csv << r.label << ',' << ra << ',' << rb << ',' << hit << ',' << ch << ',' << m240 << ',' << m512 << '\n';
+          << std::setprecision(2) << std::setw(12) << m240 << std::setw(12) << m512 << std::setprecision(0)
+          << std::setw(9) << r.kp_sum[0] / std::max(1, r.rep_n[0]) << std::setw(9) << r.kp_sum[1] / std::max(1, r.rep_n[1])
+          << "\n";
+    if (csv) csv << r.label << ',' << ra << ',' << rb << ',' << hit << ',' << ch << ',' << m240 << ',' << m512 << ','
+                 << r.kp_sum[0] / std::max(1, r.rep_n[0]) << ',' << r.kp_sum[1] / std::max(1, r.rep_n[1]) << '\n';
   }
   std::cout << table.str();
   return kExitOk;
