@@ -71,22 +71,31 @@ void Renderer::cull(const SE3& T_w_c) {
   const Mat3f R_c_w = T_w_c.R().transpose().cast<float>();
   const Vec3f o = T_w_c.t.cast<float>();
   origin_local_.resize(prims.size());
+  near_.resize(prims.size());
+  order_.resize(prims.size());
   for (auto& l : tile_prims_) l.clear();
   for (size_t i = 0; i < prims.size(); ++i) {
     const Primitive& p = prims[i];
     origin_local_[i] = p.rotated ? Vec3f(p.R_w_l.transpose() * (o - p.center)) : Vec3f(o - p.center);
+    // No ray can hit the primitive before its bounding sphere.
+    near_[i] = std::isfinite(p.bound_radius) ? std::max(0.0f, (p.center - o).norm() - p.bound_radius) : 0.0f;
+    order_[i] = static_cast<std::uint16_t>(i);
+  }
+  // Nearest first: a pixel stops testing once the next primitive starts beyond its closest hit.
+  std::stable_sort(order_.begin(), order_.end(), [&](std::uint16_t a, std::uint16_t b) { return near_[a] < near_[b]; });
+  for (std::uint16_t i : order_) {
+    const Primitive& p = prims[i];
     const Vec3f c = R_c_w * (p.center - o);
     const float dist = c.norm();
     if (!std::isfinite(p.bound_radius) || dist <= p.bound_radius * 1.001f + 1e-3f) {
-      for (auto& l : tile_prims_) l.push_back(static_cast<std::uint16_t>(i));
+      for (auto& l : tile_prims_) l.push_back(i);
       continue;
     }
     const Vec3f dir = c / dist;
     const float beta = std::asin(p.bound_radius / dist);
     for (size_t k = 0; k < tiles_.size(); ++k) {
       const float lim = tiles_[k].half_angle + beta;
-      if (lim >= 3.14159f || dir.dot(tiles_[k].axis) >= std::cos(lim))
-        tile_prims_[k].push_back(static_cast<std::uint16_t>(i));
+      if (lim >= 3.14159f || dir.dot(tiles_[k].axis) >= std::cos(lim)) tile_prims_[k].push_back(i);
     }
   }
 }
@@ -138,7 +147,10 @@ void Renderer::render(const SE3& T_w_c, const SE3* T_w_c_lag, const RenderOption
     const Vec3f d = R_w_c * b;
     const Vec3f inv_d = d.cwiseInverse();
     Hit hit;
-    for (std::uint16_t pi : list) scene.intersectPrimitive(pi, origin_local_[pi], d, inv_d, &hit);
+    for (std::uint16_t pi : list) {
+      if (near_[pi] >= hit.t) break;
+      scene.intersectPrimitive(pi, origin_local_[pi], d, inv_d, &hit);
+    }
     float T = scene.ambient_K, depth = 0.f;
     float range = 1e3f;
     if (hit.prim >= 0) {
@@ -194,7 +206,10 @@ void Renderer::renderDepth(const SE3& T_w_c, std::vector<float>* depth) {
     const Vec3f d = R_w_c * b;
     const Vec3f inv_d = d.cwiseInverse();
     Hit hit;
-    for (std::uint16_t pi : list) scene.intersectPrimitive(pi, origin_local_[pi], d, inv_d, &hit);
+    for (std::uint16_t pi : list) {
+      if (near_[pi] >= hit.t) break;
+      scene.intersectPrimitive(pi, origin_local_[pi], d, inv_d, &hit);
+    }
     if (hit.prim >= 0) (*depth)[i] = hit.t * b.z();
   });
 }

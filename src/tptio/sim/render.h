@@ -70,6 +70,8 @@ class Renderer {
   std::vector<Tile> tiles_;
   std::vector<std::vector<std::uint16_t>> tile_prims_;
   std::vector<Vec3f> origin_local_;  ///< camera center in each primitive's frame (per frame)
+  std::vector<float> near_;          ///< distance from the camera to each bounding sphere (per frame)
+  std::vector<std::uint16_t> order_;  ///< primitives sorted by near_ (per frame)
   float pixel_angle_;
 };
 

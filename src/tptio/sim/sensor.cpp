@@ -183,8 +183,8 @@ void ThermalSensor::optics(const RenderBuffers& r, std::vector<float>* out) cons
         continue;
       }
       // Enough samples that the smear over the main mass (2 tau = the flow's length) has no gaps
-      // over 1 px: 4, 8, 16 or 32 of them.
-      const float len = std::sqrt(fx * fx + fy * fy);
+      // over ~2 px (the PSF closes them): 4, 8, 16 or 32 of them.
+      const float len = 0.5f * std::sqrt(fx * fx + fy * fy);
       int j = 0;
       while (j + 1 < ntab && static_cast<float>(lag_tables_[j].size()) < len) ++j;
       const std::vector<float>& tab = lag_tables_[j];
