@@ -7,6 +7,7 @@
 #include "tptio/app/command.h"
 #include "tptio/core/error.h"
 #include "tptio/core/log.h"
+#include "tptio/data/calibration.h"
 #include "tptio/sim/simulator.h"
 
 namespace tptio::app {
@@ -14,7 +15,7 @@ namespace tptio::app {
 namespace {
 struct SimulateArgs {
   bool list = false;
-  std::string scenario = "demo", out, resolution, trajectory, imu, textures, distortion;
+  std::string scenario = "demo", out, resolution, trajectory, imu, textures, distortion, extrinsic;
   std::uint64_t seed = 1;
   double duration = -1, rate = -1, timeshift = 0;
   bool depth = false, cam1 = false, clean = false;
@@ -51,6 +52,9 @@ void addSimulate(CLI::App& app, Registry& reg) {
   sub->add_flag("--cam1", args->cam1, "also write a co-registered 8-bit visible camera (mav0/cam1)");
   sub->add_option("--trajectory", args->trajectory, "render along this trajectory (TUM or EuRoC csv, body in world)");
   sub->add_option("--imu", args->imu, "use this real IMU csv (EuRoC format) instead of simulating one");
+  sub->add_option("--extrinsic", args->extrinsic,
+                  "take T_cam_imu and timeshift from this Kalibr camchain.yaml or EuRoC cam sensor.yaml "
+                  "(e.g. with --trajectory of a real rig)");
   sub->add_option("--textures", args->textures, "folder of 16-bit thermal images to use as wall textures");
   sub->add_flag("--clean", args->clean, "no temporal noise, no FPN, no NUC, no gain events, noise-free IMU");
   sub->add_option("--threads", args->threads, "render threads (0 = all; output does not depend on it)");
@@ -72,6 +76,12 @@ void addSimulate(CLI::App& app, Registry& reg) {
     if (args->rate > 0) cfg.camera.rate_hz = args->rate;
     if (!args->distortion.empty()) cfg.camera.distortion = parseDistortion(args->distortion);
     cfg.camera.timeshift_cam_imu = args->timeshift;
+    if (!args->extrinsic.empty()) {
+      const bool euroc = args->extrinsic.find("sensor.yaml") != std::string::npos;
+      const CameraCalibration c = euroc ? loadEurocCameraYaml(args->extrinsic) : loadCamchain(args->extrinsic);
+      cfg.camera.T_c_i = c.T_c_i;
+      if (args->timeshift == 0) cfg.camera.timeshift_cam_imu = c.timeshift_cam_imu;
+    }
     cfg.depth = args->depth;
     cfg.cam1 = cfg.cam1 || args->cam1;
     cfg.trajectory_file = args->trajectory;
