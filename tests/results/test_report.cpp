@@ -234,6 +234,33 @@ TEST(Report, SyntheticRunWithGroundTruthHasEveryFigureAndKnownAte) {
   for (const auto& w : r.warnings) EXPECT_EQ(w.rfind("evaluation: ", 0), 0u) << w;  // only eval's notes
 }
 
+TEST(Report, TimingCsvWithPerFrameColumnsGivesFrontendPlotAndEvents) {
+  Tmp d;
+  writeRun(d.path, false);
+  std::ofstream t(d.file("timing.csv"));
+  t << "timestamp_ns,status,valid,frozen,keyframe,reset,features,features_used,load_ms,frontend_ms,backend_ms,"
+       "total_ms,latency_ms\n";
+  for (int k = 0; k < 100; ++k)
+    t << kT0 + k * 100000000LL << "," << (k < 5 ? "initializing" : "ok") << "," << (k >= 5 && k != 50) << ","
+      << (k == 30) << ",0," << (k == 50) << "," << 100 + k << ",80,0.5,4.0,10.0,14.5,0\n";
+  t.close();
+  const TimingTable tt = readTimingCsv(d.file("timing.csv"));
+  EXPECT_EQ(tt.stages, (std::vector<std::string>{"load", "frontend", "backend", "total", "latency"}));
+  ASSERT_EQ(tt.t.size(), 100u);
+  EXPECT_TRUE(std::isnan(tt.other.at("status")[0]));
+  EXPECT_EQ(tt.other.at("features")[7], 107);
+  ReportInputs in;
+  in.run_dir = d.path.string();
+  in.ground_truth = d.file("gt.csv");
+  std::string page;
+  const ReportResult r = buildReport(in, &page);
+  std::vector<std::string> ids;
+  for (const auto& f : r.figures) ids.push_back(f.id);
+  EXPECT_EQ(ids, (std::vector<std::string>{"trajectory_top", "trajectory_side", "error_position", "error_orientation",
+                                           "features", "timing_histogram"}));  // no track length column
+  EXPECT_NE(page.find("2 init, 1 reset"), std::string::npos);  // at k = 5 and k = 51 (after the reset at 50)
+}
+
 TEST(Report, WithoutGroundTruthOrOptionalFiles) {
   Tmp d;
   writeRun(d.path, /*with_files=*/false);

@@ -123,12 +123,18 @@ TimingTable readTimingCsv(const std::string& path, std::vector<std::string>* war
   const auto head = splitComma(r.header());
   expectHeader(r, head, {"timestamp_ns"});
   TimingTable t;
+  std::vector<int> stage_of(head.size(), -1);  // column -> stage index, -1: other column
   for (std::size_t i = 1; i < head.size(); ++i) {
     std::string name = head[i];
-    if (name.size() > 3 && name.compare(name.size() - 3, 3, "_ms") == 0) name.resize(name.size() - 3);
-    t.stages.push_back(name);
+    if (name.size() > 3 && name.compare(name.size() - 3, 3, "_ms") == 0) {
+      name.resize(name.size() - 3);
+      stage_of[i] = static_cast<int>(t.stages.size());
+      t.stages.push_back(name);
+    } else {
+      t.other[name];
+    }
   }
-  if (t.stages.empty()) throw InputError(where(path, r.line(), "no stage columns after timestamp_ns"));
+  if (t.stages.empty()) throw InputError(where(path, r.line(), "no <stage>_ms column after timestamp_ns"));
   t.ms.resize(t.stages.size());
   std::string line;
   while (r.next(&line)) {
@@ -144,13 +150,20 @@ TimingTable readTimingCsv(const std::string& path, std::vector<std::string>* war
     }
     std::vector<double> v(t.stages.size());
     bool ok = true;
-    for (std::size_t i = 0; ok && i < v.size(); ++i) ok = parseDouble(f[i + 1], &v[i]);
+    for (std::size_t i = 1; ok && i < f.size(); ++i)
+      if (stage_of[i] >= 0) ok = parseDouble(f[i], &v[static_cast<std::size_t>(stage_of[i])]);
     if (!ok) {
       r.bad("a stage time is not a finite number");
       continue;
     }
     t.t.push_back(ts);
     for (std::size_t i = 0; i < v.size(); ++i) t.ms[i].push_back(v[i]);
+    for (std::size_t i = 1; i < f.size(); ++i) {
+      if (stage_of[i] >= 0) continue;
+      double x = NAN;
+      if (!parseDouble(f[i], &x)) x = NAN;
+      t.other[head[i]].push_back(x);
+    }
   }
   return t;
 }
@@ -441,6 +454,26 @@ ReportResult buildReport(const ReportInputs& in, std::string* html_out) {
   guarded(frontend_path, [&] { frontend = readFrontendCsv(frontend_path, &res.warnings); });
   guarded(timing_path, [&] { timing = readTimingCsv(timing_path, &res.warnings); });
 
+  // A run that wrote only timing.csv with per-frame columns (features, frozen, valid, reset):
+  // take the frontend rows and the init/reset events from there.
+  if (timing && frontend_path.empty() && timing->other.count("features") && timing->other.count("frozen")) {
+    const auto& n = timing->other.at("features");
+    const auto& fz = timing->other.at("frozen");
+    for (std::size_t i = 0; i < timing->t.size(); ++i)
+      if (std::isfinite(n[i])) frontend.push_back({timing->t[i], static_cast<int>(n[i]), NAN, fz[i] == 1.0});
+  }
+  if (timing && events_path.empty() && timing->other.count("valid") && timing->other.count("reset")) {
+    const auto& valid = timing->other.at("valid");
+    const auto& reset = timing->other.at("reset");
+    bool was_valid = false;
+    for (std::size_t i = 0; i < timing->t.size(); ++i) {
+      if (reset[i] == 1.0) events.push_back({timing->t[i], "reset", "estimator reset (timing.csv)"});
+      const bool v = valid[i] == 1.0;
+      if (v && !was_valid) events.push_back({timing->t[i], "init", "estimator initialized (timing.csv)"});
+      was_valid = v && reset[i] != 1.0;
+    }
+  }
+
   // Time axis: seconds from the first pose of the estimate (or the earliest frontend row).
   Timestamp t0 = est.empty() ? 0 : est.front().t;
   if (!frontend.empty()) t0 = std::min(t0, frontend.front().t);
@@ -516,12 +549,13 @@ ReportResult buildReport(const ReportInputs& in, std::string* html_out) {
       f.series.push_back(makeSeries("frozen frame", ft, fz, "#ff7f0e", maxp, Series::Style::Points, 2.5));
     f.markers = markers;
     res.figures.push_back(f);
+    const bool has_length = std::any_of(len.begin(), len.end(), [](double v) { return std::isfinite(v); });
     Figure g = f;
     g.id = "track_length";
     g.title = "Mean track length";
     g.ylabel = "frames";
     g.series = {makeSeries("mean track length", t, len, plot::color(2), maxp)};
-    res.figures.push_back(g);
+    if (has_length) res.figures.push_back(g);
   }
 
   if (timing && !timing->t.empty()) {

@@ -11,12 +11,15 @@
 //                      world frame (results/trajectory_io.h).
 //  ground truth        --gt FILE (EuRoC csv or TUM, auto-detected by readTrajectory), else
 //                      RUN/ground_truth.csv or RUN/ground_truth_tum.txt when present.
-//  timing.csv          one row per processed frame. Header required:
-//                        timestamp_ns,<stage>_ms[,<stage>_ms...]
-//                      every column after the first is a stage duration in milliseconds, the stage
-//                      name is the header without "_ms", e.g.
+//  timing.csv          one row per processed frame. Header required, first column timestamp_ns:
+//                        timestamp_ns,<stage>_ms[,<stage>_ms...][,other columns]
+//                      every column named <stage>_ms is a stage duration in milliseconds (the stage
+//                      name is the header without "_ms"), e.g.
 //                        timestamp_ns,frontend_ms,backend_ms,total_ms
 //                        1403715273262142976,4.12,11.8,16.3
+//                      Other columns are kept as numbers (NaN when not numeric). When frontend.csv
+//                      is absent, columns `features` and `frozen` give the frontend plot; when
+//                      events.csv is absent, `valid` (0|1) and `reset` (0|1) give init/reset events.
 //  frontend.csv        one row per frame, frozen ones included. Header required:
 //                        timestamp_ns,num_features,mean_track_length,frozen[,more columns ignored]
 //                      num_features = features tracked/detected in the frame (int), mean_track_length
@@ -31,6 +34,7 @@
 // so a report of a run that was killed mid-line still renders. The writers below produce exactly
 // these formats, one flushed line per row.
 #include <cstdio>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -48,6 +52,7 @@ struct TimingTable {
   std::vector<std::string> stages;          ///< names without "_ms"
   std::vector<Timestamp> t;                 ///< one per row
   std::vector<std::vector<double>> ms;      ///< ms[stage][row]
+  std::map<std::string, std::vector<double>> other;  ///< columns not ending in _ms, per row (NaN: not a number)
 };
 struct FrontendRow {
   Timestamp t = 0;
