@@ -231,3 +231,33 @@ TEST(Dataset, BadInputIsAnInputError) {
   cfg.camera.width = 4;
   EXPECT_THROW(Simulator{cfg}, InputError);
 }
+
+TEST(Dataset, RealThermalTexturesFromSharedData) {
+  const fs::path dir = fs::path(TPTIO_SOURCE_DIR) / ".." / "shared" / "data" / "flir_adas_16bit";
+  if (!fs::is_directory(dir)) GTEST_SKIP() << "no ../shared/data/flir_adas_16bit";
+  SimConfig cfg = small("demo", 1, 1.0);
+  cfg.textures_dir = dir.string();
+  Simulator with(cfg);
+  ASSERT_FALSE(with.scene().textures.empty());
+  // Normalized: median ~0, robust std ~1.
+  std::vector<float> v = with.scene().textures[0].levels[0];
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  EXPECT_NEAR(v[v.size() / 2], 0.0f, 1e-3f);
+  Simulator without(small("demo", 1, 1.0));
+  EXPECT_GT(cv::norm(with.frame(10).image, without.frame(10).image, cv::NORM_INF), 0.0);
+}
+
+TEST(Dataset, BadImuCsvNamesTheLine) {
+  const fs::path p = fs::temp_directory_path() / ("tptio_test_sim_bad_imu_" + std::to_string(::getpid()) + ".csv");
+  {
+    std::ofstream o(p);
+    o << "#timestamp,wx,wy,wz,ax,ay,az\n1000,0,0,0,0,0,9.81\n2000,0,0,0,0,nan,9.81\n";
+  }
+  try {
+    readImuCsv(p.string());
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(":3:"), std::string::npos) << e.what();
+  }
+  fs::remove(p);
+}
