@@ -72,3 +72,26 @@ TEST(Odometry, DemoSequenceReachesAccuracy) {
   EXPECT_TRUE(fs::exists(dir / "run" / "timing.csv"));
   EXPECT_TRUE(fs::exists(dir / "run" / "run.log"));
 }
+
+TEST(Odometry, MovingStartInitializesDynamically) {
+  const fs::path dir = tempDir("moving");
+  if (!simulate("demo_moving_start", 10.0, dir / "data")) GTEST_SKIP() << "tptio binary not available to simulate";
+  const RunReport rep = runOn(dir / "data", dir / "run");
+  ASSERT_TRUE(rep.eval.has_value()) << rep.eval_error;
+  EXPECT_GE(rep.stats.initializations, 1);
+  EXPECT_EQ(rep.stats.resets, 0);
+  EXPECT_GT(rep.stats.valid, rep.stats.frames / 2);
+  EXPECT_LT(rep.eval->ate_percent_of_length, 10.0) << "ATE " << rep.eval->ate_trans_m.rmse << " m";
+}
+
+TEST(Odometry, NucFreezesBreakNeitherTrackingNorEstimation) {
+  const fs::path dir = tempDir("nuc");
+  if (!simulate("nuc_storm", 10.0, dir / "data")) GTEST_SKIP() << "tptio binary not available to simulate";
+  const RunReport rep = runOn(dir / "data", dir / "run");
+  ASSERT_TRUE(rep.eval.has_value()) << rep.eval_error;
+  EXPECT_GT(rep.stats.frozen, 0);  // the sequence has NUC freezes
+  EXPECT_EQ(rep.stats.resets, 0);
+  // Every frame after initialization has a pose, frozen ones included (IMU propagation).
+  EXPECT_GT(rep.stats.valid, rep.stats.frames * 2 / 3);
+  EXPECT_LT(rep.eval->ate_percent_of_length, 10.0) << "ATE " << rep.eval->ate_trans_m.rmse << " m";
+}
