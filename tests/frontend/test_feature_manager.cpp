@@ -4,6 +4,7 @@
 #include <set>
 
 #include "synthetic_images.h"
+#include "tptio/frontend/defect_pixels.h"
 #include "tptio/frontend/detector_factory.h"
 #include "tptio/frontend/feature_manager.h"
 #include "tptio/frontend/shi_tomasi.h"
@@ -113,6 +114,43 @@ TEST(DetectorFactory, KnowsShiTomasiAndRejectsUnknownNames) {
   EXPECT_THROW(makeDetector("no-such-detector"), std::invalid_argument);
   const auto names = detectorNames();
   EXPECT_NE(std::find(names.begin(), names.end(), "shi-tomasi"), names.end());
+}
+
+}  // namespace
+}  // namespace tptio
+
+namespace tptio {
+namespace {
+
+TEST(DefectPixels, DeadPixelsAreReplacedAndNoLongerDetected) {
+  cv::Mat img = test::to16(test::makeTexture(320, 256, 9, 200.0), 3.0, 4);
+  cv::RNG rng(5);
+  std::vector<cv::Point> dead;
+  for (int i = 0; i < 200; ++i) {
+    const cv::Point p(rng.uniform(10, 310), rng.uniform(10, 246));
+    img.at<unsigned short>(p) = (i % 2) ? 0 : 16383;  // dead and stuck-hot
+    dead.push_back(p);
+  }
+  ShiTomasiDetector det;
+  DetectorOptions o;
+  o.max_keypoints = 50;
+  auto near_dead = [&](const std::vector<Keypoint>& kps) {
+    int n = 0;
+    for (const auto& k : kps)
+      for (const auto& p : dead) n += std::abs(k.x - p.x) <= 2 && std::abs(k.y - p.y) <= 2;
+    return n;
+  };
+  EXPECT_GT(near_dead(det.detect(img, cv::Mat(), o)), 40);  // the raw image: corners at defects
+  cv::Mat fixed;
+  const int replaced = correctDefectivePixels(img, fixed, DefectPixelConfig{});
+  EXPECT_GE(replaced, 195);
+  EXPECT_LE(replaced, 260);  // textured pixels are left alone
+  for (const auto& p : dead) {
+    const int v = fixed.at<unsigned short>(p);
+    EXPECT_GT(v, 6000);
+    EXPECT_LT(v, 10000);
+  }
+  EXPECT_LT(near_dead(det.detect(fixed, cv::Mat(), o)), 5);
 }
 
 }  // namespace

@@ -45,6 +45,9 @@ struct BenchTrackingArgs {
   std::string detector = "shi-tomasi";
   std::string detector_model;
   double outlier_px = 1.0;
+  FrontendConfig frontend;  // tuning overrides (defaults = FrontendConfig{})
+  std::string pattern = "disc52";
+  bool no_fb = false, no_defects = false;
 };
 
 double quantile(std::vector<double> v, double q) {
@@ -97,7 +100,10 @@ int runBenchTracking(const BenchTrackingArgs& a) {
   const double c_ref = cfg.sensor.counts_at_reference;
   const double max_count = std::pow(2.0, cfg.sensor.bits) - 1.0;
 
-  FrontendConfig fcfg;
+  FrontendConfig fcfg = a.frontend;
+  fcfg.klt.pattern = parsePatchPattern(a.pattern);
+  fcfg.forward_backward = !a.no_fb;
+  fcfg.defect_pixels.enabled = !a.no_defects;
   fcfg.max_features = a.max_features;
   fcfg.detector = a.detector;
   fcfg.detector_model = a.detector_model;
@@ -266,6 +272,20 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
   sub->add_option("--detector", a->detector, "detector of the radiometric frontends")->capture_default_str();
   sub->add_option("--detector-model", a->detector_model, "model file for learned detectors");
   sub->add_option("--outlier-px", a->outlier_px, "error above which a track counts as an outlier")->capture_default_str();
+  // Tuning knobs of the radiometric frontends (defaults: FrontendConfig).
+  sub->add_option("--fb-threshold", a->frontend.fb_threshold_px, "forward-backward threshold, px")->capture_default_str();
+  sub->add_flag("--no-fb", a->no_fb, "no forward-backward check");
+  sub->add_flag("--no-defect-filter", a->no_defects, "no defective-pixel correction");
+  sub->add_option("--min-zncc", a->frontend.klt.min_zncc, "ZNCC threshold")->capture_default_str();
+  sub->add_option("--max-final-step", a->frontend.klt.max_final_step, "convergence test at level 0, px")
+      ->capture_default_str();
+  sub->add_option("--klt-levels", a->frontend.klt.levels, "pyramid levels")->capture_default_str();
+  sub->add_option("--klt-iterations", a->frontend.klt.max_iterations, "GN iterations per level")->capture_default_str();
+  sub->add_option("--fb-levels", a->frontend.fb_levels, "levels of the backward pass (0: all)")->capture_default_str();
+  sub->add_option("--pattern", a->pattern, "disc52, square9, square11")->capture_default_str();
+  sub->add_option("--pattern-spacing", a->frontend.klt.pattern_spacing, "sample spacing, px")->capture_default_str();
+  sub->add_option("--ransac-px", a->frontend.ransac_threshold_px, "epipolar threshold, px")->capture_default_str();
+  sub->add_option("--min-track-distance", a->frontend.min_track_distance, "merge distance, px")->capture_default_str();
   reg.push_back({sub, [a] { return runBenchTracking(*a); }});
 }
 

@@ -13,6 +13,7 @@
 #include "tptio/camera/camera.h"
 #include "tptio/core/lie.h"
 #include "tptio/core/types.h"
+#include "tptio/frontend/defect_pixels.h"
 #include "tptio/frontend/feature_manager.h"
 #include "tptio/frontend/frozen_frame.h"
 #include "tptio/frontend/klt_tracker.h"
@@ -48,11 +49,12 @@ struct FrontendConfig {
   KltConfig klt;
   bool use_imu_prior = true;        ///< gyro rotation as the coarsest-level guess
   bool forward_backward = true;     ///< track back into the previous frame and compare
-  float fb_threshold_px = 0.5f;     ///< max distance between the start and the back-tracked point
+  float fb_threshold_px = 1.0f;     ///< max distance between the start and the back-tracked point
   int fb_levels = 0;                ///< levels for the backward pass (0: same as klt.levels)
   GeometricCheck geometric_check = GeometricCheck::Auto;
   double ransac_threshold_px = 1.5;  ///< epipolar error threshold (px at the focal length)
   FrozenFrameConfig frozen;
+  DefectPixelConfig defect_pixels;  ///< radiometric frontends: replace dead/stuck pixels first
   // OpenCV LK baseline (VINS-Mono defaults).
   int lk_window = 21;
   int lk_levels = 3;
@@ -81,7 +83,7 @@ struct TrackLossCounts {
 /// Wall time of the stages of one frame, milliseconds.
 struct FrontendTimings {
   double frozen_check = 0;
-  double pyramid = 0;      ///< float pyramid (radiometric) / 8-bit stretch (baseline)
+  double pyramid = 0;      ///< defect pixels + float pyramid (radiometric) / 8-bit stretch + pyramid (baseline)
   double prediction = 0;   ///< gyro integration and per-feature prediction
   double tracking = 0;     ///< alignment, templates, forward-backward
   double rejection = 0;    ///< bearings, RANSAC, crowding
@@ -98,6 +100,7 @@ struct FrontendStats {
   bool frozen = false;
   double frame_difference = 0;  ///< mean |I_k - I_k-1| (frozen check)
   double noise_sigma = 0;       ///< noise estimate (frozen check)
+  int defect_pixels = 0;        ///< pixels replaced by the defect correction
 };
 
 class Frontend {

@@ -201,6 +201,7 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
     const float* J = templates.jacobian(slot, l);
     const float* Hi = templates.hessianInverse(slot, l);
     last_step = std::numeric_limits<float>::infinity();
+    const float tol = l == 0 ? config_.step_tolerance : config_.coarse_step_tolerance;
     for (int it = 0; it < config_.max_iterations; ++it) {
       bool inside = true;
       float sum = 0;
@@ -269,7 +270,7 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
         res.status = TrackStatus::NotConverged;
         return res;
       }
-      if (last_step < config_.step_tolerance) break;
+      if (last_step < tol) break;
     }
   }
   res.uv = {tx, ty};

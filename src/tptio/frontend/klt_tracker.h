@@ -45,8 +45,9 @@ struct KltConfig {
   PhotometricModel photometric = PhotometricModel::Affine;
   int levels = 4;                ///< pyramid levels (0 = full resolution); 640x512 -> 80x64 at level 3
   int max_iterations = 10;       ///< Gauss-Newton iterations per level
-  float step_tolerance = 0.01f;  ///< converged when an update moves the patch less (level px)
-  float max_final_step = 0.1f;   ///< last step at level 0 larger than this: not converged (px)
+  float step_tolerance = 0.01f;  ///< level 0: converged when an update moves the patch less (px)
+  float coarse_step_tolerance = 0.05f;  ///< the same for coarser levels (level px); finer levels refine
+  float max_final_step = 0.2f;   ///< last step at level 0 larger than this: not converged (px)
   float min_zncc = 0.75f;        ///< final zero-mean normalized cross-correlation at level 0
 };
 

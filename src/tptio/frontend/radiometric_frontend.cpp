@@ -105,7 +105,12 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   }
 
   const int levels = std::max(1, config_.klt.levels);
-  pyr_cur_.build(image, levels);
+  const cv::Mat* input = &image;
+  if (config_.defect_pixels.enabled && (image.depth() == CV_16U || image.depth() == CV_8U)) {
+    last_.defect_pixels = correctDefectivePixels(image, corrected_, config_.defect_pixels, &median_scratch_);
+    input = &corrected_;
+  }
+  pyr_cur_.build(*input, levels);
   tm.pyramid = msSince(clock);
   const int n_points = tracker_.numPoints();
   // Slots are handed out in order: to every track that passes the alignment (some are dropped
@@ -223,7 +228,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   }
 
   // --- detection in the free regions ---
-  detectNew(image);
+  detectNew(*input);
   tm.detection = msSince(clock);
 
   std::swap(pyr_prev_, pyr_cur_);

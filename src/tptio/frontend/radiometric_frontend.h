@@ -32,6 +32,7 @@ class RadiometricFrontend : public Frontend {
   FeatureManager manager_;
   FrozenFrameDetector frozen_;
   ImagePyramid pyr_prev_, pyr_cur_;
+  cv::Mat corrected_, median_scratch_;
   PatchTemplates tmpl_prev_, tmpl_cur_;
   bool have_prev_ = false;
   Timestamp t_prev_ = 0;
