@@ -252,3 +252,53 @@ TEST(Sensor, LagSmearsFastMotion) {
   };
   EXPECT_LT(energy(0.010), 0.85 * energy(0.0));
 }
+
+TEST(Sensor, LagTrailsTowardsWherePointsWere) {
+  // A hot spot seen by a panning camera: the lagged image's blob lies between where the spot is
+  // now and where it was 2 tau ago, closer to now (the exponential's mean is tau: half way).
+  SimCameraConfig cc;
+  cc.width = 160;
+  cc.height = 128;
+  cc.distortion = Distortion::None;
+  const CameraModel cam = buildCamera(cc);
+  Scene s = uniformRoom(294.0f);
+  Material hot;
+  hot.base_K = 330.0f;
+  hot.low_amp_K = hot.fine_amp_K = 0;
+  hot.emissivity = 1.0f;
+  s.addSphere(Vec3f(0, 0, 3), 0.05f, s.addMaterial(hot), "hot spot");
+  ThermalSensorConfig sc;
+  sc.blur_sigma_px = 0;
+  ThermalSensor sensor(sc, cam.width(), cam.height(), 1, 10.0);
+  const double ref = sensor.lagReference();
+  ASSERT_NEAR(ref, 0.02, 1e-12);
+  const SE3 now(so3::exp(Vec3(0, 0.08, 0)), Vec3::Zero());  // camera panned by 0.08 rad about y
+  const SE3 past = SE3::Identity();                          // 2 tau earlier
+  Renderer r(&s, cam, 2);
+  RenderOptions opt;
+  opt.vignetting = 0;
+  RenderBuffers buf;
+  r.render(now, &past, opt, &buf);
+  std::vector<float> irr;
+  sensor.optics(buf, &irr);
+  auto centroid = [&](const std::vector<float>& T) {
+    double sw = 0, su = 0;
+    for (int y = 0; y < cam.height(); ++y)
+      for (int x = 0; x < cam.width(); ++x) {
+        const double w = std::max(0.0, T[y * cam.width() + x] - 294.5);
+        sw += w;
+        su += w * x;
+      }
+    return su / sw;
+  };
+  Vec2 uv_now, uv_past;
+  ASSERT_TRUE(cam.project(now.inverse() * Vec3(0, 0, 3), &uv_now));
+  ASSERT_TRUE(cam.project(past.inverse() * Vec3(0, 0, 3), &uv_past));
+  const double c = centroid(irr);
+  ASSERT_GT(std::abs(uv_now.x() - uv_past.x()), 5.0);
+  // Position along now -> past: 0 = now, 1 = 2 tau ago; the kernel's mean time is tau -> ~0.5
+  // (the first-moment of the truncated quantile samples is a bit less).
+  const double frac = (c - uv_now.x()) / (uv_past.x() - uv_now.x());
+  EXPECT_GT(frac, 0.3);
+  EXPECT_LT(frac, 0.6);
+}
