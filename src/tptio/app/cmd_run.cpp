@@ -6,6 +6,7 @@
 // Ctrl-C stops cleanly: the trajectory written so far stays valid (exit code 130).
 #include <atomic>
 #include <csignal>
+#include <filesystem>
 #include <iostream>
 
 #include "tptio/app/command.h"
@@ -13,6 +14,7 @@
 #include "tptio/core/error.h"
 #include "tptio/core/log.h"
 #include "tptio/odometry/config.h"
+#include "tptio/odometry/report_png.h"
 #include "tptio/odometry/run.h"
 
 namespace tptio::app {
@@ -24,7 +26,19 @@ struct RunArgs {
   std::string dataset, calib, imu, config, out = "tptio_out", frontend;
   bool realtime = false, print_config = false;
   int max_frames = 0;
+  bool report = false;  // OUT/report.html + OUT/plots/*.png after the run
+  std::string gt;       // ground truth for the report (default: the EuRoC folder's)
 };
+
+// The EuRoC ground-truth csv of a dataset folder (DIR/mav0/... or DIR being mav0), or "".
+std::string eurocGroundTruth(const std::string& dataset) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  for (const fs::path p : {fs::path(dataset) / "mav0" / "state_groundtruth_estimate0" / "data.csv",
+                           fs::path(dataset) / "state_groundtruth_estimate0" / "data.csv"})
+    if (fs::is_regular_file(p, ec)) return p.string();
+  return "";
+}
 }  // namespace
 
 /// Shared by run, demo and bench: the configuration with the command-line overrides.
@@ -49,6 +63,8 @@ void addRun(CLI::App& app, Registry& reg) {
   sub->add_flag("--realtime", a->realtime, "frontend and backend threads, frames paced at their timestamps");
   sub->add_option("--max-frames", a->max_frames, "stop after this many frames");
   sub->add_flag("--print-config", a->print_config, "print the resolved configuration (tptio.yaml) and exit");
+  sub->add_flag("--report", a->report, "also write OUT/report.html and OUT/plots/*.png (see `tptio report`)");
+  sub->add_option("--gt", a->gt, "ground truth for --report (EuRoC csv or TUM; default: the dataset's)");
   reg.push_back({sub, [a] {
     const odometry::OdometryConfig cfg = resolveConfig(a->config, a->frontend, a->realtime, a->max_frames);
     if (a->print_config) {
@@ -76,6 +92,14 @@ void addRun(CLI::App& app, Registry& reg) {
     std::signal(SIGINT, SIG_DFL);
     std::signal(SIGTERM, SIG_DFL);
     std::cout << odometry::formatSummary(rep);
+    if (a->report) {
+      results::ReportInputs in;
+      in.run_dir = a->out;
+      in.ground_truth = a->gt.empty() ? eurocGroundTruth(a->dataset) : a->gt;
+      const results::ReportResult r = odometry::writeRunReport(in, a->out);
+      for (const auto& w : r.warnings) TPTIO_LOG(Warn) << "report: " << w;
+      TPTIO_LOG(Info) << "report: " << r.html_path;
+    }
     if (g_interrupted) {
       TPTIO_LOG(Warn) << "run: interrupted; outputs flushed";
       return static_cast<int>(kExitInterrupted);
