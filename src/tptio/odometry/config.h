@@ -33,8 +33,17 @@ struct PipelineConfig {
 struct OdometryConfig {
   std::string frontend_name = "radiometric";  ///< see frontendNames()
   FrontendConfig frontend;
-  backend::EstimatorConfig estimator;
+  backend::EstimatorConfig estimator = defaultEstimator();
   PipelineConfig pipeline;
+
+  /// The backend's defaults, except the camera-IMU time offset, which the odometry estimates
+  /// online by default: a microbolometer lags the scene by its thermal time constant (~10 ms),
+  /// 5 px at 1 rad/s on a 460 px lens (demo: ATE 2.4% -> 1.3% of the path).
+  static backend::EstimatorConfig defaultEstimator() {
+    backend::EstimatorConfig e;
+    e.estimate_time_offset = true;
+    return e;
+  }
 };
 
 /// Reads tptio.yaml over the defaults. Throws InputError naming file, line and field.
