@@ -155,6 +155,7 @@ void Renderer::render(const SE3& T_w_c, const SE3* T_w_c_lag, const RenderOption
     float range = 1e3f;
     if (hit.prim >= 0) {
       hit.p_w = o + hit.t * d;
+      scene.finishHit(d, &hit);
       const float fp = hit.t * pixel_angle_ / std::max(hit.cos_incidence, 0.15f);
       T = scene.temperature(hit, fp);
       depth = hit.t * b.z();

@@ -260,6 +260,8 @@ void Scene::prepare() {
 
 // ---------------------------------------------------------------------------------------------
 bool Scene::intersectPrimitive(int idx, const Vec3f& o, const Vec3f& d_world, const Vec3f& inv_world, Hit* hit) const {
+  // Only t, prim, face and the local point are set here; surface coordinates are computed once
+  // for the final hit (finishHit), not for every candidate.
   const Primitive& p = prims[idx];
   const Vec3f d = p.rotated ? Vec3f(p.R_w_l.transpose() * d_world) : d_world;
   const Vec3f inv_d = p.rotated ? Vec3f(d.cwiseInverse()) : inv_world;
@@ -277,13 +279,10 @@ bool Scene::intersectPrimitive(int idx, const Vec3f& o, const Vec3f& d_world, co
         }
       }
       if (!(best > kEps && best < hit->t)) return false;
-      const Vec3f q = o + best * d + p.center;
       hit->t = best;
       hit->prim = idx;
-      hit->material = p.material[2 * axis + (d[axis] > 0 ? 1 : 0)];
-      hit->u = axis == 0 ? q.y() : q.x();
-      hit->v = axis == 2 ? q.y() : q.z();
-      hit->cos_incidence = std::abs(d[axis]);
+      hit->face = 2 * axis + (d[axis] > 0 ? 1 : 0);
+      hit->q = o + best * d;
       return true;
     }
     case Shape::Box: {
@@ -300,27 +299,22 @@ bool Scene::intersectPrimitive(int idx, const Vec3f& o, const Vec3f& d_world, co
         tf = std::min(tf, t2);
       }
       if (!(tn <= tf && tn > kEps && tn < hit->t)) return false;
-      Vec3f q = o + tn * d;
-      if (!p.rotated) q += p.center;
       hit->t = tn;
       hit->prim = idx;
-      hit->material = p.material[2 * axis + (d[axis] > 0 ? 0 : 1)];
-      hit->u = axis == 0 ? q.y() : q.x();
-      hit->v = axis == 2 ? q.y() : q.z();
-      hit->cos_incidence = std::abs(d[axis]);
+      hit->face = 2 * axis + (d[axis] > 0 ? 0 : 1);
+      hit->q = o + tn * d;
       return true;
     }
     case Shape::Cylinder:
     case Shape::Tube:
     case Shape::Ring: {
       const float r = h.x();
-      const float L = p.shape == Shape::Ring ? h.z() : h.z();
+      const float L = h.z();
       const float a = d.x() * d.x() + d.y() * d.y();
       const float b = o.x() * d.x() + o.y() * d.y();
       const float c = o.x() * o.x() + o.y() * o.y() - r * r;
       float best = hit->t;
       int face = -1;  // 0 side, 4/5 caps
-      float nx = 0, ny = 0;
       if (a > 1e-12f) {
         const float disc = b * b - a * c;
         if (disc >= 0) {
@@ -332,8 +326,6 @@ bool Scene::intersectPrimitive(int idx, const Vec3f& o, const Vec3f& d_world, co
             if (t > kEps && t < best && std::abs(o.z() + t * d.z()) <= L) {
               best = t;
               face = 0;
-              nx = (o.x() + t * d.x()) / r;
-              ny = (o.y() + t * d.y()) / r;
               break;
             }
           }
@@ -355,19 +347,10 @@ bool Scene::intersectPrimitive(int idx, const Vec3f& o, const Vec3f& d_world, co
         }
       }
       if (face < 0) return false;
-      const Vec3f q = o + best * d;
       hit->t = best;
       hit->prim = idx;
-      hit->material = p.material[face];
-      if (face == 0) {
-        hit->u = std::atan2(q.y(), q.x()) * r;
-        hit->v = q.z();
-        hit->cos_incidence = std::abs(nx * d.x() + ny * d.y());
-      } else {
-        hit->u = q.x();
-        hit->v = q.y();
-        hit->cos_incidence = std::abs(d.z());
-      }
+      hit->face = face;
+      hit->q = o + best * d;
       return true;
     }
     case Shape::Sphere: {
@@ -378,17 +361,55 @@ bool Scene::intersectPrimitive(int idx, const Vec3f& o, const Vec3f& d_world, co
       if (disc < 0) return false;
       const float t = -b - std::sqrt(disc);
       if (!(t > kEps && t < hit->t)) return false;
-      const Vec3f q = o + t * d;
       hit->t = t;
       hit->prim = idx;
-      hit->material = p.material[0];
-      hit->u = std::atan2(q.y(), q.x()) * r;
-      hit->v = std::asin(std::clamp(q.z() / r, -1.0f, 1.0f)) * r;
-      hit->cos_incidence = std::abs(q.dot(d)) / r;
+      hit->face = 0;
+      hit->q = o + t * d;
       return true;
     }
   }
   return false;
+}
+
+void Scene::finishHit(const Vec3f& d_world, Hit* hit) const {
+  const Primitive& p = prims[hit->prim];
+  const Vec3f d = p.rotated ? Vec3f(p.R_w_l.transpose() * d_world) : d_world;
+  const Vec3f& q = hit->q;
+  const Vec3f& h = p.half;
+  hit->material = p.material[hit->face];
+  switch (p.shape) {
+    case Shape::Room:
+    case Shape::Box: {
+      const int axis = hit->face / 2;
+      const Vec3f w = p.rotated ? q : Vec3f(q + p.center);  // world-aligned coordinates on faces
+      hit->u = axis == 0 ? w.y() : w.x();
+      hit->v = axis == 2 ? w.y() : w.z();
+      hit->cos_incidence = std::abs(d[axis]);
+      return;
+    }
+    case Shape::Cylinder:
+    case Shape::Tube:
+    case Shape::Ring: {
+      const float r = h.x();
+      if (hit->face == 0) {
+        hit->u = std::atan2(q.y(), q.x()) * r;
+        hit->v = q.z();
+        hit->cos_incidence = std::abs(q.x() * d.x() + q.y() * d.y()) / r;
+      } else {
+        hit->u = q.x();
+        hit->v = q.y();
+        hit->cos_incidence = std::abs(d.z());
+      }
+      return;
+    }
+    case Shape::Sphere: {
+      const float r = h.x();
+      hit->u = std::atan2(q.y(), q.x()) * r;
+      hit->v = std::asin(std::clamp(q.z() / r, -1.0f, 1.0f)) * r;
+      hit->cos_incidence = std::abs(q.dot(d)) / r;
+      return;
+    }
+  }
 }
 
 bool Scene::intersect(const Vec3f& o, const Vec3f& d, Hit* hit, float t_max) const {
@@ -401,6 +422,7 @@ bool Scene::intersect(const Vec3f& o, const Vec3f& d, Hit* hit, float t_max) con
   }
   if (hit->prim < 0) return false;
   hit->p_w = o + hit->t * d;
+  finishHit(d, hit);
   return true;
 }
 

@@ -77,6 +77,8 @@ struct Primitive {
 struct Hit {
   float t = std::numeric_limits<float>::infinity();  ///< ray parameter (m along a unit ray)
   int prim = -1;
+  int face = 0;                ///< primitive face (see Primitive::material)
+  Vec3f q = Vec3f::Zero();     ///< hit point in the primitive's frame
   int material = 0;
   float u = 0, v = 0;       ///< surface coordinates, m
   float cos_incidence = 1;  ///< |cos| between ray and surface normal
@@ -121,8 +123,10 @@ class Scene {
   bool intersect(const Vec3f& o, const Vec3f& d, Hit* hit,
                  float t_max = std::numeric_limits<float>::infinity()) const;
   /// Intersection with one primitive, with the ray origin already in its local frame.
-  /// inv_d_world = 1 / d_world per component (shared by the axis-aligned primitives).
+  /// inv_d_world = 1 / d_world per component (shared by the axis-aligned primitives). Sets only
+  /// t, prim, face and q; call finishHit on the final hit for material and surface coordinates.
   bool intersectPrimitive(int i, const Vec3f& o_local, const Vec3f& d_world, const Vec3f& inv_d_world, Hit* hit) const;
+  void finishHit(const Vec3f& d_world, Hit* hit) const;
   /// Apparent temperature (K) of a hit; footprint_m = size of a pixel on the surface.
   float temperature(const Hit& hit, float footprint_m) const;
   /// Visible-light reflectance 0..1 (cam1).
