@@ -28,6 +28,7 @@ struct RunArgs {
   int max_frames = 0;
   bool report = false;  // OUT/report.html + OUT/plots/*.png after the run
   std::string gt;       // ground truth for the report (default: the EuRoC folder's)
+  std::string image_topic, imu_topic;  // ROS1 bag topics
 };
 
 // The EuRoC ground-truth csv of a dataset folder (DIR/mav0/... or DIR being mav0), or "".
@@ -63,6 +64,8 @@ void addRun(CLI::App& app, Registry& reg) {
   sub->add_flag("--realtime", a->realtime, "frontend and backend threads, frames paced at their timestamps");
   sub->add_option("--max-frames", a->max_frames, "stop after this many frames");
   sub->add_flag("--print-config", a->print_config, "print the resolved configuration (tptio.yaml) and exit");
+  sub->add_option("--image-topic", a->image_topic, "bag: camera topic (default: the only image topic)");
+  sub->add_option("--imu-topic", a->imu_topic, "bag: IMU topic (default: the only sensor_msgs/Imu topic)");
   sub->add_flag("--report", a->report, "also write OUT/report.html and OUT/plots/*.png (see `tptio report`)");
   sub->add_option("--gt", a->gt, "ground truth for --report (EuRoC csv or TUM; default: the dataset's)");
   reg.push_back({sub, [a] {
@@ -76,6 +79,8 @@ void addRun(CLI::App& app, Registry& reg) {
     req.dataset = a->dataset;
     req.camchain = a->calib;
     req.imu_yaml = a->imu;
+    req.image_topic = a->image_topic;
+    req.imu_topic = a->imu_topic;
     req.out = a->out;
     req.config = cfg;
     g_interrupted = false;

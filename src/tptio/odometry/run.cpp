@@ -44,6 +44,8 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
   LogFileGuard log_guard(rep.log_path);
 
   SequenceOptions so;
+  so.image_topic = req.image_topic;
+  so.imu_topic = req.imu_topic;
   auto seq = openSequence(req.dataset, so);
   const CalibrationFiles found = seq->calibrationFiles();
   std::optional<CameraCalibration> cam;

@@ -16,6 +16,7 @@ struct RunRequest {
   std::string dataset;
   std::string camchain;  ///< Kalibr camchain.yaml (empty: found next to the dataset)
   std::string imu_yaml;  ///< Kalibr imu.yaml (empty: found next to the dataset)
+  std::string image_topic, imu_topic;  ///< ROS1 bag topics (empty: the only one of its type)
   std::string out = "tptio_out";
   OdometryConfig config;
   bool write_log = true;  ///< OUT/run.log (all levels)
