@@ -1,8 +1,5 @@
 #include <gtest/gtest.h>
 
-#include <cstdlib>
-#include <iostream>
-
 #include "synthetic.h"
 #include "tptio/backend/estimator.h"
 
@@ -80,11 +77,6 @@ RunResult run(const AnalyticTrajectory& tr, const RunOptions& opt, EstimatorConf
     }
     const Vec3 p = T_align * r.state.T_w_b.t;
     const double e = (p - T_gt.t).norm();
-    if (std::getenv("TPTIO_EST_DEBUG") && k % 10 == 0)
-      std::cout << "t " << t << " err " << e << " v " << (r.state.v_w - T_align.q * tr.vel(t)).norm() * 0 + (T_align.q * r.state.v_w - tr.vel(t)).norm()
- << " tilt " << ((T_align.q * r.state.T_w_b.q) * Vec3::UnitZ()).cross(T_gt.q * Vec3::UnitZ()).norm()
-                << " bg " << r.state.bias_gyro.transpose()
-                << " ba " << r.state.bias_accel.transpose() << " used " << r.features_used << " solve " << r.solve_ms << " ms\n";
     sq += e * e;
     res.max_err = std::max(res.max_err, e);
     ++res.valid;
@@ -130,25 +122,4 @@ TEST(Estimator, VisualOutagePropagatesOnImuAndResumes) {
   EXPECT_EQ(r.resets, 0);
   EXPECT_GT(r.valid, r.frames * 3 / 4);
   EXPECT_LT(r.rms, 0.35);
-}
-#include "tptio/core/log.h"
-TEST(EstimatorDebug, DISABLED_Verbose) {
-  log::setLevel(log::Level::Debug);
-  AnalyticTrajectory tr = walk();
-  if (std::getenv("STATIC")) tr.static_until = 2.0;
-  RunOptions o;
-  o.duration = std::getenv("DUR") ? std::atof(std::getenv("DUR")) : 5.0;
-  if (std::getenv("NOISEFREE")) { o.imu_noise = false; o.pixel_noise = 0.0; o.ba.setZero(); o.bg.setZero(); }
-  if (std::getenv("PIXNOISE")) o.pixel_noise = std::atof(std::getenv("PIXNOISE"));
-  if (std::getenv("NOIMUNOISE")) o.imu_noise = false;
-  if (std::getenv("NOBIAS")) { o.ba.setZero(); o.bg.setZero(); }
-  EstimatorConfig cfg;
-  if (std::getenv("MINANG")) cfg.min_triangulation_angle_deg = std::atof(std::getenv("MINANG"));
-  if (std::getenv("SIGMA")) cfg.pixel_sigma = std::atof(std::getenv("SIGMA"));
-  if (std::getenv("NOOUT")) cfg.outlier_chi2 = 1e12;
-  if (std::getenv("LOSS")) cfg.robust_loss = std::getenv("LOSS");
-  if (std::getenv("WIN")) cfg.window_size = std::atoi(std::getenv("WIN"));
-  if (std::getenv("ITERS")) { cfg.max_iterations = std::atoi(std::getenv("ITERS")); cfg.max_solver_time_s = 10; }
-  const RunResult r = run(tr, o, cfg);
-  std::cout << "rms " << r.rms << " first " << r.first_valid_t << "\n";
 }
