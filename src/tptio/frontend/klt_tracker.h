@@ -39,8 +39,8 @@ std::string toString(WarpModel w);
 std::string toString(PhotometricModel m);
 
 struct KltConfig {
-  PatchPatternType pattern = PatchPatternType::Disc52;
-  float pattern_spacing = 1.0f;  ///< distance between samples in pixels of each level
+  PatchPatternType pattern = PatchPatternType::Square11;  ///< 15x15 px footprint at spacing 1.5: thermal texture is weak
+  float pattern_spacing = 1.5f;  ///< distance between samples in pixels of each level (2.0 tracks longer but breaks the large-rotation test)
   WarpModel warp = WarpModel::SE2;
   PhotometricModel photometric = PhotometricModel::Affine;
   int levels = 4;                ///< pyramid levels (0 = full resolution); 640x512 -> 80x64 at level 3
@@ -48,7 +48,7 @@ struct KltConfig {
   float step_tolerance = 0.01f;  ///< level 0: converged when an update moves the patch less (px)
   float coarse_step_tolerance = 0.05f;  ///< the same for coarser levels (level px); finer levels refine
   float max_final_step = 0.2f;   ///< last step at level 0 larger than this: not converged (px)
-  float min_zncc = 0.75f;        ///< final zero-mean normalized cross-correlation at level 0
+  float min_zncc = 0.4f;         ///< final ZNCC at level 0 (low: noisy low-contrast patches; the FB check guards)
 };
 
 /// Pattern offsets in pixels of a level, centered on the feature.
