@@ -12,6 +12,7 @@
 #include "tptio/core/log.h"
 #include "tptio/data/calibration.h"
 #include "tptio/data/sequence.h"
+#include "tptio/results/report.h"
 #include "tptio/results/trajectory_io.h"
 
 namespace tptio::odometry {
@@ -93,6 +94,10 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
   if (!timing) throw InputError(rep.timing_path + ": cannot open for writing");
   std::fprintf(timing, "timestamp_ns,status,valid,frozen,keyframe,reset,features,features_used,load_ms,frontend_ms,"
                        "backend_ms,total_ms,latency_ms\n");
+  // events.csv (results/report.h): initialization, resets and NUC freezes, for the report.
+  results::EventsCsvWriter events;
+  events.open((fs::path(req.out) / "events.csv").string());
+  bool was_valid = false, was_frozen = false;
 
   std::vector<double> tot, fe, be, ld, lat;
   Trajectory est;
@@ -102,9 +107,15 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
   std::size_t done = 0;
   Timestamp t_begin = -1, t_end = -1;
   auto on_frame = [&](const FrameRecord& r) {
-    std::fprintf(timing, "%lld,%s,%d,%d,%d,%d,%d,%d,%.3f,%.3f,%.3f,%.3f,%.3f\n", static_cast<long long>(r.t_file),
+    std::fprintf(timing, "%lld,%s,%d,%d,%d,%d,%d,%d,%.3f,%.3f,%.3f,%.3f,%.3f\n", static_cast<long long>(r.t),
                  backend::toString(r.status), r.valid, r.frozen, r.keyframe, r.reset, r.features, r.features_used,
                  r.load_ms, r.frontend_ms, r.backend_ms, r.total_ms, r.latency_ms);
+    std::fflush(timing);  // a killed run keeps every finished row
+    if (r.valid && !was_valid) events.write(r.t, "init", "estimator initialized");
+    if (r.reset) events.write(r.t, "reset", "failure detected: estimator reset and re-initializes");
+    if (r.frozen && !was_frozen) events.write(r.t, "nuc", "frozen frames (NUC/FFC): IMU-only propagation");
+    was_valid = r.valid;
+    was_frozen = r.frozen;
     if (r.reset) TPTIO_LOG(Warn) << "run: estimator reset at t=" << results::formatSeconds(r.t) << " s; trajectory gap until re-initialized";
     if (r.valid) {
       tum.write(r.t, r.state.T_w_b);
