@@ -46,7 +46,7 @@ struct BenchTrackingArgs {
   std::string detector_model;
   double outlier_px = 1.0;
   FrontendConfig frontend;  // tuning overrides (defaults = FrontendConfig{})
-  std::string pattern = "disc52";
+  std::string pattern = toString(KltConfig{}.pattern);  // the tracker's default
   bool no_fb = false, no_defects = false;
 };
 

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "tptio/app/command.h"
+#include "tptio/app/progress.h"
 #include "tptio/core/error.h"
 #include "tptio/core/log.h"
 #include "tptio/data/calibration.h"
@@ -105,7 +106,7 @@ void addSimulate(CLI::App& app, Registry& reg) {
                     << simulator.config().duration_s << " s, seed " << cfg.seed << ", "
                     << simulator.sensor().nucEvents().size() << " NUC events";
     sim::WriteOptions wo;
-    wo.progress = true;
+    wo.progress = app::Progress::enabledByDefault();  // terminal only, hidden by --quiet
     const int n = sim::writeDataset(simulator, args->out, wo);
     TPTIO_LOG(Info) << "simulate: wrote " << n << " frames and " << simulator.imu().samples.size()
                     << " IMU samples to " << args->out;
