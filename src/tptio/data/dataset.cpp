@@ -135,32 +135,6 @@ bool checkOrder(RowReporter& rep, bool have_last, Timestamp last, Timestamp t, l
   return false;
 }
 
-Timestamp medianInterval(std::vector<Timestamp> dts) {
-  if (dts.empty()) return 0;
-  const std::size_t mid = dts.size() / 2;
-  std::nth_element(dts.begin(), dts.begin() + static_cast<std::ptrdiff_t>(mid), dts.end());
-  return dts[mid];
-}
-
-template <typename T>
-TimeSpan spanOf(const std::vector<T>& v) {
-  TimeSpan s;
-  if (v.empty()) return s;
-  s.begin = v.front().t;
-  s.end = v.back().t;
-  s.empty = false;
-  return s;
-}
-
-template <typename T>
-double rateOf(const std::vector<T>& v) {
-  if (v.size() < 2) return 0.0;
-  std::vector<Timestamp> dts;
-  dts.reserve(v.size() - 1);
-  for (std::size_t i = 1; i < v.size(); ++i) dts.push_back(v[i].t - v[i - 1].t);
-  const Timestamp med = medianInterval(std::move(dts));
-  return med > 0 ? 1e9 / static_cast<double>(med) : 0.0;
-}
 
 // First match in `folder`: an exact name, then files whose name starts with one of the
 // prefixes (sorted), then files containing `contains`; all ending in .yaml.

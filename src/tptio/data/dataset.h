@@ -19,6 +19,7 @@
 // imu0 folder, a missing cam0/imu0 data.csv, or a stream with no usable row throws InputError.
 // An image that exists but cannot be decoded is reported by loadFrame (LoadedImage::ok() false,
 // error names the path); it never throws, so the pipeline can skip that frame.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -77,6 +78,29 @@ struct TimeSpan {
   /// Intersection (empty when the spans do not overlap).
   TimeSpan overlap(const TimeSpan& o) const;
 };
+
+/// Span of a time-ordered vector of anything with a `.t` (IMU samples, frames, states).
+template <typename T>
+TimeSpan spanOf(const std::vector<T>& v) {
+  TimeSpan s;
+  if (v.empty()) return s;
+  s.begin = v.front().t;
+  s.end = v.back().t;
+  s.empty = false;
+  return s;
+}
+
+/// Rate (Hz) from the median interval of a time-ordered vector with `.t`; 0 with < 2 entries.
+template <typename T>
+double rateOf(const std::vector<T>& v) {
+  if (v.size() < 2) return 0.0;
+  std::vector<Timestamp> dts;
+  dts.reserve(v.size() - 1);
+  for (std::size_t i = 1; i < v.size(); ++i) dts.push_back(v[i].t - v[i - 1].t);
+  const std::size_t mid = dts.size() / 2;
+  std::nth_element(dts.begin(), dts.begin() + static_cast<std::ptrdiff_t>(mid), dts.end());
+  return dts[mid] > 0 ? 1e9 / static_cast<double>(dts[mid]) : 0.0;
+}
 
 /// Calibration files found next to a dataset (empty string: not found).
 struct CalibrationFiles {

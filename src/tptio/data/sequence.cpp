@@ -17,26 +17,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-template <typename T>
-TimeSpan spanOf(const std::vector<T>& v) {
-  TimeSpan s;
-  if (v.empty()) return s;
-  s.begin = v.front().t;
-  s.end = v.back().t;
-  s.empty = false;
-  return s;
-}
-
-template <typename T>
-double rateOf(const std::vector<T>& v) {
-  if (v.size() < 2) return 0.0;
-  std::vector<Timestamp> dts;
-  dts.reserve(v.size() - 1);
-  for (std::size_t i = 1; i < v.size(); ++i) dts.push_back(v[i].t - v[i - 1].t);
-  const std::size_t mid = dts.size() / 2;
-  std::nth_element(dts.begin(), dts.begin() + static_cast<std::ptrdiff_t>(mid), dts.end());
-  return dts[mid] > 0 ? 1e9 / static_cast<double>(dts[mid]) : 0.0;
-}
 
 // Shortest text that reads back as the same double.
 std::string exact(double v) {
