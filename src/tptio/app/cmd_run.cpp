@@ -29,6 +29,7 @@ struct RunArgs {
   bool report = false;  // OUT/report.html + OUT/plots/*.png after the run
   std::string gt;       // ground truth for the report (default: the EuRoC folder's)
   std::string image_topic, imu_topic;  // ROS1 bag topics
+  std::string inject;                  // --inject SPEC (data/fault_injection.h)
 };
 
 // The EuRoC ground-truth csv of a dataset folder (DIR/mav0/... or DIR being mav0), or "".
@@ -68,6 +69,9 @@ void addRun(CLI::App& app, Registry& reg) {
   sub->add_option("--imu-topic", a->imu_topic, "bag: IMU topic (default: the only sensor_msgs/Imu topic)");
   sub->add_flag("--report", a->report, "also write OUT/report.html and OUT/plots/*.png (see `tptio report`)");
   sub->add_option("--gt", a->gt, "ground truth for --report (EuRoC csv or TUM; default: the dataset's)");
+  sub->add_option("--inject", a->inject,
+                  "inject faults (seeded; times in s from the start): drop=P,frozen=START:DUR,frozen_bursts=N:DUR,"
+                  "blackout=START:DUR[:uniform|black|none],imu_dropout=START:DUR,jitter_ms=SIGMA,offset_ms=D,seed=N");
   reg.push_back({sub, [a] {
     const odometry::OdometryConfig cfg = resolveConfig(a->config, a->frontend, a->realtime, a->max_frames);
     if (a->print_config) {
@@ -83,6 +87,7 @@ void addRun(CLI::App& app, Registry& reg) {
     req.imu_topic = a->imu_topic;
     req.out = a->out;
     req.config = cfg;
+    req.inject = a->inject;
     g_interrupted = false;
     std::signal(SIGINT, onSignal);
     std::signal(SIGTERM, onSignal);

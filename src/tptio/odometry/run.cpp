@@ -11,6 +11,7 @@
 #include "tptio/core/error.h"
 #include "tptio/core/log.h"
 #include "tptio/data/calibration.h"
+#include "tptio/data/fault_injection.h"
 #include "tptio/data/sequence.h"
 #include "tptio/results/report.h"
 #include "tptio/results/trajectory_io.h"
@@ -82,6 +83,7 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
     so.dataset.timeshift_cam_imu = cam->timeshift_cam_imu;
     seq = openSequence(req.dataset, so);
   }
+  if (!req.inject.empty()) seq = injectFaults(std::move(seq), parseFaultSpec(req.inject));
   TPTIO_LOG(Info) << "run: " << seq->describe() << ", " << seq->frames().size() << " frames, " << seq->imu().size()
                   << " IMU samples; camera " << cam_src << ", IMU " << imu_src << ", frontend "
                   << req.config.frontend_name << (req.config.pipeline.realtime ? ", real-time mode" : ", replay mode");

@@ -20,6 +20,7 @@ struct RunRequest {
   std::string out = "tptio_out";
   OdometryConfig config;
   bool write_log = true;  ///< OUT/run.log (all levels)
+  std::string inject;     ///< faults to inject into the sequence (spec: data/fault_injection.h); empty: none
 };
 
 struct RunReport {
