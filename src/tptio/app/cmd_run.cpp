@@ -1,9 +1,11 @@
 // `tptio run DATASET [--calib camchain.yaml] [--imu imu.yaml] [--config tptio.yaml] [--out DIR]
-//  [--frontend NAME] [--realtime] [--print-config]`: the odometry over a recorded sequence.
-// Writes OUT/trajectory_tum.txt (T_w_b of the IMU frame in the gravity-aligned world, one line
-// per frame with a pose, streamed), OUT/timing.csv (per frame and stage) and OUT/run.log, shows
-// progress, and prints ATE/RPE (posyaw) at the end when the dataset has ground truth.
-// Ctrl-C stops cleanly: the trajectory written so far stays valid (exit code 130).
+//  [--frontend NAME] [--realtime] [--print-config] [--video [FILE]] [--report]`: the odometry
+// over a recorded sequence. Writes OUT/trajectory_tum.txt (T_w_b of the IMU frame in the
+// gravity-aligned world, one line per frame with a pose, streamed), OUT/timing.csv (per frame and
+// stage), OUT/frontend.csv, OUT/events.csv and OUT/run.log, with --video the track video
+// (default OUT/tracks.mp4; PNG frames in OUT/tracks_frames/ without ffmpeg), shows progress, and
+// prints ATE/RPE (posyaw) at the end when the dataset has ground truth.
+// SIGINT (Ctrl-C) and SIGTERM stop cleanly: the outputs written so far stay valid (exit code 130).
 #include <atomic>
 #include <csignal>
 #include <filesystem>
@@ -20,7 +22,12 @@
 namespace tptio::app {
 namespace {
 std::atomic<bool> g_interrupted{false};
-extern "C" void onSignal(int) { g_interrupted = true; }
+// The first SIGINT/SIGTERM asks the run to stop after the current frame (outputs flushed); the
+// handler then steps aside, so a second one ends the process at once.
+extern "C" void onSignal(int sig) {
+  g_interrupted = true;
+  std::signal(sig, SIG_DFL);
+}
 
 struct RunArgs {
   std::string dataset, calib, imu, config, out = "tptio_out", frontend;
@@ -30,6 +37,7 @@ struct RunArgs {
   std::string gt;       // ground truth for the report (default: the EuRoC folder's)
   std::string image_topic, imu_topic;  // ROS1 bag topics
   std::string inject;                  // --inject SPEC (data/fault_injection.h)
+  std::string video;                   // --video [FILE]
 };
 
 // The EuRoC ground-truth csv of a dataset folder (DIR/mav0/... or DIR being mav0), or "".
@@ -72,7 +80,11 @@ void addRun(CLI::App& app, Registry& reg) {
   sub->add_option("--inject", a->inject,
                   "inject faults (seeded; times in s from the start): drop=P,frozen=START:DUR,frozen_bursts=N:DUR,"
                   "blackout=START:DUR[:uniform|black|none],imu_dropout=START:DUR,jitter_ms=SIGMA,offset_ms=D,seed=N");
-  reg.push_back({sub, [a] {
+  CLI::Option* video = sub->add_option("--video", a->video,
+                                       "track video: tracked features drawn (tracked > 10 frames red, others blue) as "
+                                       "MP4 through ffmpeg (default OUT/tracks.mp4), PNG frames without ffmpeg")
+                           ->expected(0, 1);
+  reg.push_back({sub, [a, video] {
     const odometry::OdometryConfig cfg = resolveConfig(a->config, a->frontend, a->realtime, a->max_frames);
     if (a->print_config) {
       std::cout << odometry::toYaml(cfg);
@@ -88,6 +100,9 @@ void addRun(CLI::App& app, Registry& reg) {
     req.out = a->out;
     req.config = cfg;
     req.inject = a->inject;
+    if (video->count() > 0)
+      req.track_video = a->video.empty() ? (std::filesystem::path(a->out) / "tracks.mp4").string() : a->video;
+    req.track_video_options.fps = 0;  // the sequence's frame rate
     g_interrupted = false;
     std::signal(SIGINT, onSignal);
     std::signal(SIGTERM, onSignal);

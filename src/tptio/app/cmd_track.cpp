@@ -9,6 +9,8 @@
 // --viz DIR: one PNG per frame, DIR/<timestamp_ns>.png, an 8-bit display view (1-99 percentile
 // stretch, for display only; tracking never sees it) with every feature drawn as a dot and its
 // motion since the previous frame as a line: red when tracked more than 10 times, else blue.
+// --video FILE: the same drawing as an MP4 through ffmpeg (odometry/track_video.h; PNG frames in
+// FILE-without-extension_frames/ when ffmpeg is absent), frozen frames included.
 // Calibration: the dataset's Kalibr camchain.yaml (or mav0/cam0/sensor.yaml); the IMU stream
 // feeds the gyro prior.
 #include <algorithm>
@@ -29,6 +31,7 @@
 #include "tptio/frontend/detector_factory.h"
 #include "tptio/frontend/frontend.h"
 #include "tptio/frontend/opencv_lk_frontend.h"
+#include "tptio/odometry/track_video.h"
 
 namespace tptio::app {
 namespace {
@@ -39,6 +42,7 @@ struct TrackArgs {
   std::string dataset;
   std::string out = "tracks.csv";
   std::string viz;
+  std::string video;
   std::string frontend = "radiometric";
   std::string detector = "shi-tomasi";
   std::string detector_model;
@@ -105,6 +109,13 @@ int runTrack(const TrackArgs& a) {
     TPTIO_LOG(Info) << "--viz: writing 8-bit display views (1-99 percentile stretch) to " << a.viz;
   }
 
+  std::unique_ptr<odometry::TrackVideoWriter> video;
+  if (!a.video.empty()) {
+    odometry::TrackVideoOptions vo;
+    if (seq->frameRateHz() > 0) vo.fps = seq->frameRateHz();
+    video = std::make_unique<odometry::TrackVideoWriter>(a.video, vo);
+  }
+
   std::vector<ImuSample> imu_batch;
   std::map<std::int64_t, Vec2> previous;
   std::map<std::int64_t, int> final_length;
@@ -136,9 +147,11 @@ int runTrack(const TrackArgs& a) {
       ++skipped;
       continue;
     }
-    const FrameFeatures ff = fe->process(ref.t, li.image, imu_batch);
+    FrameFeatures ff = fe->process(ref.t, li.image, imu_batch);
+    ff.t = ref.t;
     imu_batch.clear();
     ++frames;
+    if (video) video->write(li.image, ff);
     const auto& st = fe->lastStats();
     if (ff.frozen) {
       ++frozen;
@@ -166,6 +179,7 @@ int runTrack(const TrackArgs& a) {
     for (const auto& f : ff.features) previous[f.id] = f.uv;
   }
   if (!csv) throw InputError(a.out + ": write failed");
+  if (video) video->close();
 
   double len_sum = 0;
   for (const auto& kv : final_length) len_sum += kv.second;
@@ -183,7 +197,8 @@ int runTrack(const TrackArgs& a) {
   std::cout << "median ms per frame: pyramid " << median(t_pyr) << ", prediction " << median(t_pred)
             << ", tracking " << median(t_track) << ", rejection " << median(t_rej) << ", detection "
             << median(t_det) << ", total " << median(t_total) << "\n";
-  std::cout << "wrote " << a.out << (a.viz.empty() ? "" : " and " + a.viz + "/*.png") << "\n";
+  std::cout << "wrote " << a.out << (a.viz.empty() ? "" : ", " + a.viz + "/*.png")
+            << (video ? ", " + video->output() : std::string()) << "\n";
   return kExitOk;
 }
 
@@ -195,6 +210,8 @@ void addTrack(CLI::App& app, Registry& reg) {
   sub->add_option("dataset", args->dataset, "EuRoC/ASL folder (or ROS1 bag) with calibration alongside")->required();
   sub->add_option("--out", args->out, "tracks csv: timestamp_ns,feature_id,u,v,track_length")->capture_default_str();
   sub->add_option("--viz", args->viz, "write PNG frames with the tracks drawn into this folder");
+  sub->add_option("--video", args->video,
+                  "track video MP4 (through ffmpeg; PNG frames in FILE-without-extension_frames/ without it)");
   std::string names;
   for (const auto& n : frontendNames()) names += (names.empty() ? "" : ", ") + n;
   sub->add_option("--frontend", args->frontend, "frontend: " + names)->capture_default_str();

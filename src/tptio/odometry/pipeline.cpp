@@ -3,6 +3,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <deque>
+#include <exception>
 #include <mutex>
 #include <stdexcept>
 #include <thread>
@@ -32,18 +33,10 @@ Odometry::Odometry(const OdometryConfig& config, const CameraCalibration& camera
   estimator_ = std::make_unique<backend::Estimator>(withNoise(config.estimator, imu), camera.camera, camera.T_c_i);
 }
 
-FrameRecord Odometry::process(Timestamp t, const cv::Mat& image, const std::vector<ImuSample>& imu_since_last) {
+FrameRecord recordOf(Timestamp t, const FrameFeatures& ff, const backend::FrameResult& r,
+                     backend::EstimatorStatus status) {
   FrameRecord rec;
   rec.t = t;
-  const auto t0 = Clock::now();
-  FrameFeatures ff = frontend_->process(t, image, imu_since_last, estimator_->gyroBias());
-  ff.t = t;
-  const auto t1 = Clock::now();
-  for (const auto& s : imu_since_last) estimator_->addImu(s);
-  const backend::FrameResult r = estimator_->addFrame(ff);
-  const auto t2 = Clock::now();
-  rec.frontend_ms = msBetween(t0, t1);
-  rec.backend_ms = msBetween(t1, t2);
   rec.valid = r.valid;
   rec.state = r.state;
   rec.state.t = t;
@@ -53,7 +46,22 @@ FrameRecord Odometry::process(Timestamp t, const cv::Mat& image, const std::vect
   rec.reset = r.reset;
   rec.features = static_cast<int>(ff.features.size());
   rec.features_used = r.features_used;
-  rec.status = estimator_->status();
+  rec.status = status;
+  return rec;
+}
+
+FrameRecord Odometry::process(Timestamp t, const cv::Mat& image, const std::vector<ImuSample>& imu_since_last) {
+  const auto t0 = Clock::now();
+  last_features_ = frontend_->process(t, image, imu_since_last, estimator_->gyroBias());
+  last_features_.t = t;
+  const auto t1 = Clock::now();
+  for (const auto& s : imu_since_last) estimator_->addImu(s);
+  const backend::FrameResult r = estimator_->addFrame(last_features_);
+  const auto t2 = Clock::now();
+  FrameRecord rec = recordOf(t, last_features_, r, estimator_->status());
+  rec.frontend_ms = msBetween(t0, t1);
+  rec.backend_ms = msBetween(t1, t2);
+  rec.frame_features = &last_features_;
   return rec;
 }
 
@@ -67,19 +75,24 @@ struct Packet {
   double load_ms = 0;
 };
 
-bool loadChecked(const Sequence& seq, std::size_t i, const CameraCalibration& cam, cv::Mat* image, RunStats* st) {
+// Loads frame i; a frame that does not load, has another size than the calibration or another
+// bit depth than the run's first frame (*depth, set by it) is skipped with a warning naming it.
+bool loadChecked(const Sequence& seq, std::size_t i, const CameraCalibration& cam, int* depth, cv::Mat* image,
+                 RunStats* st) {
   LoadedImage li = seq.loadFrame(i);
+  std::string problem;
   if (!li.ok()) {
-    TPTIO_LOG(Warn) << li.error << " (frame skipped)";
+    problem = li.error;
+  } else {
+    problem = checkImage(li.image, cam.camera.width(), cam.camera.height(), *depth);
+    if (!problem.empty()) problem = seq.frames()[i].path + ": " + problem + " (expected: the calibration's size, the first frame's bit depth)";
+  }
+  if (!problem.empty()) {
+    TPTIO_LOG(Warn) << problem << " (frame skipped)";
     ++st->skipped;
     return false;
   }
-  if (li.image.cols != cam.camera.width() || li.image.rows != cam.camera.height()) {
-    TPTIO_LOG(Warn) << seq.frames()[i].path << ": image is " << li.image.cols << "x" << li.image.rows
-                    << ", calibration says " << cam.camera.width() << "x" << cam.camera.height() << " (frame skipped)";
-    ++st->skipped;
-    return false;
-  }
+  if (*depth == 0) *depth = li.bit_depth;
   *image = li.image;
   return true;
 }
@@ -91,6 +104,7 @@ RunStats runReplay(const Sequence& seq, const OdometryConfig& config, const Came
   const auto start = Clock::now();
   Odometry odo(config, camera, imu);
   std::vector<ImuSample> batch;
+  int depth = 0;
   for (const Measurement& m : seq.stream()) {
     if (stop && stop()) break;
     if (m.kind == Measurement::Kind::Imu) {
@@ -100,7 +114,7 @@ RunStats runReplay(const Sequence& seq, const OdometryConfig& config, const Came
     if (config.pipeline.max_frames > 0 && st.frames >= config.pipeline.max_frames) break;
     const auto t0 = Clock::now();
     cv::Mat image;
-    if (!loadChecked(seq, m.index, camera, &image, &st)) continue;
+    if (!loadChecked(seq, m.index, camera, &depth, &image, &st)) continue;
     const auto t1 = Clock::now();
     FrameRecord rec = odo.process(seq.frames()[m.index].t, image, batch);
     batch.clear();
@@ -108,6 +122,7 @@ RunStats runReplay(const Sequence& seq, const OdometryConfig& config, const Came
     rec.load_ms = msBetween(t0, t1);
     rec.total_ms = msBetween(t0, Clock::now());
     rec.latency_ms = rec.total_ms;
+    rec.image = &image;
     ++st.frames;
     st.valid += rec.valid;
     st.frozen += rec.frozen;
@@ -139,6 +154,7 @@ RunStats runRealtime(const Sequence& seq, const OdometryConfig& config, const Ca
   bool done = false;
   Vec3 gyro_bias = Vec3::Zero();
   long dropped = 0;
+  std::exception_ptr backend_error;
   const std::size_t cap = static_cast<std::size_t>(std::max(1, config.pipeline.queue_size));
 
   std::thread backend([&] {
@@ -151,42 +167,42 @@ RunStats runRealtime(const Sequence& seq, const OdometryConfig& config, const Ca
         item = std::move(queue.front());
         queue.pop_front();
       }
-      const auto t0 = Clock::now();
-      for (const auto& s : item.p.imu) odo.estimator().addImu(s);
-      const backend::FrameResult r = odo.estimator().addFrame(item.ff);
-      const auto t1 = Clock::now();
-      FrameRecord rec;
-      rec.t = item.p.t;
-      rec.t_file = item.p.t_file;
-      rec.valid = r.valid;
-      rec.state = r.state;
-      rec.state.t = item.p.t;
-      rec.frozen = item.ff.frozen;
-      rec.imu_only = r.imu_only;
-      rec.keyframe = r.keyframe;
-      rec.reset = r.reset;
-      rec.features = static_cast<int>(item.ff.features.size());
-      rec.features_used = r.features_used;
-      rec.status = odo.estimator().status();
-      rec.load_ms = item.p.load_ms;
-      rec.frontend_ms = item.frontend_ms;
-      rec.backend_ms = msBetween(t0, t1);
-      rec.total_ms = rec.load_ms + rec.frontend_ms + rec.backend_ms;
-      rec.latency_ms = msBetween(item.p.available, t1);
-      {
+      try {
+        const auto t0 = Clock::now();
+        for (const auto& s : item.p.imu) odo.estimator().addImu(s);
+        const backend::FrameResult r = odo.estimator().addFrame(item.ff);
+        const auto t1 = Clock::now();
+        FrameRecord rec = recordOf(item.p.t, item.ff, r, odo.estimator().status());
+        rec.t_file = item.p.t_file;
+        rec.load_ms = item.p.load_ms;
+        rec.frontend_ms = item.frontend_ms;
+        rec.backend_ms = msBetween(t0, t1);
+        rec.total_ms = rec.load_ms + rec.frontend_ms + rec.backend_ms;
+        rec.latency_ms = msBetween(item.p.available, t1);
+        rec.image = &item.p.image;
+        rec.frame_features = &item.ff;
+        {
+          std::lock_guard<std::mutex> lock(mu);
+          gyro_bias = odo.estimator().gyroBias();
+          ++st.frames;
+          st.valid += rec.valid;
+          st.frozen += rec.frozen;
+        }
+        if (on_frame) on_frame(rec);
+      } catch (...) {
+        // An exception must not escape the thread (std::terminate): the reader stops and
+        // rethrows it after the join.
         std::lock_guard<std::mutex> lock(mu);
-        gyro_bias = odo.estimator().gyroBias();
-        ++st.frames;
-        st.valid += rec.valid;
-        st.frozen += rec.frozen;
+        backend_error = std::current_exception();
+        return;
       }
-      if (on_frame) on_frame(rec);
     }
   });
 
   std::vector<ImuSample> batch;
   Timestamp t_first = -1;
   long handed = 0;
+  int depth = 0;
   try {
     for (const Measurement& m : seq.stream()) {
       if (stop && stop()) break;
@@ -195,6 +211,10 @@ RunStats runRealtime(const Sequence& seq, const OdometryConfig& config, const Ca
         continue;
       }
       if (config.pipeline.max_frames > 0 && handed >= config.pipeline.max_frames) break;
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        if (backend_error) break;
+      }
       const FrameRef& ref = seq.frames()[m.index];
       if (t_first < 0) t_first = ref.t;
       if (config.pipeline.realtime_speed > 0) {  // the frame "arrives" at its recorded time
@@ -207,7 +227,7 @@ RunStats runRealtime(const Sequence& seq, const OdometryConfig& config, const Ca
       p.t = ref.t;
       p.t_file = ref.t_file;
       RunStats load_stats;
-      if (!loadChecked(seq, m.index, camera, &p.image, &load_stats)) {
+      if (!loadChecked(seq, m.index, camera, &depth, &p.image, &load_stats)) {
         st.skipped += load_stats.skipped;
         continue;
       }
@@ -224,7 +244,8 @@ RunStats runRealtime(const Sequence& seq, const OdometryConfig& config, const Ca
       item.ff = odo.frontend().process(p.t, p.image, p.imu, bg);
       item.ff.t = p.t;
       item.frontend_ms = msBetween(t0, Clock::now());
-      p.image.release();
+      // The image travels with its features (for on_frame, e.g. the track video); the queue
+      // bounds how many are held.
       item.p = std::move(p);
       ++handed;
       {
@@ -256,6 +277,7 @@ RunStats runRealtime(const Sequence& seq, const OdometryConfig& config, const Ca
   }
   cv.notify_one();
   backend.join();
+  if (backend_error) std::rethrow_exception(backend_error);
   st.dropped = dropped;
   st.resets = odo.estimator().resetCount();
   st.initializations = odo.estimator().initCount();

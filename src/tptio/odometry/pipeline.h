@@ -32,6 +32,9 @@ struct FrameRecord {
   backend::EstimatorStatus status = backend::EstimatorStatus::Initializing;
   double load_ms = 0, frontend_ms = 0, backend_ms = 0, total_ms = 0;
   double latency_ms = 0;  ///< real-time mode: frame available -> estimate (includes queueing)
+  // Valid only during the on_frame call (never kept by the pipeline; copy what outlives it):
+  const cv::Mat* image = nullptr;                 ///< the frame as loaded (CV_16UC1 / CV_8UC1)
+  const FrameFeatures* frame_features = nullptr;  ///< the frontend's output for it
 };
 
 struct RunStats {
@@ -51,6 +54,8 @@ class Odometry {
   Odometry(const OdometryConfig& config, const CameraCalibration& camera, const ImuCalibration& imu);
   /// imu_since_last: samples after the previous frame up to t (inclusive).
   FrameRecord process(Timestamp t, const cv::Mat& image, const std::vector<ImuSample>& imu_since_last);
+  /// The frontend's output of the last process() call.
+  const FrameFeatures& lastFeatures() const { return last_features_; }
   Frontend& frontend() { return *frontend_; }
   backend::Estimator& estimator() { return *estimator_; }
 
@@ -58,10 +63,17 @@ class Odometry {
   OdometryConfig cfg_;
   std::unique_ptr<Frontend> frontend_;
   std::unique_ptr<backend::Estimator> estimator_;
+  FrameFeatures last_features_;
 };
+
+/// The record of a frame from the frontend's and the estimator's outputs (times left at 0).
+FrameRecord recordOf(Timestamp t, const FrameFeatures& features, const backend::FrameResult& result,
+                     backend::EstimatorStatus status);
 
 /// Runs the whole sequence; on_frame is called for every processed frame in order (from the
 /// backend thread in real-time mode). `stop` (optional) is polled; true ends the run cleanly.
+/// An exception from on_frame or from a stage ends the run and is rethrown here (real-time
+/// mode: after both threads stopped); every on_frame call before it has completed.
 RunStats runSequence(const Sequence& seq, const OdometryConfig& config, const CameraCalibration& camera,
                      const ImuCalibration& imu, const std::function<void(const FrameRecord&)>& on_frame,
                      const std::function<bool()>& stop = {});

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <memory>
 #include <numeric>
 #include <sstream>
 
@@ -33,6 +34,54 @@ struct LogFileGuard {
   ~LogFileGuard() { if (active) log::setFile(""); }
   bool active = false;
 };
+
+std::string describeSpan(const TimeSpan& s) {
+  return s.empty ? std::string("empty") : results::formatSeconds(s.begin) + " .. " + results::formatSeconds(s.end) + " s";
+}
+
+// Checks before the run, so that a dataset that cannot work fails at once with a message naming
+// the file, and one that works badly says why: camera and IMU must overlap in time, the images
+// must have the calibrated size; IMU gaps and a bit depth the frontend is not made for are warned about.
+void checkInputs(const Sequence& seq, const CameraCalibration& cam, const std::string& cam_src,
+                 const std::string& frontend_name) {
+  const TimeSpan frames = seq.frameSpan(), imu = seq.imuSpan();
+  if (frames.overlap(imu).empty)
+    throw InputError(seq.source() + ": camera frames (" + describeSpan(frames) + ", IMU clock) and IMU samples (" +
+                     describeSpan(imu) + ") do not overlap in time: check the timestamps (units, clock) and "
+                     "timeshift_cam_imu in " + cam_src);
+  const long before = std::count_if(seq.frames().begin(), seq.frames().end(), [&](const FrameRef& f) { return f.t < imu.begin; });
+  const long after = std::count_if(seq.frames().begin(), seq.frames().end(), [&](const FrameRef& f) { return f.t > imu.end; });
+  if (before + after > 0)
+    TPTIO_LOG(Warn) << seq.source() << ": " << before << " frames before the first IMU sample and " << after
+                    << " after the last one (IMU " << describeSpan(imu) << "): no inertial data for them";
+
+  constexpr Timestamp kMaxImuGap = 100'000'000;  // 0.1 s: preintegration across it is unreliable
+  const auto& s = seq.imu();
+  int gaps = 0;
+  for (std::size_t i = 1; i < s.size(); ++i)
+    if (s[i].t - s[i - 1].t > kMaxImuGap && ++gaps <= 10)
+      TPTIO_LOG(Warn) << seq.source() << ": IMU gap of " << std::fixed << std::setprecision(3) << toSeconds(s[i].t - s[i - 1].t)
+                      << " s after t = " << results::formatSeconds(s[i - 1].t) << " s (samples " << i - 1 << ", " << i
+                      << "); frames in it are propagated with less inertial information";
+  if (gaps > 10) TPTIO_LOG(Warn) << seq.source() << ": " << gaps << " IMU gaps over 0.1 s in all";
+
+  // The first frame that loads fixes the run's image format (the pipeline skips frames that differ).
+  for (std::size_t i = 0; i < seq.frames().size() && i < 10; ++i) {
+    const LoadedImage li = seq.loadFrame(i);
+    if (!li.ok()) continue;
+    const std::string problem = checkImage(li.image, cam.camera.width(), cam.camera.height(), 0);
+    if (!problem.empty())
+      throw InputError(seq.frames()[i].path + ": " + problem + " by the camera calibration " + cam_src +
+                       " (resolution)");
+    if (li.bit_depth != 16 && frontend_name != "opencv-lk")
+      TPTIO_LOG(Warn) << seq.frames()[i].path << ": " << li.bit_depth << "-bit images; the " << frontend_name
+                      << " frontend is made for 16-bit radiometric data (it runs, with less dynamic range)";
+    if (li.bit_depth == 16 && frontend_name == "opencv-lk")
+      TPTIO_LOG(Info) << seq.frames()[i].path << ": 16-bit images; the opencv-lk frontend tracks an 8-bit stretch of them";
+    return;
+  }
+  TPTIO_LOG(Warn) << seq.source() << ": none of the first 10 frames loads (see the warnings above)";
+}
 
 }  // namespace
 
@@ -88,6 +137,7 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
                   << " IMU samples; camera " << cam_src << ", IMU " << imu_src << ", frontend "
                   << req.config.frontend_name << (req.config.pipeline.realtime ? ", real-time mode" : ", replay mode");
   if (seq->frames().empty()) throw InputError(req.dataset + ": no camera frames");
+  checkInputs(*seq, *cam, cam_src, req.config.frontend_name);
 
   rep.trajectory_path = (fs::path(req.out) / "trajectory_tum.txt").string();
   rep.timing_path = (fs::path(req.out) / "timing.csv").string();
@@ -99,6 +149,16 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
   // events.csv (results/report.h): initialization, resets and NUC freezes, for the report.
   results::EventsCsvWriter events;
   events.open((fs::path(req.out) / "events.csv").string());
+  rep.frontend_path = (fs::path(req.out) / "frontend.csv").string();
+  results::FrontendCsvWriter frontend_csv;
+  frontend_csv.open(rep.frontend_path);
+  std::unique_ptr<TrackVideoWriter> video;
+  if (!req.track_video.empty()) {
+    TrackVideoOptions vo = req.track_video_options;
+    if (vo.fps <= 0) vo.fps = seq->frameRateHz() > 0 ? seq->frameRateHz() : 20.0;
+    video = std::make_unique<TrackVideoWriter>(req.track_video, vo);
+    rep.video_path = video->output();
+  }
   bool was_valid = false, was_frozen = false;
 
   std::vector<double> tot, fe, be, ld, lat;
@@ -113,6 +173,10 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
                  backend::toString(r.status), r.valid, r.frozen, r.keyframe, r.reset, r.features, r.features_used,
                  r.load_ms, r.frontend_ms, r.backend_ms, r.total_ms, r.latency_ms);
     std::fflush(timing);  // a killed run keeps every finished row
+    if (r.frame_features) {
+      frontend_csv.write(results::frontendRowOf(*r.frame_features));
+      if (video && r.image) video->write(*r.image, *r.frame_features);
+    }
     if (r.valid && !was_valid) events.write(r.t, "init", "estimator initialized");
     if (r.reset) events.write(r.t, "reset", "failure detected: estimator reset and re-initializes");
     if (r.frozen && !was_frozen) events.write(r.t, "nuc", "frozen frames (NUC/FFC): IMU-only propagation");
@@ -141,6 +205,14 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
   }
   std::fclose(timing);
   tum.close();
+  frontend_csv.close();
+  if (video) {
+    video->close();
+    TPTIO_LOG(Info) << "run: track video " << video->output() << " (" << video->framesWritten() << " frames)";
+  }
+  if (rep.stats.frames == 0 && rep.stats.skipped > 0)
+    throw InputError(req.dataset + ": none of the " + std::to_string(rep.stats.skipped) +
+                     " frames read could be used (see the warnings above)");
   rep.mean_total_ms = mean(tot);
   rep.p95_total_ms = p95(tot);
   rep.mean_frontend_ms = mean(fe);
@@ -186,7 +258,8 @@ std::string formatSummary(const RunReport& r) {
   } else {
     os << "no evaluation: " << r.eval_error << "\n";
   }
-  os << "wrote " << r.trajectory_path << ", " << r.timing_path << (r.log_path.empty() ? "" : ", " + r.log_path) << "\n";
+  os << "wrote " << r.trajectory_path << ", " << r.timing_path << ", " << r.frontend_path
+     << (r.video_path.empty() ? "" : ", " + r.video_path) << (r.log_path.empty() ? "" : ", " + r.log_path) << "\n";
   return os.str();
 }
 

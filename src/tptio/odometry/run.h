@@ -1,13 +1,17 @@
 #pragma once
 // `tptio run` as a library call: opens a sequence, loads calibration (explicit files or the ones
 // found next to the dataset), runs the pipeline, streams OUT/trajectory_tum.txt (T_w_b of the IMU
-// frame in the gravity-aligned world), OUT/timing.csv (per frame, per stage) and OUT/run.log,
-// and evaluates against ground truth when the dataset has it (posyaw alignment).
+// frame in the gravity-aligned world), OUT/timing.csv (per frame, per stage), OUT/frontend.csv
+// (per frame: features, mean track length, frozen), OUT/events.csv and OUT/run.log (formats:
+// results/report.h), optionally the track video, and evaluates against ground truth when the
+// dataset has it (posyaw alignment). Every csv/trajectory line is flushed when written, so a run
+// that stops early (signal, error) leaves complete lines for the frames before it.
 #include <functional>
 #include <optional>
 #include <string>
 
 #include "tptio/odometry/pipeline.h"
+#include "tptio/odometry/track_video.h"
 #include "tptio/results/eval.h"
 
 namespace tptio::odometry {
@@ -21,11 +25,14 @@ struct RunRequest {
   OdometryConfig config;
   bool write_log = true;  ///< OUT/run.log (all levels)
   std::string inject;     ///< faults to inject into the sequence (spec: data/fault_injection.h); empty: none
+  std::string track_video;  ///< MP4 of the tracked features (empty: none); PNG frames without ffmpeg
+  TrackVideoOptions track_video_options;  ///< fps <= 0: the sequence's frame rate
 };
 
 struct RunReport {
   RunStats stats;
-  std::string trajectory_path, timing_path, log_path;
+  std::string trajectory_path, timing_path, frontend_path, log_path;
+  std::string video_path;  ///< the MP4 or the PNG frame folder (empty: no video)
   std::optional<results::EvalResult> eval;  ///< when the dataset has ground truth and enough poses
   std::string eval_error;          ///< why there is no evaluation
   // Per-frame time statistics, ms (valid frames processed).

@@ -1,6 +1,7 @@
 #include "tptio/odometry/track_video.h"
 
 #include <sys/stat.h>
+#include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -8,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <csignal>
 #include <cstdlib>
@@ -106,6 +108,7 @@ TrackVideoWriter::TrackVideoWriter(const std::string& path, const TrackVideoOpti
   std::error_code ec;
   const fs::path p(path);
   if (!p.parent_path().empty()) fs::create_directories(p.parent_path(), ec);
+  if (ec) throw InputError(p.parent_path().string() + ": cannot create folder for the track video: " + ec.message());
   if (use_ffmpeg_) {
     output_ = path;
   } else {
@@ -134,8 +137,29 @@ void TrackVideoWriter::startFfmpeg(int width, int height) {
       << height << " -r " << options_.fps << " -i - -vf 'pad=ceil(iw/2)*2:ceil(ih/2)*2' "
       << (x264 ? "-c:v libx264 -preset veryfast -crf " + std::to_string(options_.crf) : std::string("-c:v mpeg4 -q:v 3"))
       << " -pix_fmt yuv420p -movflags +faststart " << shellQuote(output_);
-  pipe_ = ::popen(cmd.str().c_str(), "w");
-  if (!pipe_) throw InputError(output_ + ": cannot start ffmpeg");
+  // Not popen: ffmpeg gets its own process group, so that Ctrl-C in a terminal stops tptio
+  // (which then closes the video cleanly) rather than killing the encoder mid-stream.
+  int fds[2];
+  if (::pipe2(fds, O_CLOEXEC) != 0) throw InputError(output_ + ": cannot start ffmpeg (pipe)");
+  const std::string command = cmd.str();
+  const pid_t pid = ::fork();
+  if (pid == 0) {  // child: async-signal-safe calls only
+    ::setpgid(0, 0);
+    ::dup2(fds[0], STDIN_FILENO);
+    ::execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  ::close(fds[0]);
+  if (pid < 0) {
+    ::close(fds[1]);
+    throw InputError(output_ + ": cannot start ffmpeg (fork)");
+  }
+  pid_ = pid;
+  pipe_ = ::fdopen(fds[1], "w");
+  if (!pipe_) {
+    ::close(fds[1]);
+    throw InputError(output_ + ": cannot start ffmpeg (fdopen)");
+  }
 }
 
 cv::Mat TrackVideoWriter::draw(const cv::Mat& image, const FrameFeatures& ff) {
@@ -203,10 +227,15 @@ void TrackVideoWriter::write(const cv::Mat& image, const FrameFeatures& features
 void TrackVideoWriter::close() {
   if (closed_) return;
   closed_ = true;
-  if (!pipe_) return;
-  const int status = ::pclose(pipe_);
+  if (pipe_) std::fclose(pipe_);  // EOF: ffmpeg finishes the file
   pipe_ = nullptr;
-  if (status == -1 || !WIFEXITED(status) || WEXITSTATUS(status) != 0)
+  if (pid_ < 0) return;
+  int status = 0;
+  pid_t r;
+  while ((r = ::waitpid(pid_, &status, 0)) < 0 && errno == EINTR) {
+  }
+  pid_ = -1;
+  if (r < 0 || !WIFEXITED(status) || WEXITSTATUS(status) != 0)
     throw InputError(output_ + ": ffmpeg failed (exit status " +
                      std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) + ")");
 }

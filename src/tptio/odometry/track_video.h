@@ -66,7 +66,8 @@ class TrackVideoWriter {
   TrackVideoOptions options_;
   std::string path_, output_, ffmpeg_;
   bool use_ffmpeg_ = false;
-  std::FILE* pipe_ = nullptr;
+  std::FILE* pipe_ = nullptr;  ///< ffmpeg's stdin
+  int pid_ = -1;                ///< ffmpeg's shell, in its own process group (a terminal's Ctrl-C goes to tptio only)
   cv::Size size_;
   int scale_ = 1;
   std::size_t frames_ = 0;
