@@ -337,6 +337,33 @@ TEST(EurocDataset, MissingPiecesAreInputErrors) {
   EXPECT_NE(errorOf(syn.root.string()).find("image folder missing"), std::string::npos);
 }
 
+TEST(EurocDataset, AbsurdImuValuesAreSkippedAndNamed) {
+  TempDir tmp;
+  const SyntheticEuroc syn(tmp.path());
+  const fs::path imu_csv = syn.root / "mav0" / "imu0" / "data.csv";
+  std::string imu = "#timestamp [ns],w_x,w_y,w_z,a_x,a_y,a_z\n";            // line 1
+  imu += std::to_string(kT0) + ",0.1,0,0,0,0,9.81\n";                       // 2
+  imu += std::to_string(kT0 + 5 * kMs) + ",0,-250,0,0,0,9.81\n";            // 3 gyro beyond 100 rad/s
+  imu += std::to_string(kT0 + 10 * kMs) + ",0,0,0,0,3e4,9.81\n";            // 4 accel beyond 2000 m/s^2
+  imu += std::to_string(kT0 + 15 * kMs) + ",99.5,0,0,-1999,0,9.81\n";       // 5 within the limits
+  writeText(imu_csv.string(), imu);
+  const EurocDataset ds(syn.root.string());
+  ASSERT_EQ(ds.imu().size(), 2u);
+  EXPECT_EQ(ds.imu()[1].gyro.x(), 99.5);
+  EXPECT_EQ(ds.imuStats().out_of_range, 2);
+  EXPECT_EQ(ds.imuStats().summary(), "2 absurd IMU value");
+  ASSERT_EQ(ds.imuStats().messages.size(), 2u);
+  EXPECT_EQ(ds.imuStats().messages[0].rfind(imu_csv.string() + ":3: w_y = -250", 0), 0u) << ds.imuStats().messages[0];
+  EXPECT_NE(ds.imuStats().messages[0].find("rad/s is beyond +-100"), std::string::npos) << ds.imuStats().messages[0];
+  EXPECT_EQ(ds.imuStats().messages[1].rfind(imu_csv.string() + ":4: a_y = 30000", 0), 0u) << ds.imuStats().messages[1];
+
+  // The limits are options.
+  DatasetOptions wide;
+  wide.max_abs_gyro = 1000;
+  wide.max_abs_accel = 1e5;
+  EXPECT_EQ(EurocDataset(syn.root.string(), wide).imu().size(), 4u);
+}
+
 TEST(ImageIo, LoadsEightAndSixteenBitTiffAndColour) {
   TempDir tmp;
   cv::Mat img8(10, 12, CV_8UC1, cv::Scalar(77));

@@ -403,7 +403,7 @@ void writeEuroc(const fs::path& root, int bits) {
     char row[512];
     std::snprintf(row, sizeof row, "%lld,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n",
                   static_cast<long long>(kT0 - 10 * kMs + 5 * kMs * i), n(rng), n(rng) * 1e-5, n(rng) / 3.0,
-                  9.81 + n(rng), n(rng) * 1e7, -n(rng));
+                  9.81 + n(rng), n(rng) * 1e2, -n(rng));  // within the absurd-value limits
     icsv += row;
   }
   test::writeText((imu / "data.csv").string(), icsv);

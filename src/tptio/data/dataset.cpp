@@ -14,6 +14,7 @@
 
 #include "tptio/core/error.h"
 #include "tptio/core/log.h"
+#include "tptio/data/yaml_util.h"
 
 namespace tptio {
 namespace fs = std::filesystem;
@@ -179,6 +180,7 @@ std::string CsvStats::summary() const {
   add(wrong_columns, "wrong column count");
   add(unparsable, "unparsable");
   add(non_finite, "NaN/inf");
+  add(out_of_range, "absurd IMU value");
   add(missing_files, "missing image file");
   return s.empty() ? "none" : s;
 }
@@ -191,6 +193,19 @@ TimeSpan TimeSpan::overlap(const TimeSpan& o) const {
   s.empty = s.end < s.begin;
   if (s.empty) s.begin = s.end = 0;
   return s;
+}
+
+std::string imuValueProblem(const ImuSample& s, const DatasetOptions& options) {
+  static const char* const kNames[6] = {"w_x", "w_y", "w_z", "a_x", "a_y", "a_z"};
+  for (int i = 0; i < 6; ++i) {
+    const double v = i < 3 ? s.gyro[i] : s.accel[i - 3];
+    const double limit = i < 3 ? options.max_abs_gyro : options.max_abs_accel;
+    const char* unit = i < 3 ? " rad/s" : " m/s^2";
+    if (!std::isfinite(v)) return std::string(kNames[i]) + " is NaN/inf";
+    if (std::fabs(v) > limit)
+      return std::string(kNames[i]) + " = " + yaml::formatDouble(v) + unit + " is beyond +-" + yaml::formatDouble(limit) + unit;
+  }
+  return "";
 }
 
 bool isEurocFolder(const std::string& dir) { return !resolveMav0(dir).empty(); }
@@ -316,11 +331,13 @@ void EurocDataset::readImu(const std::string& csv) {
       if (!std::isfinite(v[i]))
         return rep.bad(&CsvStats::non_finite, line, std::string(kNames[i]) + " is NaN/inf; row skipped");
     }
-    if (!checkOrder(rep, !imu_.empty(), imu_.empty() ? 0 : imu_.back().t, t, line)) return;
     ImuSample s;
     s.t = t;
     s.gyro = Vec3(v[0], v[1], v[2]);
     s.accel = Vec3(v[3], v[4], v[5]);
+    const std::string problem = imuValueProblem(s, options_);
+    if (!problem.empty()) return rep.bad(&CsvStats::out_of_range, line, problem + "; row skipped");
+    if (!checkOrder(rep, !imu_.empty(), imu_.empty() ? 0 : imu_.back().t, t, line)) return;
     imu_.push_back(s);
   });
   st.rows = static_cast<long>(imu_.size());

@@ -13,7 +13,8 @@
 // (loadFrame), so a long sequence never sits in memory.
 //
 // Bad input: a row that is out of order, duplicated (same timestamp), has the wrong number of
-// columns, an unparsable or (IMU/ground truth) non-finite number, or (camera) names a missing
+// columns, an unparsable or (IMU/ground truth) non-finite number, an absurd IMU value
+// (imuValueProblem), or (camera) names a missing
 // image file is skipped, counted in CsvStats and logged with file and line (the first
 // DatasetOptions::max_warnings_per_file of each file, then a summary). A missing mav0, cam0 or
 // imu0 folder, a missing cam0/imu0 data.csv, or a stream with no usable row throws InputError.
@@ -59,11 +60,12 @@ struct CsvStats {
   long wrong_columns = 0;
   long unparsable = 0;      ///< a field is not a number (or not an integer timestamp)
   long non_finite = 0;      ///< NaN or inf in a value
+  long out_of_range = 0;    ///< IMU value beyond DatasetOptions::max_abs_gyro / max_abs_accel
   long missing_files = 0;   ///< camera rows whose image file does not exist
   std::vector<std::string> messages;  ///< the first few problems, "file:line: what"
 
   long skipped() const {
-    return out_of_order + duplicates + wrong_columns + unparsable + non_finite + missing_files;
+    return out_of_order + duplicates + wrong_columns + unparsable + non_finite + out_of_range + missing_files;
   }
   /// "2 out of order, 1 duplicated, ..." (only the non-zero counts; "none" when all are zero).
   std::string summary() const;
@@ -138,7 +140,15 @@ struct DatasetOptions {
   bool color_to_gray = true;
   /// Per-file limit of logged bad-row messages (the counts are always complete).
   std::size_t max_warnings_per_file = 10;
+  /// IMU samples with a component beyond these are skipped as absurd (a glitch or wrong units):
+  /// MEMS gyros saturate at 35-70 rad/s, accelerometers at 16-200 g.
+  double max_abs_gyro = 100.0;    ///< rad/s
+  double max_abs_accel = 2000.0;  ///< m/s^2
 };
+
+/// "" when every component of the sample is finite and within the options' limits, else what
+/// is wrong, e.g. "w_x = 1e+09 rad/s is beyond +-100 rad/s".
+std::string imuValueProblem(const ImuSample& sample, const DatasetOptions& options);
 
 class EurocDataset {
  public:

@@ -137,7 +137,7 @@ void describeStreams(const Sequence& seq, const DatasetInfoOptions& opt, std::os
   } else if (bag) {
     const BagReadStats& st = bag->stats();
     os << "  messages on " << bag->imuTopic() << ": " << st.imu_messages << ", dropped " << st.imu_duplicates
-       << " with a repeated time and " << st.imu_non_finite << " with NaN/inf; " << st.imu_zero_stamp
+       << " with a repeated time and " << st.imu_non_finite << " with NaN/inf or absurd values; " << st.imu_zero_stamp
        << " with a zero header stamp (bag time used)\n";
   }
 

@@ -308,7 +308,8 @@ LoadedImage decodeInstance(const rosbag::MessageInstance& m, bool color_to_gray,
     }
     return failed(where, "message type " + m.getDataType() + " is not an image");
   } catch (const std::exception& e) {
-    return failed(where, std::string("cannot read message: ") + e.what());
+    return failed(where, "cannot deserialize the message as " + m.getDataType() +
+                             " (wrong message type or corrupt message): " + e.what());
   }
 }
 
@@ -401,8 +402,11 @@ RosbagSequence::RosbagSequence(const std::string& path, const SequenceOptions& o
         s.t = stampOr(msg->header.stamp.sec, msg->header.stamp.nsec, m.getTime(), stats_.imu_zero_stamp);
         s.gyro = Vec3(msg->angular_velocity.x, msg->angular_velocity.y, msg->angular_velocity.z);
         s.accel = Vec3(msg->linear_acceleration.x, msg->linear_acceleration.y, msg->linear_acceleration.z);
-        if (!s.gyro.allFinite() || !s.accel.allFinite()) {
-          ++stats_.imu_non_finite;
+        const std::string problem = imuValueProblem(s, options.dataset);
+        if (!problem.empty()) {
+          if (++stats_.imu_non_finite <= options.dataset.max_warnings_per_file)
+            TPTIO_LOG(Warn) << path << ":" << imu_topic_ << "#" << stats_.imu_messages - 1 << ": " << problem
+                            << "; message skipped";
           continue;
         }
         imu_.push_back(s);
@@ -452,12 +456,16 @@ RosbagSequence::RosbagSequence(const std::string& path, const SequenceOptions& o
     }
   } catch (const rosbag::BagException& e) {
     throw InputError(path + ": cannot read bag: " + e.what());
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {  // e.g. ros::serialization::StreamOverrunException: a short message
+    throw InputError(path + ": cannot read bag (malformed message): " + e.what());
   }
   if (imu_.empty()) throw InputError(path + ": topic " + imu_topic_ + " has no usable IMU message");
   if (frames_.empty()) throw InputError(path + ": topic " + image_topic_ + " has no image message");
   if (stats_.imu_duplicates + stats_.imu_non_finite + stats_.image_duplicates > 0)
     TPTIO_LOG(Warn) << path << ": dropped " << stats_.imu_duplicates << " IMU messages with a repeated stamp, "
-                    << stats_.imu_non_finite << " with NaN/inf values, " << stats_.image_duplicates
+                    << stats_.imu_non_finite << " with NaN/inf or absurd values, " << stats_.image_duplicates
                     << " images with a repeated stamp";
   if (stats_.image_zero_stamp + stats_.imu_zero_stamp > 0)
     TPTIO_LOG(Warn) << path << ": " << stats_.image_zero_stamp << " image and " << stats_.imu_zero_stamp

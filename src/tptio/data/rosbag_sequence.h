@@ -73,7 +73,7 @@ LoadedImage decodeCompressedImage(const std::string& format, const std::uint8_t*
 struct BagReadStats {
   std::size_t imu_messages = 0, image_messages = 0;
   std::size_t imu_duplicates = 0, image_duplicates = 0;  ///< repeated timestamp: later one dropped
-  std::size_t imu_non_finite = 0;                        ///< NaN/inf value: dropped
+  std::size_t imu_non_finite = 0;                        ///< NaN/inf or absurd value (imuValueProblem): dropped
   std::size_t image_zero_stamp = 0, imu_zero_stamp = 0;  ///< header.stamp 0: bag time used
 };
 
