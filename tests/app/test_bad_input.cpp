@@ -229,6 +229,7 @@ TEST(BadInput, ImuGapOverATenthOfASecond) {
   EXPECT_EQ(r.rc, 0);
   expectMentions(r, {data.string() + ": IMU gap of 0.30", "after t = 1600000002.20"});
   EXPECT_EQ(timingRows(dir / "out"), frameCount(data));
+  expectPosesAfterFrame(data, dir / "out", 75);  // the estimate goes on past the gap (2.5 s)
 }
 
 TEST(BadInput, NanInfAndAbsurdImuValues) {
@@ -391,6 +392,36 @@ TEST(BadInput, BagWithWrongMessageTypes) {
                      "wrong message type", "17 skipped"});
 }
 #endif
+
+// A failure in the middle of a run (here the video encoder dies after ~30 frames, as on a full
+// disk) ends it with exit code 2 and a message; the trajectory keeps the lines written before.
+// In real-time mode the failure happens in the backend thread.
+TEST(BadInput, FailureMidRunKeepsTheTrajectoryWrittenSoFar) {
+  TestDir dir;
+  const fs::path bin = dir / "bin";
+  fs::create_directories(bin);
+  // Lists no encoders; as the encoder, reads 40 frames of 320x256 BGR, then fails.
+  writeFile(bin / "ffmpeg", "#!/bin/sh\ncase \"$*\" in *-encoders*) exit 0;; esac\n"
+                            "head -c 9830400 > /dev/null\necho 'ffmpeg: No space left on device' >&2\nexit 1\n");
+  fs::permissions(bin / "ffmpeg", fs::perms::owner_all);
+  for (const std::string mode : {"", "--realtime"}) {
+    const fs::path out = dir / ("out" + mode);
+    const CommandResult r = runCommand("env PATH=" + bin.string() + ":/usr/bin:/bin " + quoted(TPTIO_BINARY) +
+                                       " -q run " + quoted(tinyDataset()) + " --out " + quoted(out) + " --video " +
+                                       mode);
+    EXPECT_EQ(r.signal, 0) << mode << "\n" << r.output;
+    EXPECT_EQ(r.rc, 2) << mode << "\n" << r.output;
+    expectMentions(r, {(out / "tracks.mp4").string() + ": ffmpeg stopped accepting frames"});
+    const std::string traj = readFile(out / "trajectory_tum.txt");
+    ASSERT_FALSE(traj.empty()) << mode;
+    EXPECT_EQ(traj.back(), '\n');
+    const auto poses = poseTimes(out);  // complete lines only
+    EXPECT_GE(poses.size(), 5u) << mode;
+    const long rows = timingRows(out);
+    EXPECT_GE(rows, 35) << mode;
+    EXPECT_LT(rows, frameCount(tinyDataset())) << mode;
+  }
+}
 
 // Starts `tptio -q run DATA --out OUT --realtime` (frames paced at their recorded rate), sends
 // `sig` once the trajectory has a few poses, and returns the exit status.

@@ -44,7 +44,7 @@ struct RunArgs {
 std::string eurocGroundTruth(const std::string& dataset) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  for (const fs::path p : {fs::path(dataset) / "mav0" / "state_groundtruth_estimate0" / "data.csv",
+  for (const fs::path& p : {fs::path(dataset) / "mav0" / "state_groundtruth_estimate0" / "data.csv",
                            fs::path(dataset) / "state_groundtruth_estimate0" / "data.csv"})
     if (fs::is_regular_file(p, ec)) return p.string();
   return "";
