@@ -4,11 +4,13 @@
 
 namespace tptio::app {
 void addBench(CLI::App& app, Registry& reg) {
-  auto* bench = app.add_subcommand("bench", "benchmarks: simulate, tracking, detectors, pipeline");
+  auto* bench = app.add_subcommand("bench", "benchmarks: simulate, tracking, detectors, pipeline, faults, soak");
   bench->require_subcommand(1);
   addBenchSimulate(*bench, reg);
   addBenchTracking(*bench, reg);
   addBenchDetectors(*bench, reg);
   addBenchPipeline(*bench, reg);
+  addBenchFaults(*bench, reg);
+  addBenchSoak(*bench, reg);
 }
 }  // namespace tptio::app

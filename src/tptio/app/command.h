@@ -23,10 +23,12 @@ void addTrack(CLI::App& app, Registry& reg);
 void addInfo(CLI::App& app, Registry& reg);
 void addConvert(CLI::App& app, Registry& reg);  // cmd_convert.cpp
 void addReport(CLI::App& app, Registry& reg);   // cmd_report.cpp
-void addBench(CLI::App& app, Registry& reg);  // cmd_bench.cpp, calls the four below
+void addBench(CLI::App& app, Registry& reg);  // cmd_bench.cpp, calls the ones below
 void addBenchSimulate(CLI::App& bench, Registry& reg);   // bench_simulate.cpp
 void addBenchTracking(CLI::App& bench, Registry& reg);   // bench_tracking.cpp
 void addBenchDetectors(CLI::App& bench, Registry& reg);  // bench_detectors.cpp
 void addBenchPipeline(CLI::App& bench, Registry& reg);   // bench_pipeline.cpp
+void addBenchFaults(CLI::App& bench, Registry& reg);     // bench_faults.cpp
+void addBenchSoak(CLI::App& bench, Registry& reg);       // bench_soak.cpp
 
 }  // namespace tptio::app
