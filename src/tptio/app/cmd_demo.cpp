@@ -1,6 +1,6 @@
-// `tptio demo [--out DIR] [--seed N] [--duration S] [--resolution WxH] [--frontend NAME]`:
-// simulates the `demo` scenario into DIR/data, runs the odometry into DIR/run, evaluates and
-// prints a summary. The README's main command.
+// `tptio demo [--out DIR] [--seed N] [--duration S] [--resolution WxH] [--frontend NAME] [--video]`:
+// simulates the `demo` scenario into DIR/data, runs the odometry into DIR/run (with --video also
+// DIR/run/tracks.mp4), evaluates and prints a summary. The README's main command.
 #include <filesystem>
 #include <iostream>
 
@@ -20,6 +20,7 @@ struct DemoArgs {
   std::string out = "tptio_demo", resolution, frontend, config, scenario = "demo";
   std::uint64_t seed = 1;
   double duration = -1;
+  bool video = false;
 };
 void parseWxH(const std::string& s, int* w, int* h) {
   const auto x = s.find('x');
@@ -44,6 +45,7 @@ void addDemo(CLI::App& app, Registry& reg) {
   sub->add_option("--resolution", a->resolution, "WxH (default 640x512)");
   sub->add_option("--frontend", a->frontend, "frontend name");
   sub->add_option("--config", a->config, "tptio.yaml");
+  sub->add_flag("--video", a->video, "also write the track video DIR/run/tracks.mp4 (PNG frames without ffmpeg)");
   reg.push_back({sub, [a] {
     namespace fs = std::filesystem;
     sim::SimConfig sc = sim::scenarioConfig(a->scenario);
@@ -64,6 +66,8 @@ void addDemo(CLI::App& app, Registry& reg) {
     req.dataset = data;
     req.out = run;
     req.config = resolveConfig(a->config, a->frontend, false, 0);
+    if (a->video) req.track_video = (fs::path(run) / "tracks.mp4").string();
+    req.track_video_options.fps = 0;  // the sequence's frame rate
     Progress progress("run", 0);
     const auto rep = odometry::runDataset(req, [&](std::size_t d, std::size_t t) {
       progress.setTotal(t);

@@ -194,8 +194,12 @@ cv::Mat TrackVideoWriter::draw(const cv::Mat& image, const FrameFeatures& ff) {
   label.precision(3);
   label << "t " << toSeconds(ff.t) << " s  " << ff.features.size() << " features, " << long_tracks << " > "
         << options_.long_track << " frames";
-  cv::putText(view, label.str(), {6, 16}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
-  cv::putText(view, label.str(), {6, 16}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  // Shrunk to fit narrow frames.
+  int baseline = 0;
+  const int text_w = cv::getTextSize(label.str(), cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &baseline).width;
+  const double font = 0.45 * std::min(1.0, (view.cols - 12.0) / std::max(1, text_w));
+  cv::putText(view, label.str(), {6, 16}, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
+  cv::putText(view, label.str(), {6, 16}, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   if (ff.frozen)
     cv::putText(view, "FROZEN", {6, 36}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 140, 255), 2, cv::LINE_AA);
   return view;
