@@ -60,7 +60,7 @@ double quantile(std::vector<double> v, double q) {
 struct Eval {
   std::unique_ptr<Frontend> fe;
   std::map<std::int64_t, Vec2> prev;  // last non-frozen output
-  SE3 prev_T_w_c;
+  SE3 prev_T_w_c;  // the view the previous image shows (lag-compensated, SimFrame::T_w_c_seen)
   bool have_prev = false;
   std::map<std::int64_t, int> final_length;
   std::vector<double> errors;
@@ -172,7 +172,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         if (!e.have_prev) continue;
         auto it = e.prev.find(o.id);
         if (it == e.prev.end()) continue;
-        const auto truth = simulator.correspondence(e.prev_T_w_c, it->second, f.T_w_c_now);
+        const auto truth = simulator.correspondence(e.prev_T_w_c, it->second, f.T_w_c_seen);
         if (truth) e.errors.push_back((*truth - o.uv).norm());
       }
       if (e.waiting_nuc && nuc_ended) {
@@ -191,7 +191,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
       }
       if (!ff.frozen) {
         e.prev = std::move(cur);
-        e.prev_T_w_c = f.T_w_c_now;
+        e.prev_T_w_c = f.T_w_c_seen;
         e.have_prev = true;
       }
     }

@@ -134,6 +134,33 @@ void Renderer::render(const SE3& T_w_c, const SE3* T_w_c_lag, const RenderOption
   const Vec3f t_cl_w = T_cl_w.t.cast<float>();
   const Scene& scene = *scene_;
   const float plume_t = static_cast<float>(opt.time_s * 0.05);
+  // Smoke between the camera and a surface at `range` (m) along the ray of pixel (x, y).
+  auto smoke = [&](float T, float range, float x, float y, float* visible) {
+    if (!(opt.smoke_extinction_per_m > 0 || opt.visible_extinction_per_m > 0)) return T;
+    const float plume = 1.0f + opt.smoke_plume_amp * valueNoise(x / 160.0f + plume_t, y / 160.0f - 0.6f * plume_t, 0x5a0e);
+    if (opt.smoke_extinction_per_m > 0) {
+      const float tau = std::exp(-opt.smoke_extinction_per_m * plume * range);
+      T = tau * T + (1.0f - tau) * opt.smoke_K;
+    }
+    if (visible && opt.visible_extinction_per_m > 0) {
+      const float tau = std::exp(-opt.visible_extinction_per_m * plume * range);
+      // Back-scattered headlamp light: smoke glows grey in front of the camera.
+      *visible = tau * *visible + (1.0f - tau) * 0.35f * opt.headlamp;
+    }
+    return T;
+  };
+  auto trace = [&](const Vec3f& d, const std::vector<std::uint16_t>& list, Hit* hit) {
+    const Vec3f inv_d = d.cwiseInverse();
+    for (std::uint16_t pi : list) {
+      if (near_[pi] >= hit->t) break;
+      scene.intersectPrimitive(pi, origin_local_[pi], d, inv_d, hit);
+    }
+    if (hit->prim < 0) return false;
+    hit->p_w = o + hit->t * d;
+    scene.finishHit(d, hit);
+    return true;
+  };
+  surface_.resize(n);
   forEachTile([&](int x, int y, const std::vector<std::uint16_t>& list) {
     const size_t i = static_cast<size_t>(y) * w_ + x;
     const Vec3f& b = bearing_[i];
@@ -141,27 +168,21 @@ void Renderer::render(const SE3& T_w_c, const SE3* T_w_c_lag, const RenderOption
     if (b.squaredNorm() == 0) {
       out->temperature[i] = opt.housing_K;
       out->depth[i] = 0;
+      surface_[i] = -2;
       if (opt.visible) out->visible[i] = 0;
       return;
     }
-    const Vec3f d = R_w_c * b;
-    const Vec3f inv_d = d.cwiseInverse();
     Hit hit;
-    for (std::uint16_t pi : list) {
-      if (near_[pi] >= hit.t) break;
-      scene.intersectPrimitive(pi, origin_local_[pi], d, inv_d, &hit);
-    }
     float T = scene.ambient_K, depth = 0.f;
     float range = 1e3f;
-    if (hit.prim >= 0) {
-      hit.p_w = o + hit.t * d;
-      scene.finishHit(d, &hit);
+    surface_[i] = -1;
+    if (trace(R_w_c * b, list, &hit)) {
+      surface_[i] = hit.prim * 8 + hit.face;
       const float fp = hit.t * pixel_angle_ / std::max(hit.cos_incidence, 0.15f);
       T = scene.temperature(hit, fp);
       depth = hit.t * b.z();
       range = hit.t;
       if (T_w_c_lag) {
-        out->flow[2 * i] = out->flow[2 * i + 1] = 0.0f;
         // Only where the smear can reach 0.2 px (the lag gather ignores less).
         if (lag_rot_px + lag_baseline / std::max(depth, 0.05f) > 0.2f) {
           const Vec3f pl = R_cl_w * hit.p_w + t_cl_w;
@@ -178,21 +199,58 @@ void Renderer::render(const SE3& T_w_c, const SE3* T_w_c_lag, const RenderOption
         out->visible[i] = a * lit;
       }
     }
-    if (opt.smoke_extinction_per_m > 0 || opt.visible_extinction_per_m > 0) {
-      const float plume = 1.0f + opt.smoke_plume_amp * valueNoise(x / 160.0f + plume_t, y / 160.0f - 0.6f * plume_t, 0x5a0e);
-      if (opt.smoke_extinction_per_m > 0) {
-        const float tau = std::exp(-opt.smoke_extinction_per_m * plume * range);
-        T = tau * T + (1.0f - tau) * opt.smoke_K;
-      }
-      if (opt.visible && opt.visible_extinction_per_m > 0) {
-        const float tau = std::exp(-opt.visible_extinction_per_m * plume * range);
-        // Back-scattered headlamp light: smoke glows grey in front of the camera.
-        out->visible[i] = tau * out->visible[i] + (1.0f - tau) * 0.35f * opt.headlamp;
-      }
-    }
-    out->temperature[i] = opt.housing_K + (T - opt.housing_K) * (1.0f - opt.vignetting * radius2_[i]);
+    out->temperature[i] = smoke(T, range, x, y, opt.visible ? &out->visible[i] : nullptr);
     out->depth[i] = depth;
   });
+  // Anti-aliasing of geometric edges: a pixel whose surface (primitive and face) differs from a
+  // 4-neighbor's sees an occlusion boundary or a crease; point-sampling it would pin the edge
+  // to the pixel grid (its image position would move in whole pixels). Such pixels average 4
+  // rotated-grid sub-rays (a box filter over the pixel) -- typically a few % of the image.
+  // Sub-ray bearings are interpolated between the precomputed pixel rays (the distortion is
+  // smooth at that scale). Depth and lag flow stay those of the pixel center.
+  static constexpr float kSub[4][2] = {{-0.125f, -0.375f}, {0.375f, -0.125f}, {0.125f, 0.375f}, {-0.375f, 0.125f}};
+  const int w = w_, h = h_;
+  auto edge = [&](int x, int y) {
+    const std::int32_t s0 = surface_[static_cast<size_t>(y) * w + x];
+    if (s0 == -2) return false;
+    const std::int32_t nb[4] = {x > 0 ? surface_[static_cast<size_t>(y) * w + x - 1] : s0,
+                                x + 1 < w ? surface_[static_cast<size_t>(y) * w + x + 1] : s0,
+                                y > 0 ? surface_[static_cast<size_t>(y - 1) * w + x] : s0,
+                                y + 1 < h ? surface_[static_cast<size_t>(y + 1) * w + x] : s0};
+    for (std::int32_t v : nb)
+      if (v != s0 && v != -2) return true;
+    return false;
+  };
+  forEachTile([&](int x, int y, const std::vector<std::uint16_t>& list) {
+    if (!edge(x, y)) return;
+    float sum = 0.f;
+    for (const auto& sub : kSub) {
+      // Bilinear interpolation of the 4 pixel rays around the sub-pixel position.
+      const float fx = x + sub[0], fy = y + sub[1];
+      const int x0 = std::clamp(static_cast<int>(std::floor(fx)), 0, w - 2);
+      const int y0 = std::clamp(static_cast<int>(std::floor(fy)), 0, h - 2);
+      const float ax = fx - x0, ay = fy - y0;
+      const size_t i00 = static_cast<size_t>(y0) * w + x0;
+      const Vec3f& b00 = bearing_[i00];
+      const Vec3f& b10 = bearing_[i00 + 1];
+      const Vec3f& b01 = bearing_[i00 + w];
+      const Vec3f& b11 = bearing_[i00 + w + 1];
+      Vec3f b = (1 - ay) * ((1 - ax) * b00 + ax * b10) + ay * ((1 - ax) * b01 + ax * b11);
+      if (b00.squaredNorm() == 0 || b10.squaredNorm() == 0 || b01.squaredNorm() == 0 || b11.squaredNorm() == 0)
+        b = bearing_[static_cast<size_t>(y) * w + x];
+      b.normalize();
+      Hit hit;
+      float T = scene.ambient_K, range = 1e3f;
+      if (trace(R_w_c * b, list, &hit)) {
+        T = scene.temperature(hit, hit.t * pixel_angle_ / std::max(hit.cos_incidence, 0.15f));
+        range = hit.t;
+      }
+      sum += smoke(T, range, fx, fy, nullptr);
+    }
+    out->temperature[static_cast<size_t>(y) * w + x] = 0.25f * sum;  // the pass reads only surface_
+  });
+  for (size_t i = 0; i < n; ++i)
+    out->temperature[i] = opt.housing_K + (out->temperature[i] - opt.housing_K) * (1.0f - opt.vignetting * radius2_[i]);
 }
 
 void Renderer::renderDepth(const SE3& T_w_c, std::vector<float>* depth) {

@@ -67,6 +67,7 @@ class Renderer {
   int w_, h_;
   std::vector<Vec3f> bearing_;  ///< unit ray per pixel, camera frame (zero when invalid)
   std::vector<float> radius2_;  ///< squared normalized distance from the image center
+  std::vector<std::int32_t> surface_;  ///< per pixel: primitive * 8 + face, -1 none, -2 no ray (per frame)
   std::vector<Tile> tiles_;
   std::vector<std::vector<std::uint16_t>> tile_prims_;
   std::vector<Vec3f> origin_local_;  ///< camera center in each primitive's frame (per frame)

@@ -426,6 +426,40 @@ bool Scene::intersect(const Vec3f& o, const Vec3f& d, Hit* hit, float t_max) con
   return true;
 }
 
+namespace {
+/// Edge weights of a coordinate x (in cell units) whose footprint is `soft` cells wide: a point
+/// within soft/2 of a cell boundary blends the two cells linearly (a box filter over the pixel
+/// footprint), so panel edges move continuously with sub-pixel motion instead of snapping to the
+/// pixel grid (a point-sampled step aliases: its image position is quantized to whole pixels).
+struct CellBlend {
+  float cell;      ///< floor(x)
+  int neighbor;    ///< -1, 0 (none) or +1
+  float weight;    ///< of the neighbor cell, 0..0.5
+};
+inline CellBlend cellBlend(float x, float soft) {
+  const float c = std::floor(x), f = x - c, h = 0.5f * soft;
+  if (h > 0.f && f < h) return {c, -1, 0.5f * (1.0f - f / h)};
+  if (h > 0.f && f > 1.0f - h) return {c, +1, 0.5f * (1.0f - (1.0f - f) / h)};
+  return {c, 0, 0.f};
+}
+}  // namespace
+
+float Scene::panelValue(const Material& m, float u, float v, float fp) const {
+  const std::uint32_t seed = static_cast<std::uint32_t>(m.seed * 31 + 7);
+  const CellBlend bv = cellBlend(v / m.patch_v_m, std::min(1.0f, fp / m.patch_v_m));
+  auto row = [&](float cv) {
+    const float shift = (m.patch_stagger && (static_cast<long>(cv) & 1)) ? 0.5f : 0.0f;
+    const CellBlend bu = cellBlend(u / m.patch_u_m + shift, std::min(1.0f, fp / m.patch_u_m));
+    auto cell = [&](float cu) {
+      return hashNormal(hash32(static_cast<std::int32_t>(cu), static_cast<std::int32_t>(cv), seed));
+    };
+    const float own = cell(bu.cell);
+    return bu.neighbor == 0 ? own : (1.0f - bu.weight) * own + bu.weight * cell(bu.cell + bu.neighbor);
+  };
+  const float own = row(bv.cell);
+  return bv.neighbor == 0 ? own : (1.0f - bv.weight) * own + bv.weight * row(bv.cell + bv.neighbor);
+}
+
 float Scene::temperature(const Hit& hit, float fp) const {
   const Material& m = materials[hit.material];
   const float u = hit.u, v = hit.v;
@@ -439,14 +473,7 @@ float Scene::temperature(const Hit& hit, float fp) const {
   }
   if (m.patch_amp_K > 0) {
     const float w = lod(std::min(m.patch_u_m, m.patch_v_m), fp);
-    if (w > 0) {
-      const float cv = std::floor(v / m.patch_v_m);
-      const float shift = (m.patch_stagger && (static_cast<long>(cv) & 1)) ? 0.5f : 0.0f;
-      const float cu = std::floor(u / m.patch_u_m + shift);
-      T += w * m.patch_amp_K *
-           hashNormal(hash32(static_cast<std::int32_t>(cu), static_cast<std::int32_t>(cv),
-                             static_cast<std::uint32_t>(m.seed * 31 + 7)));
-    }
+    if (w > 0) T += w * m.patch_amp_K * panelValue(m, u, v, fp);
   }
   if (m.fine_amp_K > 0) {
     const float s = 1.0f / m.fine_scale_m;

@@ -131,6 +131,8 @@ class Scene {
   float temperature(const Hit& hit, float footprint_m) const;
   /// Visible-light reflectance 0..1 (cam1).
   float albedo(const Hit& hit, float footprint_m) const;
+  /// Material panel offset (unit std) at (u, v), edges box-filtered over the footprint.
+  float panelValue(const Material& m, float u, float v, float footprint_m) const;
   /// Distance from p to the nearest surface (for clearance checks); negative inside solids.
   float distance(const Vec3f& p) const;
   float smokeDensity(const Vec3f& camera_position) const;

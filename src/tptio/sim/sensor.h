@@ -75,6 +75,9 @@ class ThermalSensor {
   /// The time before the frame (2 tau) that the renderer's flow is computed for; the lag kernel's
   /// samples are placed along that flow, scaled linearly (0 when the lag is off).
   double lagReference() const { return cfg_.time_constant_s > 0 ? 2.0 * cfg_.time_constant_s : 0.0; }
+  /// Mean delay of the lag kernel (s): an image shows, to first order, the view of this much
+  /// before its timestamp (the exponential's mean, tau; 0 when the lag is off).
+  double meanLagDelay() const { return lag_tables_.empty() ? 0.0 : cfg_.time_constant_s; }
 
   /// Steps 1-2 on a rendered frame: lag smear along the flow and optical blur. Output: K.
   void optics(const RenderBuffers& rendered, std::vector<float>* irradiance_K) const;

@@ -120,6 +120,7 @@ void Simulator::renderExposure(int k, SimFrame* f) {
   f->image.create(camera_.height(), camera_.width(), CV_16UC1);
   sensor_->detect(irradiance_, static_cast<std::uint64_t>(k0_ + k), t_cam, f->image.ptr<std::uint16_t>());
   f->T_w_c = T_w_c;
+  f->T_w_c_seen = cameraPose(t_ns - fromSeconds(sensor_->meanLagDelay()));
   f->source_index = k;
   f->source_t_ns = t_ns;
   f->smoke_density = density;

@@ -36,6 +36,10 @@ struct SimFrame {
   Timestamp source_t_ns = 0;
   SE3 T_w_c;                 ///< camera pose of the exposure shown (= this frame's unless frozen)
   SE3 T_w_c_now;             ///< camera pose at this frame's timestamp
+  /// Camera pose whose view the image shows once the microbolometer lag is accounted for: the
+  /// exposure's pose meanLagDelay() earlier (= T_w_c without lag). Use it for ground-truth
+  /// image correspondences; T_w_c / T_w_c_now are the poses at the timestamps.
+  SE3 T_w_c_seen;
   int nuc_epoch = 0;         ///< NUCs completed before this frame
   double gain = 1.0;         ///< global gain factor of the sensor
   double offset_counts = 0;  ///< global offset O(t)
