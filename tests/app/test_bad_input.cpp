@@ -167,6 +167,29 @@ TEST(BadInput, SixteenBitFramesForTheEightBitBaseline) {
   EXPECT_EQ(timingRows(dir / "out"), frameCount(tinyDataset()));
 }
 
+TEST(BadInput, SignedSixteenBitPixelsAreNamed) {
+  TestDir dir;
+  const fs::path data = copyTinyDataset(dir);
+  rewriteFrames(data, ".tif", false);
+  auto toSigned = [](const fs::path& p) {
+    cv::Mat img = cv::imread(p.string(), cv::IMREAD_UNCHANGED), s16;
+    img.convertTo(s16, CV_16S, 1.0, -32768.0);
+    ASSERT_TRUE(cv::imwrite(p.string(), s16)) << p;
+  };
+  // One signed frame: skipped, named.
+  const fs::path f40 = framePath(data, 40);
+  toSigned(f40);
+  CommandResult r = runOn(data, dir / "out");
+  EXPECT_EQ(r.rc, 0);
+  expectMentions(r, {f40.string() + ": 1-channel signed 16-bit pixels"});
+  EXPECT_EQ(timingRows(dir / "out"), frameCount(data) - 1);
+  // A signed sequence: bad input at once.
+  toSigned(framePath(data, 0));
+  r = runOn(data, dir / "out");
+  EXPECT_EQ(r.rc, 2);
+  expectMentions(r, {framePath(data, 0).string() + ": 1-channel signed 16-bit pixels (expected"});
+}
+
 TEST(BadInput, ResolutionDifferentFromTheCalibration) {
   TestDir dir;
   const fs::path data = copyTinyDataset(dir);

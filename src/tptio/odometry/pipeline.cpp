@@ -33,6 +33,16 @@ Odometry::Odometry(const OdometryConfig& config, const CameraCalibration& camera
   estimator_ = std::make_unique<backend::Estimator>(withNoise(config.estimator, imu), camera.camera, camera.T_c_i);
 }
 
+std::string imageTypeProblem(const cv::Mat& image) {
+  const int t = image.type();
+  if (t == CV_8UC1 || t == CV_16UC1 || t == CV_32FC1) return "";
+  static const char* const kDepth[] = {"unsigned 8-bit", "signed 8-bit", "unsigned 16-bit", "signed 16-bit",
+                                       "signed 32-bit", "32-bit float", "64-bit float", "16-bit float"};
+  const int d = image.depth();
+  return std::to_string(image.channels()) + "-channel " + (d >= 0 && d < 8 ? kDepth[d] : "unknown") +
+         " pixels (expected one channel of unsigned 8/16-bit or 32-bit float)";
+}
+
 FrameRecord recordOf(Timestamp t, const FrameFeatures& ff, const backend::FrameResult& r,
                      backend::EstimatorStatus status) {
   FrameRecord rec;
@@ -83,6 +93,8 @@ bool loadChecked(const Sequence& seq, std::size_t i, const CameraCalibration& ca
   std::string problem;
   if (!li.ok()) {
     problem = li.error;
+  } else if (!(problem = imageTypeProblem(li.image)).empty()) {
+    problem = seq.frames()[i].path + ": " + problem;
   } else {
     problem = checkImage(li.image, cam.camera.width(), cam.camera.height(), *depth);
     if (!problem.empty()) problem = seq.frames()[i].path + ": " + problem + " (expected: the calibration's size, the first frame's bit depth)";

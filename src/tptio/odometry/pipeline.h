@@ -66,6 +66,10 @@ class Odometry {
   FrameFeatures last_features_;
 };
 
+/// "" when the frontends take `image` (one channel of unsigned 8 or 16 bit or 32-bit float),
+/// else what is wrong, e.g. "signed 16-bit pixels (expected unsigned 8/16-bit or 32-bit float)".
+std::string imageTypeProblem(const cv::Mat& image);
+
 /// The record of a frame from the frontend's and the estimator's outputs (times left at 0).
 FrameRecord recordOf(Timestamp t, const FrameFeatures& features, const backend::FrameResult& result,
                      backend::EstimatorStatus status);

@@ -69,13 +69,16 @@ void checkInputs(const Sequence& seq, const CameraCalibration& cam, const std::s
   for (std::size_t i = 0; i < seq.frames().size() && i < 10; ++i) {
     const LoadedImage li = seq.loadFrame(i);
     if (!li.ok()) continue;
+    const std::string type_problem = imageTypeProblem(li.image);
+    if (!type_problem.empty()) throw InputError(seq.frames()[i].path + ": " + type_problem);
     const std::string problem = checkImage(li.image, cam.camera.width(), cam.camera.height(), 0);
     if (!problem.empty())
       throw InputError(seq.frames()[i].path + ": " + problem + " by the camera calibration " + cam_src +
                        " (resolution)");
     if (li.bit_depth != 16 && frontend_name != "opencv-lk")
       TPTIO_LOG(Warn) << seq.frames()[i].path << ": " << li.bit_depth << "-bit images; the " << frontend_name
-                      << " frontend is made for 16-bit radiometric data (it runs, with less dynamic range)";
+                      << " frontend is made for 16-bit radiometric data"
+                      << (li.bit_depth == 8 ? " (it runs, with less dynamic range)" : "");
     if (li.bit_depth == 16 && frontend_name == "opencv-lk")
       TPTIO_LOG(Info) << seq.frames()[i].path << ": 16-bit images; the opencv-lk frontend tracks an 8-bit stretch of them";
     return;
