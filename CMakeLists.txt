@@ -45,6 +45,18 @@ if(TPTIO_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# libFuzzer harnesses in fuzz/ (clang; use a separate build dir, see scripts/fuzz.sh). Every
+# library is instrumented for coverage (fuzzer-no-link) and checked by ASan + UBSan.
+option(TPTIO_FUZZ "Build the libFuzzer harnesses in fuzz/ (requires clang)" OFF)
+if(TPTIO_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "TPTIO_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++), got ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 # One static library per pipeline stage, sources globbed from src/tptio/<module>/.
 # Dependencies flow one way: core -> camera -> data -> frontend/backend -> odometry -> app.
 function(tptio_module name)
@@ -110,4 +122,8 @@ if(TPTIO_BUILD_BENCH)
     add_executable(${bn} ${b})
     target_link_libraries(${bn} PRIVATE tptio_odometry tptio_sim benchmark::benchmark)
   endforeach()
+endif()
+
+if(TPTIO_FUZZ)
+  add_subdirectory(fuzz)
 endif()

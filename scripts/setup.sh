@@ -16,13 +16,15 @@ while [ $# -gt 0 ]; do
   shift
 done
 
-# Build tools and C++ libraries, then the Python side (training, tests of the training package).
+# Build tools and C++ libraries, clang + its runtimes (libFuzzer harnesses, scripts/fuzz.sh; llvm
+# for llvm-symbolizer in sanitizer reports), then the Python side (training, tests of the training package).
 packages=(
   build-essential cmake pkg-config git
   libeigen3-dev libceres-dev libopencv-dev libyaml-cpp-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   librosbag-storage-dev libsensor-msgs-dev
   ffmpeg chromium
+  clang libclang-rt-dev llvm
   python3 python3-numpy python3-opencv python3-torch
 )
 
