@@ -3,10 +3,13 @@
 // simulator straight into the pipeline (sim::SimSequence: frames rendered on demand, nothing on
 // disk), samples the process's resident set (/proc/self/status VmRSS, and VmHWM = peak) every N
 // frames and prints RSS over time, the peak, the growth after warm-up (least-squares slope over
-// the last 90 % of the samples) and the ATE at the end. Target (issue 8): 30 minutes at 30 Hz
+// the last 90 % of the samples), the heap bytes in use (glibc mallinfo2: growth there is a leak or
+// an unbounded container, RSS growth without it is fragmentation) and the ATE at the end. Target (issue 8): 30 minutes at 30 Hz
 // with peak RSS <= 300 MB and no growth.
 // The bench's own records (one estimated and one ground-truth pose per frame, 128 bytes) grow by
 // design, ~7 MB for 30 minutes at 30 Hz; everything else should be flat.
+#include <malloc.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -39,6 +42,7 @@ struct SoakArgs {
 
 struct Memory {
   double rss_mb = 0, hwm_mb = 0;
+  double heap_mb = 0;  ///< bytes malloc has handed out and not got back (glibc mallinfo2, all arenas)
 };
 
 /// VmRSS and VmHWM of this process (MB = 2^20 bytes); zeros where /proc is not available.
@@ -55,6 +59,8 @@ Memory readMemory() {
     if (key == "VmRSS") m.rss_mb = kb / 1024.0;
     if (key == "VmHWM") m.hwm_mb = kb / 1024.0;
   }
+  const struct mallinfo2 mi = mallinfo2();
+  m.heap_mb = static_cast<double>(mi.uordblks + mi.hblkhd) / 1048576.0;
   return m;
 }
 
@@ -66,15 +72,15 @@ struct Sample {
   int resets = 0;
 };
 
-/// Least-squares slope of RSS (MB) against sequence minutes.
-double slopeMbPerMin(const std::vector<Sample>& s) {
+/// Least-squares slope (MB per sequence minute) of one memory figure.
+double slopeMbPerMin(const std::vector<Sample>& s, double Memory::*field) {
   if (s.size() < 2) return 0.0;
   double mx = 0, my = 0;
-  for (const auto& x : s) mx += x.seq_min, my += x.mem.rss_mb;
+  for (const auto& x : s) mx += x.seq_min, my += x.mem.*field;
   mx /= s.size();
   my /= s.size();
   double sxy = 0, sxx = 0;
-  for (const auto& x : s) sxy += (x.seq_min - mx) * (x.mem.rss_mb - my), sxx += (x.seq_min - mx) * (x.seq_min - mx);
+  for (const auto& x : s) sxy += (x.seq_min - mx) * (x.mem.*field - my), sxx += (x.seq_min - mx) * (x.seq_min - mx);
   return sxx > 0 ? sxy / sxx : 0.0;
 }
 
@@ -108,8 +114,8 @@ void addBenchSoak(CLI::App& app, Registry& reg) {
                 seq.frames().size(), seq.imu().size(), a->realtime ? "real-time" : "replay", every);
     std::printf("RSS %.1f MB at start, %.1f MB with the sequence built (IMU + ground truth + frame list in memory)\n",
                 m0.rss_mb, m1.rss_mb);
-    std::printf("%9s %8s %9s %9s %9s %7s %8s %6s\n", "frames", "seq_min", "wall_s", "RSS_MB", "peak_MB", "fps",
-                "posed_%", "resets");
+    std::printf("%9s %8s %9s %9s %9s %9s %7s %8s %6s\n", "frames", "seq_min", "wall_s", "RSS_MB", "peak_MB", "heap_MB",
+                "fps", "posed_%", "resets");
     std::fflush(stdout);
 
     std::vector<Sample> samples;
@@ -141,8 +147,8 @@ void addBenchSoak(CLI::App& app, Registry& reg) {
         s.posed = posed;
         s.resets = resets;
         samples.push_back(s);
-        std::printf("%9ld %8.2f %9.1f %9.1f %9.1f %7.1f %7.1f%% %6d\n", s.frames, s.seq_min, s.wall_s, s.mem.rss_mb,
-                    s.mem.hwm_mb, s.frames / std::max(1e-9, s.wall_s), 100.0 * posed / frames, resets);
+        std::printf("%9ld %8.2f %9.1f %9.1f %9.1f %9.1f %7.1f %7.1f%% %6d\n", s.frames, s.seq_min, s.wall_s, s.mem.rss_mb,
+                    s.mem.hwm_mb, s.mem.heap_mb, s.frames / std::max(1e-9, s.wall_s), 100.0 * posed / frames, resets);
         std::fflush(stdout);
       }
     };
@@ -152,10 +158,10 @@ void addBenchSoak(CLI::App& app, Registry& reg) {
     if (!a->csv.empty()) {
       std::ofstream out(a->csv);
       if (!out) throw InputError(a->csv + ": cannot open for writing");
-      out << "frames,seq_min,wall_s,rss_mb,peak_mb,posed,resets\n";
+      out << "frames,seq_min,wall_s,rss_mb,peak_mb,heap_mb,posed,resets\n";
       for (const auto& s : samples)
         out << s.frames << "," << s.seq_min << "," << s.wall_s << "," << s.mem.rss_mb << "," << s.mem.hwm_mb << ","
-            << s.posed << "," << s.resets << "\n";
+            << s.mem.heap_mb << "," << s.posed << "," << s.resets << "\n";
     }
     // Growth after warm-up: the first 10 % of the samples are the window filling and caches.
     const std::size_t skip = samples.size() / 10;
@@ -168,11 +174,14 @@ void addBenchSoak(CLI::App& app, Registry& reg) {
     std::printf("RSS: peak (VmHWM) %.1f MB (target <= 300 MB: %s), at the end %.1f MB; after warm-up %.1f..%.1f MB, "
                 "slope %+.3f MB/min\n",
                 end.hwm_mb, end.hwm_mb <= 300 ? "met" : "MISSED", end.rss_mb, steady.empty() ? 0.0 : lo,
-                steady.empty() ? 0.0 : hi, slopeMbPerMin(steady));
+                steady.empty() ? 0.0 : hi, slopeMbPerMin(steady, &Memory::rss_mb));
     // est/gt were reserved up front; their pages become resident as they fill.
     const double records_mb_per_min = 2.0 * sizeof(StampedPose) * 60.0 * sc.camera.rate_hz * posed / std::max(1L, frames) / 1048576.0;
     std::printf("  of which this bench's own pose records (estimate + ground truth per posed frame): %+.3f MB/min\n",
                 records_mb_per_min);
+    std::printf("heap in use (mallinfo2): %.1f MB at the end, slope after warm-up %+.3f MB/min (RSS growth without heap "
+                "growth is allocator fragmentation, not a leak)\n",
+                end.heap_mb, slopeMbPerMin(steady, &Memory::heap_mb));
     try {
       results::EvalOptions eo;
       eo.alignment = results::Alignment::PosYaw;
