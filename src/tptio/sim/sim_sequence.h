@@ -2,7 +2,8 @@
 // The simulator as a Sequence held in memory: frames are rendered when the pipeline loads them
 // (nothing is written to disk, nothing cached), so arbitrarily long sequences can be streamed
 // into the odometry (`tptio bench soak`). The IMU stream and ground truth are computed up front
-// (about 200 bytes per 5 ms sample, ~70 MB for 30 minutes).
+// (IMU sample + ground-truth state + merged-stream entry per 5 ms: ~89 MB for 30 minutes at
+// 200 Hz with 30 Hz frames, measured by `tptio bench soak`).
 //
 //   sim::SimSequence seq(sim::scenarioConfig("demo"));
 //   odometry::runSequence(seq, cfg, seq.cameraCalibration(), seq.imuCalibration(), on_frame);
