@@ -517,16 +517,20 @@ void Estimator::optimize(FrameResult* r) {
 int Estimator::removeOutliers() {
   const CameraPoses cam = cameraPoses();
   const double sigma = cfg_.pixel_sigma / focal_;
+  // The same time-offset correction as the reprojection factor (x - td v): without it, a camera
+  // lag or clock offset of some ms turns every fast-moving feature into an "outlier".
+  const double td = td_[0];
   int removed = 0;
   for (auto& [id, tr] : features_.tracks()) {
     if (tr.outlier || tr.inv_depth <= 0.0 || tr.obs.size() < 2) continue;
     const auto& a = tr.obs.front();
-    const Vec3 p_w = cam.R_w_c[a.slot] * (Vec3(a.xy.x(), a.xy.y(), 1.0) / tr.inv_depth) + cam.p_w_c[a.slot];
+    const Vec2 xa = a.xy - td * a.vel;
+    const Vec3 p_w = cam.R_w_c[a.slot] * (Vec3(xa.x(), xa.y(), 1.0) / tr.inv_depth) + cam.p_w_c[a.slot];
     std::vector<size_t> bad;
     for (size_t j = 1; j < tr.obs.size(); ++j) {
       const auto& o = tr.obs[j];
       const Vec3 p = cam.R_w_c[o.slot].transpose() * (p_w - cam.p_w_c[o.slot]);
-      const double chi2 = p.z() > 1e-6 ? ((p.head<2>() / p.z() - o.xy) / sigma).squaredNorm() : 1e12;
+      const double chi2 = p.z() > 1e-6 ? ((p.head<2>() / p.z() - (o.xy - td * o.vel)) / sigma).squaredNorm() : 1e12;
       if (chi2 > cfg_.outlier_chi2) bad.push_back(j);
     }
     if (bad.empty()) continue;

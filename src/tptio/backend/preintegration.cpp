@@ -93,8 +93,10 @@ void Preintegration::integrate(const ImuSample& s0, const ImuSample& s1) {
   Eigen::Matrix<double, 12, 1> q;
   const double na = noise_.accel_noise_density, ng = noise_.gyro_noise_density;
   const double wa = noise_.accel_random_walk, wg = noise_.gyro_random_walk;
-  q << Vec3::Constant(na * na / dt), Vec3::Constant(ng * ng / dt), Vec3::Constant(wa * wa / dt),
-      Vec3::Constant(wg * wg / dt);
+  const bool gap = noise_.gap_dt > 0.0 && dt > noise_.gap_dt;
+  const double qa = na * na / dt + (gap ? noise_.gap_accel_sigma * noise_.gap_accel_sigma : 0.0);
+  const double qg = ng * ng / dt + (gap ? noise_.gap_gyro_sigma * noise_.gap_gyro_sigma : 0.0);
+  q << Vec3::Constant(qa), Vec3::Constant(qg), Vec3::Constant(wa * wa / dt), Vec3::Constant(wg * wg / dt);
 
   alpha_ += beta_ * dt + 0.5 * acc * dt2;
   beta_ += acc * dt;
