@@ -147,3 +147,34 @@ TEST(Preintegration, RepropagateEqualsFreshIntegration) {
   EXPECT_LT((pre.covariance() - fresh.covariance()).norm(), 1e-15);
   EXPECT_THROW(pre.push(imu.front()), std::invalid_argument);
 }
+
+// A dropout (one 0.3 s sample interval) must not be as certain as 0.3 s of 200 Hz data: over a
+// gap the interval's mean measurement carries gap_accel_sigma / gap_gyro_sigma, so the velocity
+// and rotation covariances grow by about (dt sigma)^2 -- closed form for a single interval.
+TEST(Preintegration, ImuGapInflatesTheCovariance) {
+  ImuNoise noise;
+  ImuSample a, b;
+  a.t = 0;
+  b.t = fromSeconds(0.3);
+  a.accel = b.accel = Vec3::Zero();  // no coupling of the gyro noise into the velocity
+  Preintegration gap(a, Vec3::Zero(), Vec3::Zero(), noise);
+  gap.push(b);
+  ImuNoise no_gap_model = noise;
+  no_gap_model.gap_dt = 0.0;  // disabled
+  Preintegration plain(a, Vec3::Zero(), Vec3::Zero(), no_gap_model);
+  plain.push(b);
+  const double dt = 0.3;
+  const double var_v = noise.accel_noise_density * noise.accel_noise_density * dt +
+                       dt * dt * noise.gap_accel_sigma * noise.gap_accel_sigma;
+  const double var_r = noise.gyro_noise_density * noise.gyro_noise_density * dt +
+                       dt * dt * noise.gap_gyro_sigma * noise.gap_gyro_sigma;
+  EXPECT_NEAR(gap.covariance()(6, 6), var_v, 1e-9 * var_v);    // kV block, x
+  EXPECT_NEAR(gap.covariance()(3, 3), var_r, 1e-9 * var_r);    // kR block, x
+  EXPECT_NEAR(plain.covariance()(6, 6), noise.accel_noise_density * noise.accel_noise_density * dt, 1e-12);
+  // Ordinary 200 Hz sampling is untouched.
+  ImuSample c = a;
+  c.t = fromSeconds(0.005);
+  Preintegration fine(a, Vec3::Zero(), Vec3::Zero(), noise);
+  fine.push(c);
+  EXPECT_NEAR(fine.covariance()(6, 6), noise.accel_noise_density * noise.accel_noise_density * 0.005, 1e-15);
+}
