@@ -30,7 +30,8 @@ if(TPTIO_WITH_ROSBAG)
     add_library(tptio_rosbag_deps INTERFACE)
     target_include_directories(tptio_rosbag_deps SYSTEM INTERFACE ${rosbag_storage_INCLUDE_DIRS} ${sensor_msgs_INCLUDE_DIRS})
     # rosbag_storage's exported link line misses the ROS serialization libraries it uses.
-    target_link_libraries(tptio_rosbag_deps INTERFACE ${rosbag_storage_LIBRARIES} rostime cpp_common roscpp_serialization)
+    # bz2: data/bag_check.cpp decompresses bz2 chunks itself to check them (roslz4 comes with rosbag_storage).
+    target_link_libraries(tptio_rosbag_deps INTERFACE ${rosbag_storage_LIBRARIES} rostime cpp_common roscpp_serialization bz2)
     target_compile_definitions(tptio_rosbag_deps INTERFACE TPTIO_HAVE_ROSBAG=1)
     set(TPTIO_ROSBAG_LIBS tptio_rosbag_deps)
     message(STATUS "tptio: ROS1 bag support ON")

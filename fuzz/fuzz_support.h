@@ -63,24 +63,33 @@ inline void writeFile(const fs::path& path, const std::uint8_t* data, std::size_
   writeFile(path, std::string(reinterpret_cast<const char*>(data), size));
 }
 
+/// TPTIO_FUZZ_LOG=1: print the readers' warnings and InputError messages (to replay one input).
+inline bool verbose() {
+  static const bool on = [] {
+    const char* v = std::getenv("TPTIO_FUZZ_LOG");
+    return v && *v == '1';
+  }();
+  return on;
+}
+
 /// Runs `f`; InputError is accepted, any other exception is reported and aborts (a finding).
 template <typename F>
 void expectOnlyInputError(const char* what, F&& f) {
   try {
     f();
-  } catch (const InputError&) {
-    // The documented outcome for bad input.
+  } catch (const InputError& e) {
+    // The documented outcome for bad input (printed with TPTIO_FUZZ_LOG=1).
+    if (verbose()) std::fprintf(stderr, "%s: InputError: %s\n", what, e.what());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "FINDING: %s threw %s (not tptio::InputError): %s\n", what, typeid(e).name(), e.what());
     std::abort();
   }
 }
 
-/// Silences the logger: bad rows are logged as warnings, which would flood the fuzzer's output.
-/// TPTIO_FUZZ_LOG=1 keeps the warnings (useful when reproducing one input).
+/// Silences the logger (bad rows are logged as warnings, which would flood the fuzzer's output)
+/// unless TPTIO_FUZZ_LOG=1.
 inline void quietLogs() {
-  const char* keep = std::getenv("TPTIO_FUZZ_LOG");
-  if (!(keep && *keep == '1')) log::setLevel(log::Level::Off);
+  if (!verbose()) log::setLevel(log::Level::Off);
 }
 
 }  // namespace tptio::fuzz

@@ -65,6 +65,15 @@ bool parseDouble(std::string_view s, double& v) {
   return ec == std::errc() && p == s.data() + s.size();
 }
 
+// Timestamps are ns since the epoch: 0 .. 2^62 (year 2116). The bound keeps every difference and
+// every shifted time (timeshift_cam_imu) inside int64; fuzzing found the overflow of
+// imuMaxGap/rateOf with rows at -9e18 and 9e18.
+constexpr std::int64_t kMaxTimestamp = std::int64_t{1} << 62;
+bool timestampInRange(std::int64_t t) { return t >= 0 && t <= kMaxTimestamp; }
+std::string timestampRangeMessage(std::string_view field) {
+  return "timestamp '" + std::string(field) + "' is out of range (expected ns since the epoch, 0 .. 2^62); row skipped";
+}
+
 bool looksLikeHeader(const std::vector<std::string_view>& fields) {
   if (fields.empty()) return false;
   std::int64_t t = 0;
@@ -291,6 +300,7 @@ void EurocDataset::readFrames(const std::string& csv, const std::string& image_d
     if (!parseInt64(f[0], t))
       return rep.bad(&CsvStats::unparsable, line,
                      "timestamp '" + std::string(f[0]) + "' is not an integer (ns); row skipped");
+    if (!timestampInRange(t)) return rep.bad(&CsvStats::unparsable, line, timestampRangeMessage(f[0]));
     if (f[1].empty()) return rep.bad(&CsvStats::unparsable, line, "empty file name; row skipped");
     if (!checkOrder(rep, !frames_.empty(), frames_.empty() ? 0 : frames_.back().t_file, t, line)) return;
     const fs::path path = folder / std::string(f[1]);
@@ -322,6 +332,7 @@ void EurocDataset::readImu(const std::string& csv) {
     if (!parseInt64(f[0], t))
       return rep.bad(&CsvStats::unparsable, line,
                      "timestamp '" + std::string(f[0]) + "' is not an integer (ns); row skipped");
+    if (!timestampInRange(t)) return rep.bad(&CsvStats::unparsable, line, timestampRangeMessage(f[0]));
     double v[6];
     for (int i = 0; i < 6; ++i) {
       if (!parseDouble(f[static_cast<std::size_t>(i + 1)], v[i]))
@@ -357,6 +368,7 @@ void EurocDataset::readGroundTruth(const std::string& csv) {
     if (!parseInt64(f[0], t))
       return rep.bad(&CsvStats::unparsable, line,
                      "timestamp '" + std::string(f[0]) + "' is not an integer (ns); row skipped");
+    if (!timestampInRange(t)) return rep.bad(&CsvStats::unparsable, line, timestampRangeMessage(f[0]));
     double v[16] = {0};
     for (std::size_t i = 1; i < f.size(); ++i) {
       if (!parseDouble(f[i], v[i - 1]))

@@ -14,6 +14,7 @@
 
 #include "tptio/core/error.h"
 #include "tptio/core/log.h"
+#include "tptio/data/bag_check.h"
 
 #ifdef TPTIO_HAVE_ROSBAG
 #include <rosbag/bag.h>
@@ -221,9 +222,10 @@ Timestamp stampOr(std::uint32_t sec, std::uint32_t nsec, const ros::Time& bag_ti
 void openBag(rosbag::Bag& bag, const std::string& path) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw InputError(path + ": no such bag file");
+  checkBagStructure(path);  // rosbag_storage trusts the file's lengths and positions (bag_check.h)
   try {
     bag.open(path, rosbag::bagmode::Read);
-  } catch (const rosbag::BagException& e) {
+  } catch (const std::exception& e) {  // BagException, or std::runtime_error for an out-of-range time
     throw InputError(path + ": not a readable ROS1 bag: " + e.what());
   }
 }
@@ -293,8 +295,21 @@ double medianRate(std::vector<Timestamp> t) {
   return dts[mid] > 0 ? 1e9 / static_cast<double>(dts[mid]) : 0.0;
 }
 
+// ROS deserialization resizes strings and arrays to the length found in the data before checking
+// it, so a message of another type filed under the topic (or a corrupt one) can cost gigabytes:
+// the lengths are checked on the raw bytes first (bag_check.h).
+std::string lengthProblem(const rosbag::MessageInstance& m) {
+  std::vector<std::uint8_t> raw(m.size());
+  ros::serialization::OStream os(raw.data(), static_cast<std::uint32_t>(raw.size()));
+  m.write(os);
+  return messageLengthProblem(m.getDataType(), m.getMD5Sum(), raw.data(), raw.size());
+}
+
 LoadedImage decodeInstance(const rosbag::MessageInstance& m, bool color_to_gray, const std::string& where) {
   try {
+    if (const std::string problem = lengthProblem(m); !problem.empty())
+      return failed(where, "cannot deserialize the message as " + m.getDataType() +
+                               " (wrong message type or corrupt message): " + problem);
     if (m.getDataType() == kImageType) {
       auto msg = m.instantiate<sensor_msgs::Image>();
       if (!msg) return failed(where, "message is not a sensor_msgs/Image (md5 mismatch)");
@@ -365,7 +380,7 @@ BagInfo readBagInfo(const std::string& path) {
       info.begin = toNs(view.getBeginTime());
       info.end = toNs(view.getEndTime());
     }
-  } catch (const rosbag::BagException& e) {
+  } catch (const std::exception& e) {  // BagException, ros::serialization exceptions, out-of-range times
     throw InputError(path + ": cannot read bag: " + e.what());
   }
   return info;
@@ -395,6 +410,8 @@ RosbagSequence::RosbagSequence(const std::string& path, const SequenceOptions& o
         if (m.getDataType() != kImuType)
           throw InputError(path + ": topic " + imu_topic_ + " holds a " + m.getDataType() +
                            " message, expected sensor_msgs/Imu");
+        if (const std::string problem = lengthProblem(m); !problem.empty())
+          throw InputError(path + ": topic " + imu_topic_ + ": message does not match sensor_msgs/Imu: " + problem);
         auto msg = m.instantiate<sensor_msgs::Imu>();
         if (!msg) throw InputError(path + ": topic " + imu_topic_ + ": message does not match sensor_msgs/Imu");
         ++stats_.imu_messages;
