@@ -48,7 +48,7 @@ run_one() {
   if "$root/$build/fuzz/$h" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
       -artifact_prefix="$out/" -print_final_stats=1 "$out/corpus" "fuzz/corpus/$h" >"$out/log.txt" 2>&1; then
     echo "fuzz.sh: $h: ok ($(grep -m1 -o 'stat::number_of_executed_units: *[0-9]*' "$out/log.txt" | grep -o '[0-9]*$') runs," \
-         "$(grep -c . < <(ls "$out/corpus")) inputs in the working corpus)"
+         "$(grep -c . < <(ls "$out/corpus")) new inputs in $build/fuzz-out/$h/corpus)"
   else
     echo "fuzz.sh: $h: FINDING (log: $out/log.txt)" >&2
     grep -E "FINDING|ERROR: |SUMMARY: |runtime error|Test unit written to" "$out/log.txt" | head -20 >&2 || true
