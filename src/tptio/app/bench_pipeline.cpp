@@ -26,14 +26,6 @@ struct BenchArgs {
   double duration = -1;
   std::uint64_t seed = 1;
 };
-std::vector<std::string> splitList(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
 void applyAblation(const std::string& name, odometry::OdometryConfig* c) {
   if (name == "tp-klt") {
     c->frontend_name = "radiometric";
@@ -68,7 +60,7 @@ void addBenchPipeline(CLI::App& app, Registry& reg) {
       std::string error;
     };
     std::vector<Row> rows;
-    for (const auto& sc_name : splitList(a->scenarios)) {
+    for (const auto& sc_name : splitCommaList(a->scenarios)) {
       sim::SimConfig sc = sim::scenarioConfig(sc_name);
       sc.seed = a->seed;
       if (a->duration > 0) sc.duration_s = a->duration;
@@ -84,7 +76,7 @@ void addBenchPipeline(CLI::App& app, Registry& reg) {
         TPTIO_LOG(Info) << "bench pipeline: simulating " << sc_name << " (" << simulator.frameCount() << " frames)";
         sim::writeDataset(simulator, data.string(), {});
       }
-      for (const auto& fe : splitList(a->frontends)) {
+      for (const auto& fe : splitCommaList(a->frontends)) {
         Row row{sc_name, fe, {}, {}};
         odometry::RunRequest req;
         req.dataset = data.string();

@@ -73,14 +73,6 @@ struct Eval {
   bool waiting_nuc = false;
 };
 
-std::vector<std::string> splitCommas(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
 
 int runBenchTracking(const BenchTrackingArgs& a) {
   sim::SimConfig cfg = sim::scenarioConfig(a.scenario);
@@ -108,7 +100,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
   fcfg.detector = a.detector;
   fcfg.detector_model = a.detector_model;
   std::vector<Eval> evals;
-  for (const auto& name : splitCommas(a.frontends)) {
+  for (const auto& name : splitCommaList(a.frontends)) {
     Eval e;
     try {
       e.fe = makeFrontend(name, cam.camera, cam.T_c_i, fcfg);

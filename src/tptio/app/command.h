@@ -8,6 +8,9 @@
 
 namespace tptio::app {
 
+/// "a,b,,c" -> {"a", "b", "c"} (empty items dropped): list options such as --frontends.
+std::vector<std::string> splitCommaList(const std::string& s);
+
 struct Command {
   CLI::App* sub = nullptr;
   std::function<int()> run;

@@ -24,9 +24,6 @@ struct Track {
   int length = 1;            ///< frames this id has been seen in
   int slot = -1;             ///< template slot (tracker-owned storage)
   float angle = 0;           ///< last in-plane rotation estimate (rad), informational
-  /// Image motion of the last frame not explained by the rotation prior (px): the parallax of
-  /// the translation, assumed to change slowly; added to the next frame's prediction.
-  Eigen::Vector2f residual_flow{0, 0};
   Eigen::Vector2d xy{0, 0};  ///< undistorted normalized coordinates of uv (set by the frontend)
 };
 

@@ -51,7 +51,6 @@ struct FrontendConfig {
   bool forward_backward = true;     ///< track back into the previous frame and compare
   float fb_threshold_px = 1.0f;     ///< max distance between the start and the back-tracked point
   int fb_levels = 0;                ///< levels for the backward pass (0: same as klt.levels)
-  bool predict_residual_flow = true;  ///< add each track's last non-rotational motion to its prediction
   GeometricCheck geometric_check = GeometricCheck::Auto;
   double ransac_threshold_px = 1.5;  ///< epipolar error threshold (px at the focal length)
   FrozenFrameConfig frozen;

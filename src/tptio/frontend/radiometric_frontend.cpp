@@ -126,15 +126,12 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     const std::size_t n = tracks.size();
     pred_uv_.resize(n);
     pred_angle_.resize(n);
-    rot_uv_.resize(n);
     for (std::size_t i = 0; i < n; ++i) {
       double a = 0;
       const Vec2 uv0 = tracks[i].uv.cast<double>();
       const auto p = use_prior ? predictWithRotation(camera_, R_c1_c0, uv0, &a) : std::optional<Vec2>(uv0);
       pred_uv_[i] = p ? *p : uv0;
       pred_angle_[i] = p ? a : 0.0;
-      rot_uv_[i] = pred_uv_[i];
-      if (config_.predict_residual_flow) pred_uv_[i] += tracks[i].residual_flow.cast<double>();
     }
     tm.prediction = msSince(clock);
 
@@ -166,14 +163,12 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
         continue;
       }
       if (config_.forward_backward) {
-        // The backward guess comes from the prior (rotation, and the track's previous residual
-        // flow reversed), not from the forward answer, so the check is an independent second
-        // alignment that starts as far from its answer as the forward one did.
+        // The backward guess comes from the prior only (not from the forward answer), so the
+        // check is an independent second alignment.
         double a = 0;
         const Vec2 uv1 = r.uv.cast<double>();
         const auto g = use_prior ? predictWithRotation(camera_, R_c0_c1, uv1, &a) : std::optional<Vec2>(uv1);
-        Vec2 guess = g ? *g : uv1;
-        if (config_.predict_residual_flow) guess -= tr.residual_flow.cast<double>();
+        const Vec2 guess = g ? *g : uv1;
         const TrackResult b =
             tracker_.track(pyr_prev_, tmpl_cur_, next_slot_, guess.cast<float>(), static_cast<float>(a), fb_top);
         if (b.status != TrackStatus::Ok || (b.uv - tr.uv).norm() > config_.fb_threshold_px) {
@@ -182,7 +177,6 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
         }
       }
       keep_[i] = 1;
-      tr.residual_flow = (r.uv.cast<double>() - rot_uv_[i]).cast<float>();
       tr.uv = r.uv;
       tr.angle = r.angle;
       tr.slot = next_slot_++;

@@ -40,7 +40,6 @@ class RadiometricFrontend : public Frontend {
   // Per-frame scratch (reused).
   std::vector<Vec2> pred_uv_;
   std::vector<double> pred_angle_;
-  std::vector<Vec2> rot_uv_;  ///< rotation-only prediction per track (for the residual flow)
   std::vector<std::uint8_t> keep_;
   std::vector<Vec3> f0_, f1_;
   std::vector<Vec2> xy0_, xy1_;
