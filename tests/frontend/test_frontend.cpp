@@ -215,6 +215,58 @@ TEST(Frontend, ASceneCutEndsAllTracks) {
   EXPECT_EQ(fe->totalLost().total(), lost.total());
 }
 
+TEST(Frontend, LostTracksAreRecordedWithTheirReasonAndCandidate) {
+  // With record_lost_tracks, every loss (except merges) is listed once, for a track of the
+  // previous frame, with its previous pixel; on a scene cut the candidates are far from the truth.
+  RotatingRig rig(27), other(28);
+  const Mat3 R1 = so3::exp(Vec3(0.003, 0.01, 0.0));
+  FrontendConfig cfg;
+  cfg.record_lost_tracks = true;
+  for (const std::string name : {"radiometric", "opencv-lk"}) {
+    auto fe = makeFrontend(name, rig.camera(), SE3(), cfg);
+    const auto f0 = fe->process(0, rig.render(Mat3::Identity(), 1, 0, 1), {});
+    EXPECT_TRUE(fe->lastStats().lost_tracks.empty());
+    fe->process(kDt, other.render(R1, 1, 0, 2), RotatingRig::gyro(Mat3::Identity(), R1, 0, kDt));
+    const auto& st = fe->lastStats();
+    std::map<std::int64_t, Vec2> before;
+    for (const auto& f : f0.features) before[f.id] = f.uv;
+    TrackLossCounts counted;
+    int with_candidate = 0, candidate_far = 0;
+    for (const auto& l : st.lost_tracks) {
+      ASSERT_EQ(before.count(l.id), 1u) << name;
+      EXPECT_LT((before[l.id] - l.uv_prev).norm(), 1e-3) << name;
+      EXPECT_EQ(l.length, 1);
+      switch (l.reason) {
+        case LossReason::OutOfImage: ++counted.out_of_image; break;
+        case LossReason::NotConverged: ++counted.not_converged; break;
+        case LossReason::LowZncc: ++counted.low_zncc; break;
+        case LossReason::BadTemplate: ++counted.bad_template; break;
+        case LossReason::ForwardBackward: ++counted.forward_backward; break;
+        case LossReason::Geometric: ++counted.geometric; break;
+        case LossReason::Crowded: ++counted.crowded; break;
+        case LossReason::LkFailed: ++counted.lk_failed; break;
+      }
+      if (!l.has_candidate) continue;
+      ++with_candidate;
+      const auto truth = predictWithRotation(rig.camera(), R1.transpose(), l.uv_prev);
+      candidate_far += !truth || (*truth - l.uv_candidate).norm() > 1.0;
+    }
+    EXPECT_EQ(static_cast<long>(st.lost_tracks.size()), st.lost.total() - st.lost.crowded) << name;
+    EXPECT_EQ(counted.forward_backward, st.lost.forward_backward) << name;
+    EXPECT_EQ(counted.not_converged, st.lost.not_converged) << name;
+    EXPECT_EQ(counted.geometric, st.lost.geometric) << name;
+    EXPECT_EQ(counted.lk_failed, st.lost.lk_failed) << name;
+    EXPECT_GT(with_candidate, 0.5 * st.lost_tracks.size()) << name;
+    EXPECT_GE(candidate_far, 0.9 * with_candidate) << name;
+  }
+  // Off by default.
+  auto fe = makeFrontend("radiometric", rig.camera(), SE3());
+  fe->process(0, rig.render(Mat3::Identity(), 1, 0, 1), {});
+  fe->process(kDt, other.render(R1, 1, 0, 2), RotatingRig::gyro(Mat3::Identity(), R1, 0, kDt));
+  EXPECT_GT(fe->lastStats().lost.total(), 0);
+  EXPECT_TRUE(fe->lastStats().lost_tracks.empty());
+}
+
 TEST(Frontend, OpenCvBaselineTracksSmallMotionAndReportsTimings) {
   RotatingRig rig(25);
   const Mat3 R1 = so3::exp(Vec3(0.003, 0.01, 0.0));

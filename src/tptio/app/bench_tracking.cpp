@@ -4,7 +4,10 @@
 // Every frame is rendered once and given to every frontend in turn (same process, interleaved),
 // with the IMU samples since the previous frame. Per frontend:
 //  * features/frame: mean features output on non-frozen frames;
-//  * track length: mean over all track ids of the frames each id was seen in;
+//  * track length: mean over all track ids of the frames each id was seen in ("trk len"; a frontend
+//    that detects many features which die at once scores low even if its other tracks are long),
+//    and the same seen per output observation ("len/obs" = sum L^2 / sum L: the final length of the
+//    track each observation the estimator receives belongs to);
 //  * error: for every feature continued from the previous output to this one, the distance (px)
 //    to where the simulator's ray casting puts the surface point seen at the previous pixel, from
 //    the camera pose at this frame's timestamp (so a zero-motion track on a frozen frame counts as
@@ -48,6 +51,8 @@ struct BenchTrackingArgs {
   FrontendConfig frontend;  // tuning overrides (defaults = FrontendConfig{})
   std::string pattern = toString(KltConfig{}.pattern);  // the tracker's default
   bool no_fb = false, no_defects = false;
+  bool per_frame = false;
+  bool depth_edges = false;  // classify lost tracks by whether they sat on a depth discontinuity  // print a line per frame and frontend (tracked, new, lost by reason)
 };
 
 double quantile(std::vector<double> v, double q) {
@@ -71,7 +76,32 @@ struct Eval {
   long gain_before = 0, gain_survived = 0;
   std::map<std::int64_t, Vec2> before_nuc;  // snapshot at the last frame before a freeze
   bool waiting_nuc = false;
+  // Lost tracks per reason: how many, how many had a candidate position that the simulator can
+  // score, how many of those candidates were right (error <= outlier_px: a needless refusal),
+  // their errors, and how old the tracks were (frames seen before the loss).
+  struct LossDiag {
+    long lost = 0, scored = 0, right = 0, young = 0, middle = 0, old = 0, depth_edge = 0;
+    std::vector<double> errors;
+  };
+  std::map<LossReason, LossDiag> loss_diag;
+  long continued_scored = 0, continued_depth_edge = 0;  // the same depth-edge test on tracks kept
 };
+
+// Whether the 15x15 px patch around uv straddles a depth discontinuity (ranges at its center,
+// corners and edge midpoints differ by more than 5 %, or one of them sees no surface): such corners are not a fixed
+// surface point, the tracker cannot follow them consistently.
+bool onDepthEdge(const sim::Simulator& simulator, const SE3& T_w_c, const Vec2& uv) {
+  double lo = 1e300, hi = 0;
+  for (const Vec2& d : {Vec2(0, 0), Vec2(-7, -7), Vec2(7, -7), Vec2(-7, 7), Vec2(7, 7), Vec2(0, 7), Vec2(7, 0),
+                        Vec2(-7, 0), Vec2(0, -7)}) {
+    const auto p = simulator.pointAt(T_w_c, uv + d);
+    if (!p) return true;
+    const double r = (*p - T_w_c.t).norm();
+    lo = std::min(lo, r);
+    hi = std::max(hi, r);
+  }
+  return hi > 1.05 * lo;
+}
 
 
 int runBenchTracking(const BenchTrackingArgs& a) {
@@ -99,6 +129,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
   fcfg.max_features = a.max_features;
   fcfg.detector = a.detector;
   fcfg.detector_model = a.detector_model;
+  fcfg.record_lost_tracks = true;
   std::vector<Eval> evals;
   for (const auto& name : splitCommaList(a.frontends)) {
     Eval e;
@@ -147,6 +178,14 @@ int runBenchTracking(const BenchTrackingArgs& a) {
       }
       const FrameFeatures ff = e.fe->process(t, img, batch);
       const auto& st = e.fe->lastStats();
+      if (a.per_frame) {
+        const auto& l = st.lost;
+        std::printf("frame %4d %-14s %s tracked %3d new %3d lost: oob %ld nconv %ld zncc %ld tmpl %ld fb %ld geo %ld "
+                    "crowd %ld lk %ld\n",
+                    k, e.fe->name().c_str(), ff.frozen ? "FROZEN" : "      ", st.tracked, st.detected, l.out_of_image,
+                    l.not_converged, l.low_zncc, l.bad_template, l.forward_backward, l.geometric, l.crowded,
+                    l.lk_failed);
+      }
       if (!ff.frozen) {
         e.t_pyr.push_back(st.timings.frozen_check + st.timings.pyramid);
         e.t_pred.push_back(st.timings.prediction);
@@ -157,6 +196,19 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         e.features += static_cast<long>(ff.features.size());
         ++e.frames;
       }
+      for (const auto& l : st.lost_tracks) {
+        auto& d = e.loss_diag[l.reason];
+        ++d.lost;
+        (l.length <= 1 ? d.young : l.length <= 4 ? d.middle : d.old) += 1;
+        if (!l.has_candidate || !e.have_prev) continue;
+        const auto truth = simulator.correspondence(e.prev_T_w_c, l.uv_prev, f.T_w_c_seen);
+        if (!truth) continue;
+        const double err = (*truth - l.uv_candidate).norm();
+        if (a.depth_edges) d.depth_edge += onDepthEdge(simulator, e.prev_T_w_c, l.uv_prev);
+        ++d.scored;
+        d.right += err <= a.outlier_px;
+        d.errors.push_back(err);
+      }
       std::map<std::int64_t, Vec2> cur;
       for (const auto& o : ff.features) {
         cur[o.id] = o.uv;
@@ -165,7 +217,10 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         auto it = e.prev.find(o.id);
         if (it == e.prev.end()) continue;
         const auto truth = simulator.correspondence(e.prev_T_w_c, it->second, f.T_w_c_seen);
-        if (truth) e.errors.push_back((*truth - o.uv).norm());
+        if (!truth) continue;
+        e.errors.push_back((*truth - o.uv).norm());
+        if (a.depth_edges && (++e.continued_scored % 8) == 0)  // subsampled: ray casts are slow
+          e.continued_depth_edge += onDepthEdge(simulator, e.prev_T_w_c, it->second);
       }
       if (e.waiting_nuc && nuc_ended) {
         long alive = 0;
@@ -191,13 +246,20 @@ int runBenchTracking(const BenchTrackingArgs& a) {
   }
 
   std::printf("rendered %d frames in %.1f s (%d frozen by NUC)\n\n", n_frames, render_s, static_cast<int>(frozen_frames));
-  std::printf("%-24s %9s %8s %9s %9s %8s %8s %8s | %7s %7s %7s %7s %7s %8s\n", "frontend", "feat/frm", "trk len",
+  std::printf("%-24s %9s %8s %8s %9s %9s %8s %8s %8s | %7s %7s %7s %7s %7s %8s\n", "frontend", "feat/frm", "trk len",
+              "len/obs",
               "err med", "err p95", "outlier", "NUC srv", "gain srv", "pyr ms", "pred ms", "trk ms", "rej ms",
               "det ms", "track ms");
   double lk_len = std::nan("");
   std::vector<double> lens;
   for (auto& e : evals) {
-    double len = 0;
+    double len = 0, len_sq = 0;
+    for (const auto& kv : e.final_length) len_sq += double(kv.second) * kv.second;
+    const double len_per_obs = len_sq / std::max(1.0, [&] {
+      double total = 0;
+      for (const auto& kv : e.final_length) total += kv.second;
+      return total;
+    }());
     for (const auto& kv : e.final_length) len += kv.second;
     len = e.final_length.empty() ? 0.0 : len / e.final_length.size();
     lens.push_back(len);
@@ -205,8 +267,8 @@ int runBenchTracking(const BenchTrackingArgs& a) {
     long outliers = 0;
     for (double x : e.errors) outliers += x > a.outlier_px;
     auto pct = [](long num, long den) { return den > 0 ? 100.0 * num / den : std::nan(""); };
-    std::printf("%-24s %9.1f %8.2f %9.3f %9.3f %7.2f%% %7.1f%% %7.1f%% | %7.3f %7.3f %7.3f %7.3f %7.3f %8.3f\n",
-                e.fe->name().c_str(), e.frames ? double(e.features) / e.frames : 0.0, len,
+    std::printf("%-24s %9.1f %8.2f %8.2f %9.3f %9.3f %7.2f%% %7.1f%% %7.1f%% | %7.3f %7.3f %7.3f %7.3f %7.3f %8.3f\n",
+                e.fe->name().c_str(), e.frames ? double(e.features) / e.frames : 0.0, len, len_per_obs,
                 quantile(e.errors, 0.5), quantile(e.errors, 0.95),
                 pct(outliers, static_cast<long>(e.errors.size())), pct(e.nuc_survived, e.nuc_before),
                 pct(e.gain_survived, e.gain_before), quantile(e.t_pyr, 0.5), quantile(e.t_pred, 0.5),
@@ -221,6 +283,23 @@ int runBenchTracking(const BenchTrackingArgs& a) {
                 e.fe->name().c_str(), l.out_of_image, l.not_converged, l.low_zncc, l.bad_template, l.forward_backward,
                 l.geometric, l.crowded, l.lk_failed, e.nuc_events);
   }
+  std::printf("\nwere the refusals right? per reason: lost; tracks seen 1 / 2-4 / 5+ frames before; candidates scored\n"
+              "against ground truth, share within %.1f px of the truth (a needless loss), median candidate error:\n",
+              a.outlier_px);
+  for (auto& e : evals)
+    for (auto& [why, d] : e.loss_diag)
+      std::printf("  %-22s %-16s %6ld  age %5ld / %5ld / %5ld  scored %6ld  right %5.1f%%  err med %7.2f px%s\n",
+                  e.fe->name().c_str(), toString(why), d.lost, d.young, d.middle, d.old, d.scored,
+                  d.scored ? 100.0 * d.right / d.scored : std::nan(""), quantile(d.errors, 0.5),
+                  a.depth_edges ? ("  on depth edge " + std::to_string(d.scored ? 100 * d.depth_edge / d.scored : 0) +
+                                   "%").c_str()
+                                : "");
+  if (a.depth_edges)
+    for (auto& e : evals) {
+      const long n = e.continued_scored / 8;
+      std::printf("  %-22s continued tracks on a depth edge: %ld%% (of %ld sampled)\n", e.fe->name().c_str(),
+                  n ? 100 * e.continued_depth_edge / n : 0, n);
+    }
   if (!std::isnan(lk_len) && lk_len > 0) {
     std::printf("\ntrack length vs opencv-lk:");
     for (std::size_t i = 0; i < evals.size(); ++i)
@@ -267,6 +346,8 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
   // Tuning knobs of the radiometric frontends (defaults: FrontendConfig).
   sub->add_option("--fb-threshold", a->frontend.fb_threshold_px, "forward-backward threshold, px")->capture_default_str();
   sub->add_flag("--no-fb", a->no_fb, "no forward-backward check");
+  sub->add_flag("--depth-edges", a->depth_edges, "diagnostics: share of lost/kept tracks on depth discontinuities");
+  sub->add_flag("--per-frame", a->per_frame, "one line per frame and frontend: tracked, new, lost by reason");
   sub->add_flag("--no-defect-filter", a->no_defects, "no defective-pixel correction");
   sub->add_option("--min-zncc", a->frontend.klt.min_zncc, "ZNCC threshold")->capture_default_str();
   sub->add_option("--max-final-step", a->frontend.klt.max_final_step, "convergence test at level 0, px")

@@ -17,6 +17,20 @@ GeometricCheck parseGeometricCheck(const std::string& name) {
   throw std::invalid_argument("unknown geometric check '" + name + "' (auto, none, two-point, essential)");
 }
 
+const char* toString(LossReason r) {
+  switch (r) {
+    case LossReason::OutOfImage: return "out_of_image";
+    case LossReason::NotConverged: return "not_converged";
+    case LossReason::LowZncc: return "low_zncc";
+    case LossReason::BadTemplate: return "bad_template";
+    case LossReason::ForwardBackward: return "forward_backward";
+    case LossReason::Geometric: return "geometric";
+    case LossReason::Crowded: return "crowded";
+    case LossReason::LkFailed: return "lk_failed";
+  }
+  return "?";
+}
+
 TrackLossCounts& TrackLossCounts::operator+=(const TrackLossCounts& o) {
   out_of_image += o.out_of_image;
   not_converged += o.not_converged;

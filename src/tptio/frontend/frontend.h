@@ -61,6 +61,8 @@ struct FrontendConfig {
   EightBitStretch lk_stretch = EightBitStretch::MinMax;
   double lk_fundamental_threshold_px = 1.0;  ///< VINS F_THRESHOLD, on a virtual 460 px camera
   double lk_quality_level = 0.01;             ///< goodFeaturesToTrack qualityLevel
+  // Diagnostics.
+  bool record_lost_tracks = false;  ///< fill FrontendStats::lost_tracks (bench: were the rejections right?)
 };
 
 /// Why tracks ended (counts of tracks).
@@ -80,6 +82,21 @@ struct TrackLossCounts {
   TrackLossCounts& operator+=(const TrackLossCounts& o);
 };
 
+enum class LossReason : std::uint8_t {
+  OutOfImage, NotConverged, LowZncc, BadTemplate, ForwardBackward, Geometric, Crowded, LkFailed
+};
+const char* toString(LossReason r);
+
+/// One track that ended this frame (FrontendConfig::record_lost_tracks).
+struct LostTrack {
+  std::int64_t id = -1;
+  LossReason reason = LossReason::OutOfImage;
+  int length = 0;               ///< frames the track had been seen in before this one
+  Vec2 uv_prev{0, 0};           ///< pixel in the previous frame
+  bool has_candidate = false;   ///< the tracker produced a position that a check then refused
+  Vec2 uv_candidate{0, 0};      ///< that position in this frame
+};
+
 /// Wall time of the stages of one frame, milliseconds.
 struct FrontendTimings {
   double frozen_check = 0;
@@ -95,6 +112,7 @@ struct FrontendTimings {
 struct FrontendStats {
   FrontendTimings timings;
   TrackLossCounts lost;  ///< this frame
+  std::vector<LostTrack> lost_tracks;  ///< this frame, when FrontendConfig::record_lost_tracks
   int tracked = 0;       ///< features continued from the previous frame
   int detected = 0;      ///< new features
   bool frozen = false;

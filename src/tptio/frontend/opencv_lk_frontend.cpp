@@ -84,14 +84,27 @@ FrameFeatures OpenCvLkFrontend::processFrame(Timestamp t, const cv::Mat& image, 
     std::vector<float> err;
     cv::calcOpticalFlowPyrLK(prev_pyr_, cur_pyr_, p0, p1, status, err, win, config_.lk_levels);
     std::vector<std::uint8_t> keep(tracks.size(), 0);
+    auto record = [&](std::size_t i, LossReason why) {
+      if (!config_.record_lost_tracks) return;
+      LostTrack l;
+      l.id = tracks[i].id;
+      l.reason = why;
+      l.length = tracks[i].length;
+      l.uv_prev = {p0[i].x, p0[i].y};
+      l.has_candidate = true;
+      l.uv_candidate = {p1[i].x, p1[i].y};
+      last_.lost_tracks.push_back(l);
+    };
     for (std::size_t i = 0; i < tracks.size(); ++i) {
       if (!status[i]) {
         ++last_.lost.lk_failed;
+        record(i, LossReason::LkFailed);
         continue;
       }
       // VINS inBorder: 1 px.
       if (p1[i].x < 1 || p1[i].y < 1 || p1[i].x >= W - 1 || p1[i].y >= H - 1) {
         ++last_.lost.out_of_image;
+        record(i, LossReason::OutOfImage);
         continue;
       }
       keep[i] = 1;
@@ -124,6 +137,7 @@ FrameFeatures OpenCvLkFrontend::processFrame(Timestamp t, const cv::Mat& image, 
           if (!inl[k]) {
             keep[idx[k]] = 0;
             ++last_.lost.geometric;
+            record(idx[k], LossReason::Geometric);
           }
     }
     for (std::size_t i = 0; i < tracks.size(); ++i)

@@ -140,26 +140,53 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     const int fb_top = (config_.fb_levels > 0 ? std::min(config_.fb_levels, pyr_cur_.levels()) : pyr_cur_.levels()) - 1;
     const Mat3 R_c0_c1 = R_c1_c0.transpose();
     keep_.assign(n, 0);
+    prev_uv_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) prev_uv_[i] = tracks[i].uv;
     auto& lost = last_.lost;
+    // Counts the loss and, for the bench's diagnostics, records it (with the position the
+    // tracker proposed, when there was one, so that the bench can tell right from wrong refusals).
+    auto lose = [&](std::size_t i, LossReason why, const Eigen::Vector2f* candidate) {
+      switch (why) {
+        case LossReason::OutOfImage: ++lost.out_of_image; break;
+        case LossReason::NotConverged: ++lost.not_converged; break;
+        case LossReason::LowZncc: ++lost.low_zncc; break;
+        case LossReason::BadTemplate: ++lost.bad_template; break;
+        case LossReason::ForwardBackward: ++lost.forward_backward; break;
+        case LossReason::Geometric: ++lost.geometric; break;
+        case LossReason::Crowded: ++lost.crowded; break;
+        case LossReason::LkFailed: ++lost.lk_failed; break;
+      }
+      if (!config_.record_lost_tracks) return;
+      LostTrack l;
+      l.id = tracks[i].id;
+      l.reason = why;
+      l.length = tracks[i].length;
+      l.uv_prev = prev_uv_[i].cast<double>();
+      if (candidate) {
+        l.has_candidate = true;
+        l.uv_candidate = candidate->cast<double>();
+      }
+      last_.lost_tracks.push_back(l);
+    };
     for (std::size_t i = 0; i < n; ++i) {
       Track& tr = tracks[i];
       const TrackResult r = tracker_.track(pyr_cur_, tmpl_prev_, tr.slot, pred_uv_[i].cast<float>(),
                                            static_cast<float>(pred_angle_[i]), top);
       if (r.status != TrackStatus::Ok) {
         switch (r.status) {
-          case TrackStatus::OutOfImage: ++lost.out_of_image; break;
-          case TrackStatus::NotConverged: ++lost.not_converged; break;
-          case TrackStatus::LowZncc: ++lost.low_zncc; break;
-          default: ++lost.bad_template; break;
+          case TrackStatus::OutOfImage: lose(i, LossReason::OutOfImage, nullptr); break;
+          case TrackStatus::NotConverged: lose(i, LossReason::NotConverged, &r.uv); break;
+          case TrackStatus::LowZncc: lose(i, LossReason::LowZncc, &r.uv); break;
+          default: lose(i, LossReason::BadTemplate, nullptr); break;
         }
         continue;
       }
       if (!camera_.inImage(r.uv.cast<double>(), 1.0)) {
-        ++lost.out_of_image;
+        lose(i, LossReason::OutOfImage, nullptr);
         continue;
       }
       if (!tracker_.makeTemplate(pyr_cur_, r.uv, tmpl_cur_, next_slot_)) {
-        ++lost.bad_template;
+        lose(i, LossReason::BadTemplate, &r.uv);
         continue;
       }
       if (config_.forward_backward) {
@@ -172,7 +199,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
         const TrackResult b =
             tracker_.track(pyr_prev_, tmpl_cur_, next_slot_, guess.cast<float>(), static_cast<float>(a), fb_top);
         if (b.status != TrackStatus::Ok || (b.uv - tr.uv).norm() > config_.fb_threshold_px) {
-          ++lost.forward_backward;
+          lose(i, LossReason::ForwardBackward, &r.uv);
           continue;
         }
       }
@@ -194,7 +221,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       const auto xy1 = camera_.pixelToNormalized(tracks[i].uv.cast<double>());
       if (!xy1) {
         keep_[i] = 0;
-        ++lost.out_of_image;
+        lose(i, LossReason::OutOfImage, nullptr);
         continue;
       }
       xy0_.push_back(tracks[i].xy);
@@ -214,7 +241,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       for (std::size_t k = 0; k < idx_.size(); ++k)
         if (!inl[k]) {
           keep_[idx_[k]] = 0;
-          ++lost.geometric;
+          lose(idx_[k], LossReason::Geometric, &tracks[idx_[k]].uv);
         }
     }
     for (std::size_t i = 0; i < n; ++i)

@@ -39,6 +39,7 @@ class RadiometricFrontend : public Frontend {
   int next_slot_ = 0;
   // Per-frame scratch (reused).
   std::vector<Vec2> pred_uv_;
+  std::vector<Eigen::Vector2f> prev_uv_;
   std::vector<double> pred_angle_;
   std::vector<std::uint8_t> keep_;
   std::vector<Vec3> f0_, f1_;
