@@ -10,7 +10,9 @@
 # Default settings (explicit here; CPU budget <= 90 min on 2 cores, ~0.3 s/step unloaded):
 #   stage 1: 3000 steps x batch 16 synthetic shapes, 120x160 crops, detector loss (Eq. 1)
 #   pseudo-labels: homographic adaptation (24 homographies) + 150 SIFT points per real frame
-#   stage 2: 1500 steps x 8 pairs (6 real, 2 synthetic), detector + descriptor loss
+#   stage 2: 1500 steps x 8 pairs (6 real, 2 synthetic), detector + 0.02 x descriptor loss
+#   (the hinge loss is ~0.5 against ~0.02 for Eq. 1: at weight 1 it dominates the gradients of
+#   the shared encoder; SuperPoint also weights it down, by 1e-4; see models/thermalpoint.md)
 # Trade-off: 120x160 crops (15x20 cells) instead of full frames keep a step at ~0.3 s; the
 # network is fully convolutional so it runs at any size (multiples of 8) afterwards. A GPU
 # (CUDA is not used by this CPU script) could afford 240x320 crops and 10x the steps.
@@ -40,6 +42,6 @@ EXPORT="$(cd "$(dirname "$EXPORT")" && pwd)/$(basename "$EXPORT")"
 DATA="$(cd "$DATA" 2>/dev/null && pwd || echo "$DATA")"
 cd "$HERE"
 DEFAULTS=(--seed 7 --width base --crop 120x160 --stage1-steps 3000 --stage2-steps 1500 --batch 16
-          --real-fraction 0.75 --lr 1e-3 --det-loss logistic --pos-weight 1 --desc-weight 1
+          --real-fraction 0.75 --lr 1e-3 --det-loss logistic --pos-weight 1 --desc-weight 0.02
           --homographies 24 --threads 2)
 exec nice -n 10 "$PY" -m thermalpoint.train "${DEFAULTS[@]}" --data "$DATA" --out "$OUT" --export "$EXPORT" "${ARGS[@]}"

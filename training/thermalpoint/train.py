@@ -35,7 +35,8 @@ def parse_args(argv=None):
     p.add_argument("--det-loss", choices=["logistic", "cell"], default="logistic",
                    help="logistic: the paper's Eq. 1; cell: SuperPoint cell cross-entropy (ablation)")
     p.add_argument("--pos-weight", type=float, default=1.0, help="Eq. 1 positive weight (1 = paper)")
-    p.add_argument("--desc-weight", type=float, default=1.0)
+    p.add_argument("--desc-weight", type=float, default=0.02,
+                   help="weight of the descriptor hinge loss (~0.5) against Eq. 1 (~0.02) in stage 2")
     p.add_argument("--homographies", type=int, default=24, help="homographic adaptation samples")
     p.add_argument("--ha-threshold", type=float, default=0.005,
                    help="min aggregated probability of a homographic-adaptation label")
