@@ -113,6 +113,14 @@ if(TPTIO_BUILD_TESTS)
         PROPERTIES LABELS ${m})
     endif()
   endforeach()
+  # Python tests of the training package (tests/training/, incl. a --quick end-to-end training
+  # run); skipped (exit 77) when the interpreter lacks torch/numpy/cv2.
+  if(NOT Python3_EXECUTABLE)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  add_test(NAME training.python
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/training/run_training_tests.sh ${Python3_EXECUTABLE})
+  set_tests_properties(training.python PROPERTIES LABELS training SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
 
 if(TPTIO_BUILD_BENCH)

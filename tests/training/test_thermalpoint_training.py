@@ -3,7 +3,8 @@ normalization (lower nearest-rank percentiles), Eq. 1 loss vs a direct formula, 
 descriptor-loss correspondences, synthetic corners, and an end-to-end --quick training run on a
 tiny folder of 16-bit frames that exports an ONNX model cv2.dnn loads at several sizes.
 
-Run: /usr/bin/python3 -m unittest discover -s tests/training -v   (from the repository root)"""
+Run: /usr/bin/python3 -m unittest discover -s tests/training -v   (from the repository root), or
+`ctest -L training` (tests/training/run_training_tests.sh; skipped when python3 lacks torch)."""
 import os
 import subprocess
 import sys
