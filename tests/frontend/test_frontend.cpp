@@ -267,6 +267,59 @@ TEST(Frontend, LostTracksAreRecordedWithTheirReasonAndCandidate) {
   EXPECT_TRUE(fe->lastStats().lost_tracks.empty());
 }
 
+TEST(Frontend, NoRedetectionWhereFreshTracksJustFailed) {
+  // A static scene with one region that alternates between two unrelated textures (a stand-in
+  // for the occlusion corners of the simulator: the detector likes them, no tracker can follow
+  // them). Without the cool-down the detector refills that region every frame and every new track
+  // dies at once; with it, the region is left alone after the first failures and the budget
+  // goes to trackable features elsewhere, which then live on.
+  RotatingRig rig(31);
+  const cv::Rect region(400, 100, 200, 200);
+  const cv::Mat base = test::makeTexture(kW, kH, 31, 400.0);
+  const cv::Mat texture[2] = {test::makeTexture(region.width, region.height, 41, 1500.0),
+                              test::makeTexture(region.width, region.height, 42, 1500.0)};
+  auto frame = [&](int k) {
+    cv::Mat f = base.clone();
+    texture[k % 2].copyTo(f(region));
+    return test::to16(f, 8.0, 100 + k);
+  };
+  auto inRegion = [&](const Vec2& uv) { return region.contains(cv::Point(int(uv.x()), int(uv.y()))); };
+  struct Result {
+    long born_in_region = 0;    // new ids inside the region, frames 4..11
+    long outside_before = 0, outside_continued = 0;
+  };
+  auto run = [&](int cooldown) {
+    FrontendConfig cfg;
+    cfg.cooldown_frames = cooldown;
+    auto fe = makeFrontend("radiometric", rig.camera(), SE3(), cfg);
+    Result res;
+    std::map<std::int64_t, Vec2> prev;
+    for (int k = 0; k < 12; ++k) {
+      const auto ff = fe->process(k * kDt, frame(k), {});
+      std::map<std::int64_t, Vec2> cur;
+      for (const auto& f : ff.features) {
+        cur[f.id] = f.uv;
+        if (k >= 4 && f.track_length == 1 && inRegion(f.uv)) ++res.born_in_region;
+      }
+      if (k >= 4)
+        for (const auto& [id, uv] : prev)
+          if (!inRegion(uv)) {
+            ++res.outside_before;
+            res.outside_continued += cur.count(id);
+          }
+      prev = std::move(cur);
+    }
+    return res;
+  };
+  const Result off = run(0), on = run(30);
+  EXPECT_GE(off.born_in_region, 8 * 8) << "the region should attract detections every frame";
+  EXPECT_LE(on.born_in_region, off.born_in_region / 4) << on.born_in_region << " vs " << off.born_in_region;
+  ASSERT_GT(on.outside_before, 8 * 80);
+  EXPECT_GE(on.outside_continued, 0.98 * on.outside_before);
+  // Without it the region's strong corners take the whole budget and starve the rest of the image.
+  EXPECT_GT(on.outside_before, 2 * off.outside_before);
+}
+
 TEST(Frontend, OpenCvBaselineTracksSmallMotionAndReportsTimings) {
   RotatingRig rig(25);
   const Mat3 R1 = so3::exp(Vec3(0.003, 0.01, 0.0));

@@ -50,7 +50,7 @@ struct BenchTrackingArgs {
   double outlier_px = 1.0;
   FrontendConfig frontend;  // tuning overrides (defaults = FrontendConfig{})
   std::string pattern = toString(KltConfig{}.pattern);  // the tracker's default
-  bool no_fb = false, no_defects = false;
+  bool no_fb = false, no_defects = false, no_retry = false;
   bool per_frame = false;
   bool depth_edges = false;  // classify lost tracks by whether they sat on a depth discontinuity  // print a line per frame and frontend (tracked, new, lost by reason)
 };
@@ -69,6 +69,7 @@ struct Eval {
   bool have_prev = false;
   std::map<std::int64_t, int> final_length;
   std::vector<double> errors;
+  std::vector<double> errors_after_nuc;  // the subset on the first frame after a NUC freeze
   long features = 0, frames = 0;
   std::vector<double> t_pyr, t_pred, t_track, t_rej, t_det, t_tracking_total;
   // Survival across events: ids alive before the event, checked at the first frame after.
@@ -125,6 +126,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
   FrontendConfig fcfg = a.frontend;
   fcfg.klt.pattern = parsePatchPattern(a.pattern);
   fcfg.forward_backward = !a.no_fb;
+  fcfg.retry_from_neighbours = !a.no_retry;
   fcfg.defect_pixels.enabled = !a.no_defects;
   fcfg.max_features = a.max_features;
   fcfg.detector = a.detector;
@@ -219,6 +221,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         const auto truth = simulator.correspondence(e.prev_T_w_c, it->second, f.T_w_c_seen);
         if (!truth) continue;
         e.errors.push_back((*truth - o.uv).norm());
+        if (nuc_ended) e.errors_after_nuc.push_back(e.errors.back());
         if (a.depth_edges && (++e.continued_scored % 8) == 0)  // subsampled: ray casts are slow
           e.continued_depth_edge += onDepthEdge(simulator, e.prev_T_w_c, it->second);
       }
@@ -274,6 +277,14 @@ int runBenchTracking(const BenchTrackingArgs& a) {
                 pct(e.gain_survived, e.gain_before), quantile(e.t_pyr, 0.5), quantile(e.t_pred, 0.5),
                 quantile(e.t_track, 0.5), quantile(e.t_rej, 0.5), quantile(e.t_det, 0.5),
                 quantile(e.t_tracking_total, 0.5));
+  }
+  for (auto& e : evals) {
+    if (e.errors_after_nuc.empty()) continue;
+    long out = 0;
+    for (double x : e.errors_after_nuc) out += x > a.outlier_px;
+    std::printf("%-24s first frames after a NUC: %ld tracks continued, error median %.3f p95 %.3f px, outliers %.2f%%\n",
+                e.fe->name().c_str(), static_cast<long>(e.errors_after_nuc.size()), quantile(e.errors_after_nuc, 0.5),
+                quantile(e.errors_after_nuc, 0.95), 100.0 * out / e.errors_after_nuc.size());
   }
   std::printf("\nlost tracks by reason (whole run):\n");
   for (auto& e : evals) {
@@ -346,6 +357,13 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
   // Tuning knobs of the radiometric frontends (defaults: FrontendConfig).
   sub->add_option("--fb-threshold", a->frontend.fb_threshold_px, "forward-backward threshold, px")->capture_default_str();
   sub->add_flag("--no-fb", a->no_fb, "no forward-backward check");
+  sub->add_option("--cooldown", a->frontend.cooldown_frames, "frames without detections where a young track failed")
+      ->capture_default_str();
+  sub->add_option("--cooldown-age", a->frontend.cooldown_max_age, "young = seen in at most this many frames")
+      ->capture_default_str();
+  sub->add_flag("--no-retry", a->no_retry, "no second attempt from the neighbours' flow");
+  sub->add_option("--retry-min-offset", a->frontend.retry_min_offset_px, "second attempt when the neighbours' residual is at least this, px")
+      ->capture_default_str();
   sub->add_flag("--depth-edges", a->depth_edges, "diagnostics: share of lost/kept tracks on depth discontinuities");
   sub->add_flag("--per-frame", a->per_frame, "one line per frame and frontend: tracked, new, lost by reason");
   sub->add_flag("--no-defect-filter", a->no_defects, "no defective-pixel correction");

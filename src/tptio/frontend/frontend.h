@@ -53,6 +53,11 @@ struct FrontendConfig {
   int fb_levels = 0;                ///< levels for the backward pass (0: same as klt.levels)
   GeometricCheck geometric_check = GeometricCheck::Auto;
   double ransac_threshold_px = 1.5;  ///< epipolar error threshold (px at the focal length)
+  bool retry_from_neighbours = true;   ///< failed tracks: second attempt from the neighbours' residual flow
+  float retry_radius_px = 80.0f;       ///< neighbours: converged tracks predicted within this distance
+  float retry_min_offset_px = 4.0f;    ///< retry only when their median residual is at least this (0.5: outliers rise)
+  int cooldown_frames = 30;            ///< no detections for this many frames where a young track failed (0: off)
+  int cooldown_max_age = 2;            ///< "young": seen in at most this many frames
   FrozenFrameConfig frozen;
   DefectPixelConfig defect_pixels;  ///< radiometric frontends: replace dead/stuck pixels first
   // OpenCV LK baseline (VINS-Mono defaults).
@@ -115,6 +120,7 @@ struct FrontendStats {
   std::vector<LostTrack> lost_tracks;  ///< this frame, when FrontendConfig::record_lost_tracks
   int tracked = 0;       ///< features continued from the previous frame
   int detected = 0;      ///< new features
+  int retried_ok = 0;    ///< tracks saved by the second attempt from the neighbours' flow
   bool frozen = false;
   double frame_difference = 0;  ///< mean |I_k - I_k-1| (frozen check)
   double noise_sigma = 0;       ///< noise estimate (frozen check)

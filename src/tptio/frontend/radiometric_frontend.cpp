@@ -50,8 +50,19 @@ void RadiometricFrontend::detectNew(const cv::Mat& image) {
   opts.nms_radius = config_.nms_radius;
   opts.border = config_.border;
   opts.threshold = config_.detector_threshold;
-  const cv::Mat& mask = manager_.freeMask(image.cols, image.rows);
-  const auto kps = detector_->detect(image, mask, opts);
+  const cv::Mat* mask = &manager_.freeMask(image.cols, image.rows);
+  if (!cooldown_.empty()) {
+    mask->copyTo(mask_cooldown_);
+    const int r = std::max(1, config_.nms_radius);
+    for (const auto& sp : cooldown_) {
+      const int x = static_cast<int>(std::lround(sp.uv.x())), y = static_cast<int>(std::lround(sp.uv.y()));
+      const int x0 = std::max(0, x - r), x1 = std::min(image.cols - 1, x + r);
+      const int y0 = std::max(0, y - r), y1 = std::min(image.rows - 1, y + r);
+      if (x0 <= x1 && y0 <= y1) mask_cooldown_(cv::Range(y0, y1 + 1), cv::Range(x0, x1 + 1)).setTo(0);
+    }
+    mask = &mask_cooldown_;
+  }
+  const auto kps = detector_->detect(image, *mask, opts);
   const auto added = manager_.addDetections(kps, image.cols, image.rows);
   if (added.empty()) return;
   auto& tracks = manager_.tracks();
@@ -133,6 +144,18 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       pred_uv_[i] = p ? *p : uv0;
       pred_angle_[i] = p ? a : 0.0;
     }
+    // Cool-down spots follow the image through the same rotation prediction.
+    std::size_t kept_spots = 0;
+    for (auto& sp : cooldown_) {
+      if (--sp.frames_left <= 0) continue;
+      if (use_prior) {
+        const auto p = predictWithRotation(camera_, R_c1_c0, sp.uv);
+        if (!p) continue;
+        sp.uv = *p;
+      }
+      cooldown_[kept_spots++] = sp;
+    }
+    cooldown_.resize(kept_spots);
     tm.prediction = msSince(clock);
 
     // --- tracking: forward, new template, backward ---
@@ -168,46 +191,115 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       }
       last_.lost_tracks.push_back(l);
     };
-    for (std::size_t i = 0; i < n; ++i) {
+    // One alignment attempt of track i from the prediction shifted by `offset` (px): forward,
+    // template of the new patch, backward. Returns Ok or why it failed (and the candidate).
+    struct Attempt {
+      bool ok = false;
+      LossReason why = LossReason::BadTemplate;
+      bool has_candidate = false;
+      TrackResult r;
+    };
+    auto attempt = [&](std::size_t i, const Vec2& offset) {
+      Attempt at;
       Track& tr = tracks[i];
-      const TrackResult r = tracker_.track(pyr_cur_, tmpl_prev_, tr.slot, pred_uv_[i].cast<float>(),
-                                           static_cast<float>(pred_angle_[i]), top);
+      at.r = tracker_.track(pyr_cur_, tmpl_prev_, tr.slot, (pred_uv_[i] + offset).cast<float>(),
+                            static_cast<float>(pred_angle_[i]), top);
+      const TrackResult& r = at.r;
       if (r.status != TrackStatus::Ok) {
         switch (r.status) {
-          case TrackStatus::OutOfImage: lose(i, LossReason::OutOfImage, nullptr); break;
-          case TrackStatus::NotConverged: lose(i, LossReason::NotConverged, &r.uv); break;
-          case TrackStatus::LowZncc: lose(i, LossReason::LowZncc, &r.uv); break;
-          default: lose(i, LossReason::BadTemplate, nullptr); break;
+          case TrackStatus::OutOfImage: at.why = LossReason::OutOfImage; break;
+          case TrackStatus::NotConverged: at.why = LossReason::NotConverged; at.has_candidate = true; break;
+          case TrackStatus::LowZncc: at.why = LossReason::LowZncc; at.has_candidate = true; break;
+          default: at.why = LossReason::BadTemplate; break;
         }
-        continue;
+        return at;
       }
       if (!camera_.inImage(r.uv.cast<double>(), 1.0)) {
-        lose(i, LossReason::OutOfImage, nullptr);
-        continue;
+        at.why = LossReason::OutOfImage;
+        return at;
       }
+      at.has_candidate = true;
       if (!tracker_.makeTemplate(pyr_cur_, r.uv, tmpl_cur_, next_slot_)) {
-        lose(i, LossReason::BadTemplate, &r.uv);
-        continue;
+        at.why = LossReason::BadTemplate;
+        return at;
       }
       if (config_.forward_backward) {
-        // The backward guess comes from the prior only (not from the forward answer), so the
-        // check is an independent second alignment.
+        // The backward guess comes from the prior (and the same offset, reversed), not from the
+        // forward answer, so the check is an independent second alignment.
         double a = 0;
         const Vec2 uv1 = r.uv.cast<double>();
         const auto g = use_prior ? predictWithRotation(camera_, R_c0_c1, uv1, &a) : std::optional<Vec2>(uv1);
-        const Vec2 guess = g ? *g : uv1;
-        const TrackResult b =
+        const Vec2 guess = (g ? *g : uv1) - offset;
+        const TrackResult bw =
             tracker_.track(pyr_prev_, tmpl_cur_, next_slot_, guess.cast<float>(), static_cast<float>(a), fb_top);
-        if (b.status != TrackStatus::Ok || (b.uv - tr.uv).norm() > config_.fb_threshold_px) {
-          lose(i, LossReason::ForwardBackward, &r.uv);
-          continue;
+        if (bw.status != TrackStatus::Ok || (bw.uv - tr.uv).norm() > config_.fb_threshold_px) {
+          at.why = LossReason::ForwardBackward;
+          return at;
         }
       }
+      at.ok = true;
+      return at;
+    };
+    auto accept = [&](std::size_t i, const TrackResult& r) {
       keep_[i] = 1;
-      tr.uv = r.uv;
-      tr.angle = r.angle;
-      tr.slot = next_slot_++;
+      tracks[i].uv = r.uv;
+      tracks[i].angle = r.angle;
+      tracks[i].slot = next_slot_++;
+    };
+    std::vector<std::pair<std::size_t, Attempt>> failed;
+    for (std::size_t i = 0; i < n; ++i) {
+      Attempt at = attempt(i, Vec2::Zero());
+      if (at.ok) {
+        accept(i, at.r);
+      } else {
+        failed.push_back({i, at});
+      }
     }
+    // Second chance from the neighbours' flow: where the gyro prediction is off (translation
+    // parallax, long gaps such as a NUC freeze), the tracks around a failed one that did converge
+    // tell how far off; retry from the prediction corrected by their median residual.
+    if (config_.retry_from_neighbours && !failed.empty()) {
+      residual_uv_.clear();
+      residual_d_.clear();
+      for (std::size_t i = 0; i < n; ++i)
+        if (keep_[i]) {
+          residual_uv_.push_back(pred_uv_[i]);
+          residual_d_.push_back(tracks[i].uv.cast<double>() - pred_uv_[i]);
+        }
+      const double r2 = double(config_.retry_radius_px) * config_.retry_radius_px;
+      std::vector<double> dx, dy;
+      for (auto& [i, at] : failed) {
+        if (residual_d_.size() < 3) break;
+        dx.clear();
+        dy.clear();
+        for (std::size_t k = 0; k < residual_uv_.size(); ++k)
+          if ((residual_uv_[k] - pred_uv_[i]).squaredNorm() < r2) {
+            dx.push_back(residual_d_[k].x());
+            dy.push_back(residual_d_[k].y());
+          }
+        if (dx.size() < 3) continue;
+        const auto mid = dx.begin() + dx.size() / 2;
+        std::nth_element(dx.begin(), mid, dx.end());
+        std::nth_element(dy.begin(), dy.begin() + dy.size() / 2, dy.end());
+        const Vec2 offset(*mid, dy[dy.size() / 2]);
+        if (offset.norm() < config_.retry_min_offset_px) continue;  // same start: same answer
+        Attempt again = attempt(i, offset);
+        if (again.ok) {
+          accept(i, again.r);
+          ++last_.retried_ok;
+        } else {
+          at = again;
+        }
+      }
+    }
+    for (auto& [i, at] : failed)
+      if (!keep_[i]) {
+        lose(i, at.why, at.has_candidate ? &at.r.uv : nullptr);
+        // A fresh detection that fails at once usually sits on something untrackable (an
+        // occlusion corner, a T-junction of a depth edge): keep the detector away from it for a while.
+        if (config_.cooldown_frames > 0 && tracks[i].length <= config_.cooldown_max_age && at.why != LossReason::OutOfImage)
+          cooldown_.push_back({pred_uv_[i], config_.cooldown_frames});
+      }
     tm.tracking = msSince(clock);
 
     // --- geometric check on bearings ---

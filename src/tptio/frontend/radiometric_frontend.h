@@ -40,6 +40,13 @@ class RadiometricFrontend : public Frontend {
   // Per-frame scratch (reused).
   std::vector<Vec2> pred_uv_;
   std::vector<Eigen::Vector2f> prev_uv_;
+  std::vector<Vec2> residual_uv_, residual_d_;
+  struct CooldownSpot {
+    Vec2 uv;          ///< current-frame pixel (moved with the rotation prediction)
+    int frames_left;
+  };
+  std::vector<CooldownSpot> cooldown_;  ///< where fresh detections just failed: no detections there for a while
+  cv::Mat mask_cooldown_;
   std::vector<double> pred_angle_;
   std::vector<std::uint8_t> keep_;
   std::vector<Vec3> f0_, f1_;
