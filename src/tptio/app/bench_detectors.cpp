@@ -13,10 +13,13 @@
 // of the top-500 detections within 2 px of a stripe is reported, next to the chance level (the
 // fraction of the image's columns that lie within 2 px of a stripe).
 // Time: median ms of detect() (including normalization / 8-bit conversion, NMS) at 240x320
-// and 640x512, single-threaded by default (--threads).
+// and 640x512, single-threaded by default (--threads): wall time, and the process CPU time of
+// the call ("cpu ms"), which on a loaded machine is close to the unloaded single-thread time
+// (with --threads > 1 it sums over threads).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -61,7 +64,7 @@ struct Row {
   double kp_sum[2] = {0, 0};  ///< keypoints per image (A and B), for each setting
   double fpn_hits = 0, fpn_total = 0, chance = 0;
   int chance_n = 0;
-  std::vector<double> ms240, ms512;
+  std::vector<double> ms240, ms512, cpu240, cpu512;
 };
 
 cv::Mat randomHomography(std::mt19937& g, int w, int h) {
@@ -151,6 +154,12 @@ std::vector<fs::path> listImages(const std::string& dir) {
   std::sort(files.begin(), files.end());
   if (files.empty()) throw InputError(where(dir, 0, "--images: no .tif/.tiff/.png/.pgm/.jpg images"));
   return files;
+}
+
+double processCpuMs() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return double(t.tv_sec) * 1e3 + double(t.tv_nsec) * 1e-6;
 }
 
 double median(std::vector<double> v) {
@@ -288,10 +297,13 @@ int runBench(const BenchArgs& a) {
       for (int i = 0; i < a.time_reps + 2; ++i) {
         for (int s = 0; s < 2; ++s) {
           const cv::Mat& im = s == 0 ? small : first640;
+          const double c0 = processCpuMs();
           const auto t0 = std::chrono::steady_clock::now();
           r.det->detect(im, cv::Mat(), o);
           const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+          const double cpu = processCpuMs() - c0;
           if (i >= 2) (s == 0 ? r.ms240 : r.ms512).push_back(ms);
+          if (i >= 2) (s == 0 ? r.cpu240 : r.cpu512).push_back(cpu);
         }
       }
     }
@@ -302,23 +314,26 @@ int runBench(const BenchArgs& a) {
         << ", ThermalPoint threshold " << a.tp_threshold << "\n";
   table << std::left << std::setw(34) << "detector" << std::right << std::setw(10) << "rep(a)" << std::setw(10)
         << "rep(b)" << std::setw(10) << "FPN hit" << std::setw(10) << "chance" << std::setw(12) << "ms 240x320"
-        << std::setw(12) << "ms 640x512" << std::setw(9) << "kp(a)" << std::setw(9) << "kp(b)" << "\n";
+        << std::setw(12) << "ms 640x512" << std::setw(12) << "cpu 240x320" << std::setw(12) << "cpu 640x512"
+        << std::setw(9) << "kp(a)" << std::setw(9) << "kp(b)" << "\n";
   std::ofstream csv;
   if (!a.csv.empty()) {
     csv.open(a.csv);
     if (!csv) throw InputError(where(a.csv, 0, "cannot write"));
-    csv << "detector,rep_a,rep_b,fpn_hit_rate,fpn_chance,ms_240x320,ms_640x512,kp_a,kp_b\n";
+    csv << "detector,rep_a,rep_b,fpn_hit_rate,fpn_chance,ms_240x320,ms_640x512,cpu_ms_240x320,cpu_ms_640x512,kp_a,kp_b\n";
   }
   for (const auto& r : rows) {
     const double ra = r.rep[0] / std::max(1, r.rep_n[0]), rb = r.rep[1] / std::max(1, r.rep_n[1]);
     const double hit = r.fpn_hits / std::max(1.0, r.fpn_total), ch = r.chance / std::max(1, r.chance_n);
-    const double m240 = median(r.ms240), m512 = median(r.ms512);
+    const double m240 = median(r.ms240), m512 = median(r.ms512), c240 = median(r.cpu240), c512 = median(r.cpu512);
     table << std::left << std::setw(34) << r.label << std::right << std::fixed << std::setprecision(3)
           << std::setw(10) << ra << std::setw(10) << rb << std::setw(10) << hit << std::setw(10) << ch
-          << std::setprecision(2) << std::setw(12) << m240 << std::setw(12) << m512 << std::setprecision(0)
+          << std::setprecision(2) << std::setw(12) << m240 << std::setw(12) << m512 << std::setw(12) << c240
+          << std::setw(12) << c512 << std::setprecision(0)
           << std::setw(9) << r.kp_sum[0] / std::max(1, r.rep_n[0]) << std::setw(9) << r.kp_sum[1] / std::max(1, r.rep_n[1])
           << "\n";
-    if (csv) csv << r.label << ',' << ra << ',' << rb << ',' << hit << ',' << ch << ',' << m240 << ',' << m512 << ','
+    if (csv) csv << r.label << ',' << ra << ',' << rb << ',' << hit << ',' << ch << ',' << m240 << ',' << m512 << ',' << c240
+                 << ',' << c512 << ','
                  << r.kp_sum[0] / std::max(1, r.rep_n[0]) << ',' << r.kp_sum[1] / std::max(1, r.rep_n[1]) << '\n';
   }
   std::cout << table.str();
