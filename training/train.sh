@@ -7,13 +7,15 @@
 # (pseudo-labels and the cached FPN noise set are reused). Seeded (--seed, default 7).
 # Logs: RUN_DIR/train.log (messages) and RUN_DIR/losses.csv (stage,step,detector,descriptor).
 #
-# Default settings (explicit here; CPU budget <= 90 min on 2 cores, ~0.3 s/step unloaded):
+# Default settings (explicit here; CPU budget <= 90 min on 2 cores). Measured 2026-12-13 with
+# --threads 1: stage 1 0.44 CPU-s/step, pseudo-labels ~4 CPU-min, stage 2 0.22 CPU-s/step, ~32
+# CPU-min in all; 80.6 min wall on the shared machine at load 5-10 (models/thermalpoint.md):
 #   stage 1: 3000 steps x batch 16 synthetic shapes, 120x160 crops, detector loss (Eq. 1)
 #   pseudo-labels: homographic adaptation (24 homographies) + 150 SIFT points per real frame
 #   stage 2: 1500 steps x 8 pairs (6 real, 2 synthetic), detector + 0.02 x descriptor loss
 #   (the hinge loss is ~0.5 against ~0.02 for Eq. 1: at weight 1 it dominates the gradients of
 #   the shared encoder; SuperPoint also weights it down, by 1e-4; see models/thermalpoint.md)
-# Trade-off: 120x160 crops (15x20 cells) instead of full frames keep a step at ~0.3 s; the
+# Trade-off: 120x160 crops (15x20 cells) instead of full frames keep a step under 0.5 s; the
 # network is fully convolutional so it runs at any size (multiples of 8) afterwards. A GPU
 # (CUDA is not used by this CPU script) could afford 240x320 crops and 10x the steps.
 set -euo pipefail
