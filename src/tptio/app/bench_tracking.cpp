@@ -41,7 +41,7 @@ struct BenchTrackingArgs {
   double duration = 10.0;
   std::uint64_t seed = 1;
   std::string frontends = "radiometric,radiometric-translation,radiometric-meannorm,opencv-lk";
-  bool noise_free = false;
+  bool noise_free = false, no_fpn = false, no_noise = false;
   double gain_jump = 0.3;
   double gain_jump_at = -1.0;  // < 0: middle of the sequence
   int max_features = 160;
@@ -70,6 +70,7 @@ struct Eval {
   std::map<std::int64_t, int> final_length;
   std::vector<double> errors;
   std::vector<double> errors_after_nuc;  // the subset on the first frame after a NUC freeze
+  long outliers_stuck = 0;  // outliers that did not move (< 0.3 px) although the truth did: stuck on FPN
   long features = 0, frames = 0;
   std::vector<double> t_pyr, t_pred, t_track, t_rej, t_det, t_tracking_total;
   // Survival across events: ids alive before the event, checked at the first frame after.
@@ -109,10 +110,8 @@ int runBenchTracking(const BenchTrackingArgs& a) {
   sim::SimConfig cfg = sim::scenarioConfig(a.scenario);
   cfg.duration_s = a.duration;
   cfg.seed = a.seed;
-  if (a.noise_free) {
-    cfg.sensor.noise = false;
-    cfg.sensor.fpn = false;
-  }
+  if (a.noise_free || a.no_noise) cfg.sensor.noise = false;
+  if (a.noise_free || a.no_fpn) cfg.sensor.fpn = false;
   sim::Simulator simulator(cfg);
   const auto& imu = simulator.imu().samples;
   const CameraCalibration cam = simulator.cam0Calibration();
@@ -145,7 +144,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
   if (evals.empty()) throw InputError("--frontends: no frontend given");
   std::printf("bench tracking: scenario %s, %.1f s, %d frames %dx%d, seed %llu, %s, gain jump %+.0f%% at %.1f s\n",
               a.scenario.c_str(), a.duration, n_frames, cam.camera.width(), cam.camera.height(),
-              static_cast<unsigned long long>(a.seed), a.noise_free ? "noise-free (no noise, no FPN)" : "default noise",
+              static_cast<unsigned long long>(a.seed), a.noise_free ? "noise-free (no noise, no FPN)" : a.no_fpn ? "no FPN" : a.no_noise ? "no temporal noise" : "default noise",
               100 * a.gain_jump, jump_at);
 
   std::size_t imu_next = 0;
@@ -221,6 +220,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         const auto truth = simulator.correspondence(e.prev_T_w_c, it->second, f.T_w_c_seen);
         if (!truth) continue;
         e.errors.push_back((*truth - o.uv).norm());
+        if (e.errors.back() > a.outlier_px && (o.uv - it->second).norm() < 0.3) ++e.outliers_stuck;
         if (nuc_ended) e.errors_after_nuc.push_back(e.errors.back());
         if (a.depth_edges && (++e.continued_scored % 8) == 0)  // subsampled: ray casts are slow
           e.continued_depth_edge += onDepthEdge(simulator, e.prev_T_w_c, it->second);
@@ -286,6 +286,12 @@ int runBenchTracking(const BenchTrackingArgs& a) {
                 e.fe->name().c_str(), static_cast<long>(e.errors_after_nuc.size()), quantile(e.errors_after_nuc, 0.5),
                 quantile(e.errors_after_nuc, 0.95), 100.0 * out / e.errors_after_nuc.size());
   }
+  for (auto& e : evals) {
+    long out = 0;
+    for (double x : e.errors) out += x > a.outlier_px;
+    std::printf("%-24s outliers that did not move (< 0.3 px; stuck on fixed-pattern noise): %ld of %ld\n",
+                e.fe->name().c_str(), e.outliers_stuck, out);
+  }
   std::printf("\nlost tracks by reason (whole run):\n");
   for (auto& e : evals) {
     const auto& l = e.fe->totalLost();
@@ -348,6 +354,8 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
   sub->add_option("--seed", a->seed, "simulator seed")->capture_default_str();
   sub->add_option("--frontends", a->frontends, "comma-separated frontends")->capture_default_str();
   sub->add_flag("--noise-free", a->noise_free, "no temporal noise and no fixed-pattern noise");
+  sub->add_flag("--no-fpn", a->no_fpn, "no fixed-pattern noise (temporal noise kept)");
+  sub->add_flag("--no-noise", a->no_noise, "no temporal noise (fixed-pattern noise kept)");
   sub->add_option("--gain-jump", a->gain_jump, "injected global gain change (0.3 = +30%; 0: none)")->capture_default_str();
   sub->add_option("--gain-jump-at", a->gain_jump_at, "time of the gain jump, s (default: middle)");
   sub->add_option("--max-features", a->max_features, "features per frontend")->capture_default_str();

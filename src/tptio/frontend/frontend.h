@@ -56,7 +56,10 @@ struct FrontendConfig {
   bool retry_from_neighbours = true;   ///< failed tracks: second attempt from the neighbours' residual flow
   float retry_radius_px = 80.0f;       ///< neighbours: converged tracks predicted within this distance
   float retry_min_offset_px = 4.0f;    ///< retry only when their median residual is at least this (0.5: outliers rise)
-  int cooldown_frames = 30;            ///< no detections for this many frames where a young track failed (0: off)
+  /// No detections for this many frames where a young track failed (0: off). 30 doubles the track
+  /// length and lowers the outlier rate in bench tracking (demo, nuc_storm), but the one demo
+  /// odometry run measured with it was worse (ATE 0.049 m vs 0.043 m): off until checked on more runs.
+  int cooldown_frames = 0;
   int cooldown_max_age = 2;            ///< "young": seen in at most this many frames
   FrozenFrameConfig frozen;
   DefectPixelConfig defect_pixels;  ///< radiometric frontends: replace dead/stuck pixels first
