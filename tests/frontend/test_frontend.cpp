@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <map>
+#include <tuple>
 
 #include "synthetic_images.h"
 #include "tptio/frontend/frontend.h"
@@ -265,6 +266,40 @@ TEST(Frontend, LostTracksAreRecordedWithTheirReasonAndCandidate) {
   fe->process(kDt, other.render(R1, 1, 0, 2), RotatingRig::gyro(Mat3::Identity(), R1, 0, kDt));
   EXPECT_GT(fe->lastStats().lost.total(), 0);
   EXPECT_TRUE(fe->lastStats().lost_tracks.empty());
+}
+
+TEST(Frontend, NeighboursFlowRecoversTracksWhereTheGyroPredictionIsFarOff) {
+  // The gyro reports no rotation while the camera turned (as if the prediction missed a large
+  // image motion, e.g. translation parallax over a NUC freeze): only the tracks whose coarse
+  // level happens to reach the motion converge; the others get a second start from the residual
+  // of their converged neighbours.
+  RotatingRig rig(33);
+  const Mat3 R1 = so3::exp(Vec3(0.0, 0.09, 0.0));  // ~36 px of image motion
+  const auto still = RotatingRig::gyro(Mat3::Identity(), Mat3::Identity(), 0, kDt);
+  auto run = [&](bool retry) {
+    FrontendConfig cfg;
+    cfg.retry_from_neighbours = retry;
+    cfg.geometric_check = GeometricCheck::None;  // the 2-point check would trust the wrong gyro
+    auto fe = makeFrontend("radiometric", rig.camera(), SE3(), cfg);
+    const auto f0 = fe->process(0, rig.render(Mat3::Identity(), 1, 0, 1), still);
+    const auto f1 = fe->process(kDt, rig.render(R1, 1, 0, 2), still);
+    int visible = 0;
+    for (const auto& f : f0.features) {
+      const auto p = predictWithRotation(rig.camera(), R1.transpose(), f.uv);
+      visible += p && rig.camera().inImage(*p, 12.0);
+    }
+    Check c = compare(rig.camera(), f0, f1, R1.transpose());
+    return std::make_tuple(visible, c, fe->lastStats().retried_ok);
+  };
+  const auto [visible_off, off, saved_off] = run(false);
+  const auto [visible_on, on, saved_on] = run(true);
+  EXPECT_EQ(saved_off, 0);
+  EXPECT_LT(off.correct, 0.8 * visible_off) << "the far-off prediction should defeat part of the tracks";
+  EXPECT_GE(on.correct, 0.8 * visible_on);  // measured: 122 of 145 (23 without the second start)
+  EXPECT_GE(on.correct, 3 * off.correct);
+  EXPECT_GE(saved_on, on.correct - off.correct);
+  // Forward-backward alone guards here (no geometric check): few continued tracks are off by > 0.5 px.
+  EXPECT_LE(on.continued - on.correct, 0.08 * on.continued);
 }
 
 TEST(Frontend, NoRedetectionWhereFreshTracksJustFailed) {

@@ -268,6 +268,19 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
         }
       const double r2 = double(config_.retry_radius_px) * config_.retry_radius_px;
       std::vector<double> dx, dy;
+      auto median = [&]() {
+        std::nth_element(dx.begin(), dx.begin() + dx.size() / 2, dx.end());
+        std::nth_element(dy.begin(), dy.begin() + dy.size() / 2, dy.end());
+        return Vec2(dx[dx.size() / 2], dy[dy.size() / 2]);
+      };
+      // Fallback where a failed track has fewer than 3 converged neighbours: the global median.
+      dx.clear();
+      dy.clear();
+      for (const auto& d : residual_d_) {
+        dx.push_back(d.x());
+        dy.push_back(d.y());
+      }
+      const Vec2 global = residual_d_.size() >= 3 ? median() : Vec2::Zero();
       for (auto& [i, at] : failed) {
         if (residual_d_.size() < 3) break;
         dx.clear();
@@ -277,11 +290,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
             dx.push_back(residual_d_[k].x());
             dy.push_back(residual_d_[k].y());
           }
-        if (dx.size() < 3) continue;
-        const auto mid = dx.begin() + dx.size() / 2;
-        std::nth_element(dx.begin(), mid, dx.end());
-        std::nth_element(dy.begin(), dy.begin() + dy.size() / 2, dy.end());
-        const Vec2 offset(*mid, dy[dy.size() / 2]);
+        const Vec2 offset = dx.size() >= 3 ? median() : global;
         if (offset.norm() < config_.retry_min_offset_px) continue;  // same start: same answer
         Attempt again = attempt(i, offset);
         if (again.ok) {
