@@ -25,7 +25,7 @@ done
 
 # ctest -E regex of the tests not run under the sanitizers, and why:
 #  * Odometry.{DemoSequenceReachesAccuracy,MovingStartInitializesDynamically,
-#    NucFreezesBreakNeitherTrackingNorEstimation}, OdometryFaults.BlackoutAndImuDropoutFinishWithBoundedError:
+#    NucFreezesBreakNeitherTrackingNorEstimation}, OdometryFaults.InjectedFaultsKeepTheErrorBounded:
 #    20-s simulated sequences through the whole pipeline, ~12 s each in Release but 2-3 min each
 #    under ASan (together ~85 % of the sanitizer test time). The same code paths run under the
 #    sanitizers in the short integration tests: Estimator.* (backend on synthetic data) and the
@@ -33,7 +33,7 @@ done
 #  * RunOutputs.RealtimeModeVideoAndPngFramesWithoutFfmpeg: real-time mode drops frames when the
 #    pipeline is slower than the recorded rate, which it is under ASan (asserts a frame count).
 EXCLUDE='^(Odometry\.(DemoSequenceReachesAccuracy|MovingStartInitializesDynamically|NucFreezesBreakNeitherTrackingNorEstimation)'
-EXCLUDE+='|OdometryFaults\.BlackoutAndImuDropoutFinishWithBoundedError|RunOutputs\.RealtimeModeVideoAndPngFramesWithoutFfmpeg)$'
+EXCLUDE+='|OdometryFaults\.InjectedFaultsKeepTheErrorBounded|RunOutputs\.RealtimeModeVideoAndPngFramesWithoutFfmpeg)$'
 
 start=$(date +%s)
 if [ -n "$build" ]; then

@@ -100,7 +100,8 @@ TEST(ImuFactor, JacobiansMatchNumeric) {
 
 TEST(ReprojectionFactor, JacobiansMatchNumeric) {
   const Vec2 xi(0.1, -0.2), xj(0.15, -0.1), vi(0.3, -0.1), vj(-0.2, 0.4);
-  ReprojectionFactor f(xi, xj, vi, vj, 460.0 / 1.5);
+  // Non-zero state-time shifts: the residual depends on td - td_i and td - td_j.
+  ReprojectionFactor f(xi, xj, vi, vj, 460.0 / 1.5, -0.007, 0.003);
   std::vector<std::vector<double>> x = {
       pose(Vec3(0.1, 0.2, 0.3), Quat(Eigen::AngleAxisd(0.3, Vec3(0, 0, 1)))),
       pose(Vec3(0.4, 0.1, 0.2), Quat(Eigen::AngleAxisd(0.4, Vec3(0.2, 0.1, 1).normalized()))),
@@ -123,6 +124,26 @@ TEST(ReprojectionFactor, ZeroAtTruth) {
   Vec2 r;
   f.Evaluate(p, r.data(), nullptr);
   EXPECT_LT(r.norm(), 1e-9);
+}
+
+TEST(ReprojectionFactor, StateTimeShiftCancelsTheOffset) {
+  // Frames whose states were placed at image time + td_k: when the estimate td equals td_k the
+  // observations are used as they are; the residual equals that of td - td_k with zero shifts.
+  const Vec2 xi(0.1, -0.2), xj(0.15, -0.1), vi(0.3, -0.1), vj(-0.2, 0.4);
+  auto a = pose(Vec3(0.1, 0.2, 0.3), Quat(Eigen::AngleAxisd(0.3, Vec3(0, 0, 1))));
+  auto b = pose(Vec3(0.4, 0.1, 0.2), Quat(Eigen::AngleAxisd(0.4, Vec3(0.2, 0.1, 1).normalized())));
+  auto c = pose(Vec3(0.05, -0.02, 0.01), Quat(Eigen::AngleAxisd(1.5, Vec3(1, -1, 1).normalized())));
+  double lambda = 0.25;
+  auto eval = [&](const ReprojectionFactor& f, double td) {
+    const double* p[5] = {a.data(), b.data(), c.data(), &lambda, &td};
+    Vec2 r;
+    f.Evaluate(p, r.data(), nullptr);
+    return r;
+  };
+  const ReprojectionFactor shifted(xi, xj, vi, vj, 300.0, -0.02, -0.02), plain(xi, xj, vi, vj, 300.0);
+  EXPECT_LT((eval(shifted, -0.02) - eval(plain, 0.0)).norm(), 1e-12);
+  EXPECT_LT((eval(shifted, -0.015) - eval(plain, 0.005)).norm(), 1e-12);
+  EXPECT_GT((eval(shifted, -0.015) - eval(plain, 0.0)).norm(), 1e-3);
 }
 
 namespace {

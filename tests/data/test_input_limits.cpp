@@ -50,7 +50,7 @@ TEST(CsvTimestamps, OutOfRangeRowsAreSkippedAndStatsDoNotOverflow) {
 
 #ifdef TPTIO_HAVE_ROSBAG
 
-constexpr Timestamp kT0 = 1600000000000000000;
+constexpr Timestamp kLimitsT0 = 1600000000000000000;
 
 // A bag as `rosbag record` writes it: 20 IMU messages, 4 mono16 frames, in several chunks.
 std::string writeBag(const std::string& path, rosbag::CompressionType compression) {
@@ -59,7 +59,7 @@ std::string writeBag(const std::string& path, rosbag::CompressionType compressio
   bag.setChunkThreshold(2048);  // several chunks, so that chunk infos and indexes repeat
   for (int i = 0; i < 20; ++i) {
     ros::Time t;
-    t.fromNSec(static_cast<std::uint64_t>(kT0 + i * 5000000LL));
+    t.fromNSec(static_cast<std::uint64_t>(kLimitsT0 + i * 5000000LL));
     sensor_msgs::Imu imu;
     imu.header.stamp = t;
     imu.header.frame_id = "imu0";

@@ -32,8 +32,8 @@ namespace {
 namespace fs = std::filesystem;
 using test::TempDir;
 
-constexpr Timestamp kT0 = 1403715273262142976LL;
-constexpr Timestamp kMs = 1000000LL;
+constexpr Timestamp kBagT0 = 1403715273262142976LL;
+constexpr Timestamp kBagMs = 1000000LL;
 
 cv::Mat pattern16(int k, int w = 20, int h = 12) {
   cv::Mat img(h, w, CV_16UC1);
@@ -169,8 +169,8 @@ struct ThermalBag {
   explicit ThermalBag(const std::string& p, bool second_camera = false) : path(p) {
     rosbag::Bag bag(path, rosbag::bagmode::Write);
     for (int i = 0; i < 50; ++i) {
-      const Timestamp t = kT0 + 5 * kMs * i;
-      bag.write("/imu0", rosTime(t + kMs / 10), imuMsg(t, i));  // bag time = receive time, later
+      const Timestamp t = kBagT0 + 5 * kBagMs * i;
+      bag.write("/imu0", rosTime(t + kBagMs / 10), imuMsg(t, i));  // bag time = receive time, later
       imu_t.push_back(t);
       if (i % 10 == 0) {
         const int k = i / 10;
@@ -178,7 +178,7 @@ struct ThermalBag {
         frame_t.push_back(t);
         const bool big = k == 1;
         const std::uint32_t pad = k == 2 ? 8 : 0;
-        bag.write("/thermal/image", rosTime(t + (k == 3 ? 2 : 1) * kMs),
+        bag.write("/thermal/image", rosTime(t + (k == 3 ? 2 : 1) * kBagMs),
                   imageMsg(images.back(), t, big, pad, k == 3 ? "16UC1" : ""));
         if (second_camera) bag.write("/rgb/image", rosTime(t), imageMsg(pattern8(k), t));
         sensor_msgs::Temperature temp;
@@ -286,7 +286,7 @@ TEST(RosbagSequence, NoImuTopicAndNotABag) {
   TempDir dir;
   {
     rosbag::Bag bag(dir.file("cam_only.bag"), rosbag::bagmode::Write);
-    bag.write("/cam", rosTime(kT0), imageMsg(pattern8(0), kT0));
+    bag.write("/cam", rosTime(kBagT0), imageMsg(pattern8(0), kBagT0));
   }
   expectInputError([&] { openSequence(dir.file("cam_only.bag")); }, {"no sensor_msgs/Imu topic", "/cam"});
   test::writeText(dir.file("fake.bag"), "not a bag\n");
@@ -301,20 +301,20 @@ TEST(RosbagSequence, ZeroStampUsesBagTimeAndOrderIsByStamp) {
   const std::string path = dir.file("stamps.bag");
   {
     rosbag::Bag bag(path, rosbag::bagmode::Write);
-    for (int i = 0; i < 10; ++i) bag.write("/imu", rosTime(kT0 + i * 5 * kMs), imuMsg(kT0 + i * 5 * kMs, i));
+    for (int i = 0; i < 10; ++i) bag.write("/imu", rosTime(kBagT0 + i * 5 * kBagMs), imuMsg(kBagT0 + i * 5 * kBagMs, i));
     // Recorded out of header order (bag times increasing), one with header.stamp 0.
-    bag.write("/cam", rosTime(kT0 + 10 * kMs), imageMsg(pattern8(1), kT0 + 20 * kMs));
-    bag.write("/cam", rosTime(kT0 + 11 * kMs), imageMsg(pattern8(0), kT0 + 5 * kMs));
+    bag.write("/cam", rosTime(kBagT0 + 10 * kBagMs), imageMsg(pattern8(1), kBagT0 + 20 * kBagMs));
+    bag.write("/cam", rosTime(kBagT0 + 11 * kBagMs), imageMsg(pattern8(0), kBagT0 + 5 * kBagMs));
     sensor_msgs::Image zero = imageMsg(pattern8(2), 0);
-    bag.write("/cam", rosTime(kT0 + 30 * kMs), zero);
-    bag.write("/cam", rosTime(kT0 + 31 * kMs), imageMsg(pattern8(3), kT0 + 30 * kMs));  // repeats frame 2's time
+    bag.write("/cam", rosTime(kBagT0 + 30 * kBagMs), zero);
+    bag.write("/cam", rosTime(kBagT0 + 31 * kBagMs), imageMsg(pattern8(3), kBagT0 + 30 * kBagMs));  // repeats frame 2's time
   }
   auto seq = openSequence(path);
   const auto& rb = dynamic_cast<const RosbagSequence&>(*seq);
   ASSERT_EQ(seq->frames().size(), 3u);
-  EXPECT_EQ(seq->frames()[0].t, kT0 + 5 * kMs);
-  EXPECT_EQ(seq->frames()[1].t, kT0 + 20 * kMs);
-  EXPECT_EQ(seq->frames()[2].t, kT0 + 30 * kMs);
+  EXPECT_EQ(seq->frames()[0].t, kBagT0 + 5 * kBagMs);
+  EXPECT_EQ(seq->frames()[1].t, kBagT0 + 20 * kBagMs);
+  EXPECT_EQ(seq->frames()[2].t, kBagT0 + 30 * kBagMs);
   EXPECT_TRUE(sameImage(seq->loadFrame(0).image, pattern8(0)));
   EXPECT_TRUE(sameImage(seq->loadFrame(1).image, pattern8(1)));
   EXPECT_TRUE(sameImage(seq->loadFrame(2).image, pattern8(2)));  // the first of the repeated time
@@ -327,10 +327,10 @@ TEST(RosbagSequence, CompressedPng16AndBadMessagesDoNotThrow) {
   const std::string path = dir.file("compressed.bag");
   {
     rosbag::Bag bag(path, rosbag::bagmode::Write);
-    for (int i = 0; i < 4; ++i) bag.write("/imu", rosTime(kT0 + i * 10 * kMs), imuMsg(kT0 + i * 10 * kMs, i));
+    for (int i = 0; i < 4; ++i) bag.write("/imu", rosTime(kBagT0 + i * 10 * kBagMs), imuMsg(kBagT0 + i * 10 * kBagMs, i));
     for (int k = 0; k < 3; ++k) {
       sensor_msgs::CompressedImage m;
-      m.header.stamp = rosTime(kT0 + k * 10 * kMs);
+      m.header.stamp = rosTime(kBagT0 + k * 10 * kBagMs);
       m.format = "mono16; png compressed";
       if (k == 1) {
         m.data = {1, 2, 3, 4};  // corrupt payload
@@ -390,7 +390,7 @@ void writeEuroc(const fs::path& root, int bits) {
   fs::create_directories(imu);
   std::string csv = "#timestamp [ns],filename\n";
   for (int k = 0; k < 6; ++k) {
-    const Timestamp t = kT0 + 50 * kMs * k;
+    const Timestamp t = kBagT0 + 50 * kBagMs * k;
     const std::string name = std::to_string(t) + ".png";
     ASSERT_TRUE(cv::imwrite((cam / "data" / name).string(), bits == 16 ? pattern16(k, 33, 17) : pattern8(k, 33, 17)));
     csv += std::to_string(t) + "," + name + "\n";
@@ -402,7 +402,7 @@ void writeEuroc(const fs::path& root, int bits) {
   for (int i = 0; i < 60; ++i) {
     char row[512];
     std::snprintf(row, sizeof row, "%lld,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n",
-                  static_cast<long long>(kT0 - 10 * kMs + 5 * kMs * i), n(rng), n(rng) * 1e-5, n(rng) / 3.0,
+                  static_cast<long long>(kBagT0 - 10 * kBagMs + 5 * kBagMs * i), n(rng), n(rng) * 1e-5, n(rng) / 3.0,
                   9.81 + n(rng), n(rng) * 1e2, -n(rng));  // within the absurd-value limits
     icsv += row;
   }
@@ -412,7 +412,7 @@ void writeEuroc(const fs::path& root, int bits) {
     const double a = 0.05 * i;
     char row[512];
     std::snprintf(row, sizeof row, "%lld,%.17g,%.17g,%.17g,%.17g,0,0,%.17g\n",
-                  static_cast<long long>(kT0 + 10 * kMs * i), std::cos(a), std::sin(a), 0.1 * a, std::cos(a / 2),
+                  static_cast<long long>(kBagT0 + 10 * kBagMs * i), std::cos(a), std::sin(a), 0.1 * a, std::cos(a / 2),
                   std::sin(a / 2));
     gt += row;
   }

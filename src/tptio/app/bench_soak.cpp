@@ -132,7 +132,7 @@ void addBenchSoak(CLI::App& app, Registry& reg) {
       if (t_first < 0) t_first = r.t;
       if (r.valid) {
         ++posed;
-        est.push_back({r.t, r.state.T_w_b});
+        est.push_back({r.state.t, r.state.T_w_b});
         // Ground truth at the frame time (nearest IMU-rate state; the IMU clock is shared).
         auto it = std::lower_bound(truth.begin(), truth.end(), r.t, [](const NavState& s, Timestamp t) { return s.t < t; });
         if (it == truth.end() || (it != truth.begin() && r.t - std::prev(it)->t < it->t - r.t)) --it;

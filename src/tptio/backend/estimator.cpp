@@ -5,6 +5,7 @@
 #include <cmath>
 #include <unordered_map>
 
+#include "tptio/core/stopwatch.h"
 #include "tptio/core/log.h"
 
 namespace tptio::backend {
@@ -14,9 +15,6 @@ const char* toString(EstimatorStatus s) {
 }
 
 namespace {
-double msSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
 constexpr double kMaxImuFactorDt = 10.0;  // s; longer IMU factors are not trusted
 }  // namespace
 
@@ -93,10 +91,11 @@ void Estimator::consumeImu(Timestamp t) {
 }
 
 // ------------------------------------------------------------------------------------ frames
-void Estimator::insertFrame(const FrameFeatures& frame) {
+void Estimator::insertFrame(const FrameFeatures& frame, double td) {
   Frame f;
   f.t = frame.t;
   f.visual = true;
+  f.td = td;
   if (!frames_.empty()) {
     const Frame& p = frames_.back();
     f.Ba = p.Ba;
@@ -112,7 +111,25 @@ void Estimator::insertFrame(const FrameFeatures& frame) {
   features_.addFrame(static_cast<int>(frames_.size()) - 1, frame.t, t_prev, frame);
 }
 
-FrameResult Estimator::addFrame(const FrameFeatures& frame) {
+FrameResult Estimator::addFrame(const FrameFeatures& input) {
+  // The state time: the image stamp moved by the current offset estimate (0 until initialized,
+  // when there is no estimate yet), never before the previous state.
+  if (input.t <= last_input_t_) {  // out of order or duplicate: ignored
+    FrameResult r;
+    r.state.t = input.t;
+    return r;
+  }
+  last_input_t_ = input.t;
+  double td = 0.0;
+  if (cfg_.estimate_time_offset && cfg_.offset_state_times && initialized_ && std::isfinite(td_[0])) td = std::clamp(td_[0], -0.2, 0.2);
+  if (td == 0.0) return processFrame(input, 0.0);
+  FrameFeatures frame = input;
+  frame.t = input.t + fromSeconds(td);
+  if (!frames_.empty() && frame.t <= frames_.back().t) frame.t = frames_.back().t + 1;
+  return processFrame(frame, toSeconds(frame.t - input.t));
+}
+
+FrameResult Estimator::processFrame(const FrameFeatures& frame, double td) {
   FrameResult r;
   r.state.t = frame.t;
   if (!have_imu_) return r;  // nothing to integrate yet
@@ -124,7 +141,7 @@ FrameResult Estimator::addFrame(const FrameFeatures& frame) {
     pending_.reset();
     consumeImu(frame.t);
     if (!visual) return r;
-    insertFrame(frame);
+    insertFrame(frame, td);
     std::string why;
     if (tryStaticInit(&why)) {
       initialized_ = true;
@@ -163,7 +180,7 @@ FrameResult Estimator::addFrame(const FrameFeatures& frame) {
     return r;
   }
 
-  insertFrame(frame);
+  insertFrame(frame, td);
   const int n = static_cast<int>(frames_.size());
   // Keyframe decision on the second-newest frame (VINS): enough parallax against the third
   // newest, or too few continued tracks in the newest.
@@ -469,7 +486,9 @@ void Estimator::optimize(FrameResult* r) {
     const auto& a = tr->obs.front();
     for (size_t j = 1; j < tr->obs.size(); ++j) {
       const auto& o = tr->obs[j];
-      problem.AddResidualBlock(new ReprojectionFactor(a.xy, o.xy, a.vel, o.vel, sqrt_info), loss,
+      problem.AddResidualBlock(new ReprojectionFactor(a.xy, o.xy, a.vel, o.vel, sqrt_info, frames_[a.slot].td,
+                                                      frames_[o.slot].td),
+                               loss,
                                para_pose_[a.slot].data(), para_pose_[o.slot].data(), para_ex_.data(), depth,
                                td_.data());
     }
@@ -524,13 +543,13 @@ int Estimator::removeOutliers() {
   for (auto& [id, tr] : features_.tracks()) {
     if (tr.outlier || tr.inv_depth <= 0.0 || tr.obs.size() < 2) continue;
     const auto& a = tr.obs.front();
-    const Vec2 xa = a.xy - td * a.vel;
+    const Vec2 xa = a.xy - (td - frames_[a.slot].td) * a.vel;
     const Vec3 p_w = cam.R_w_c[a.slot] * (Vec3(xa.x(), xa.y(), 1.0) / tr.inv_depth) + cam.p_w_c[a.slot];
     std::vector<size_t> bad;
     for (size_t j = 1; j < tr.obs.size(); ++j) {
       const auto& o = tr.obs[j];
       const Vec3 p = cam.R_w_c[o.slot].transpose() * (p_w - cam.p_w_c[o.slot]);
-      const double chi2 = p.z() > 1e-6 ? ((p.head<2>() / p.z() - (o.xy - td * o.vel)) / sigma).squaredNorm() : 1e12;
+      const double chi2 = p.z() > 1e-6 ? ((p.head<2>() / p.z() - (o.xy - (td - frames_[o.slot].td) * o.vel)) / sigma).squaredNorm() : 1e12;
       if (chi2 > cfg_.outlier_chi2) bad.push_back(j);
     }
     if (bad.empty()) continue;
@@ -646,7 +665,8 @@ void Estimator::marginalizeAndSlide(Margin m, FrameResult* r) {
       for (size_t j = 1; j < tr.obs.size(); ++j) {
         const auto& o = tr.obs[j];
         ResidualBlockInfo rb;
-        rb.cost = std::make_shared<ReprojectionFactor>(a.xy, o.xy, a.vel, o.vel, sqrt_info);
+        rb.cost = std::make_shared<ReprojectionFactor>(a.xy, o.xy, a.vel, o.vel, sqrt_info, frames_[a.slot].td,
+                                                       frames_[o.slot].td);
         rb.loss.reset(makeLoss());
         rb.blocks = {pose0, para_pose_[o.slot].data(), para_ex_.data(), &it->second, td_.data()};
         rb.drop = {0, 3};

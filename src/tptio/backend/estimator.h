@@ -57,6 +57,11 @@ struct EstimatorConfig {
   // --- online calibration (off: the extrinsic and time offset are held constant)
   bool estimate_extrinsic = false;
   bool estimate_time_offset = false;
+  /// With estimate_time_offset: place each new frame's state at its image time + the current
+  /// offset estimate (VINS-Fusion); false: states at the image times, the whole offset corrected
+  /// to first order in the reprojection factors (x - td v), which is biased for offsets of tens
+  /// of ms (demo with a 20 ms clock offset: ATE 3.2x nominal vs 1.1x).
+  bool offset_state_times = true;
   // --- re-integration of a preintegration when its bias moved further than this
   double reintegrate_accel_bias = 0.05;  ///< m/s^2
   double reintegrate_gyro_bias = 0.005;  ///< rad/s
@@ -100,6 +105,9 @@ class Estimator {
   Estimator(const EstimatorConfig& config, const CameraModel& camera, const SE3& T_c_i);
 
   void addImu(const ImuSample& s);
+  /// With estimate_time_offset, the frame's state is placed at frame.t + timeOffset() (the
+  /// estimate at arrival; FrameResult::state.t says where), as VINS-Fusion does, so the
+  /// reprojection factors only correct the small remainder of the offset linearly.
   FrameResult addFrame(const FrameFeatures& frame);
 
   EstimatorStatus status() const { return initialized_ ? EstimatorStatus::Tracking : EstimatorStatus::Initializing; }
@@ -110,7 +118,8 @@ class Estimator {
   /// Latest state (valid when status() == Tracking).
   NavState latestState() const;
   const EstimatorConfig& config() const { return cfg_; }
-  /// Current extrinsic T_i_c and time offset estimate (s).
+  /// Current extrinsic T_i_c and time offset estimate (s): the scene seen in an image stamped t
+  /// is at IMU time t + timeOffset() (a lagging camera has a negative offset).
   SE3 extrinsic() const;
   double timeOffset() const { return td_[0]; }
 
@@ -121,11 +130,13 @@ class Estimator {
     Quat Q = Quat::Identity();
     std::unique_ptr<Preintegration> pre;  ///< from the previous frame to this one
     bool visual = false;
+    double td = 0.0;  ///< t - image stamp (s): the time-offset estimate when the frame was placed
   };
   enum class Margin { Old, SecondNew };
 
   void consumeImu(Timestamp t);
-  void insertFrame(const FrameFeatures& frame);
+  void insertFrame(const FrameFeatures& frame, double td);
+  FrameResult processFrame(const FrameFeatures& frame, double td);
   bool tryInitialize(std::string* why);
   bool tryStaticInit(std::string* why);
   bool tryDynamicInit(std::string* why);
@@ -177,6 +188,7 @@ class Estimator {
   std::map<std::int64_t, double> para_depth_;
   std::shared_ptr<MarginalizationInfo> prior_;
   Timestamp last_visual_t_ = 0;
+  Timestamp last_input_t_ = INT64_MIN;  ///< image stamp of the last frame accepted by addFrame
   bool solver_failed_ = false;
 };
 

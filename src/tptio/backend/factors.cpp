@@ -117,12 +117,14 @@ bool ImuFactor::Evaluate(double const* const* p, double* residuals, double** jac
 
 // ---------------------------------------------------------------- ReprojectionFactor
 ReprojectionFactor::ReprojectionFactor(const Vec2& xy_i, const Vec2& xy_j, const Vec2& vel_i,
-                                       const Vec2& vel_j, double sqrt_info)
+                                       const Vec2& vel_j, double sqrt_info, double td_i, double td_j)
     : xi_(xy_i.x(), xy_i.y(), 1.0),
       xj_(xy_j.x(), xy_j.y(), 1.0),
       vi_(vel_i.x(), vel_i.y(), 0.0),
       vj_(vel_j.x(), vel_j.y(), 0.0),
-      sqrt_info_(sqrt_info) {}
+      sqrt_info_(sqrt_info),
+      td_i_(td_i),
+      td_j_(td_j) {}
 
 bool ReprojectionFactor::Evaluate(double const* const* p, double* residuals,
                                   double** jacobians) const {
@@ -135,8 +137,8 @@ bool ReprojectionFactor::Evaluate(double const* const* p, double* residuals,
   const double lambda = p[3][0];
   const double td = p[4][0];
 
-  const Vec3 xi = xi_ - td * vi_;
-  const Vec3 xj = xj_ - td * vj_;
+  const Vec3 xi = xi_ - (td - td_i_) * vi_;
+  const Vec3 xj = xj_ - (td - td_j_) * vj_;
   const Vec3 p_ci = xi / lambda;
   const Vec3 p_bi = qic * p_ci + tic;
   const Vec3 p_w = Qi * p_bi + Pi;

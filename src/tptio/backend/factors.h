@@ -70,14 +70,18 @@ class ImuFactor final : public ceres::SizedCostFunction<15, 7, 9, 7, 9> {
 /// along its image-plane velocity: x(td) = x - td * v.
 class ReprojectionFactor final : public ceres::SizedCostFunction<2, 7, 7, 7, 1, 1> {
  public:
+  /// td_i, td_j: the time shifts (s) at which the states of frames i and j were placed,
+  /// relative to their image stamps (VINS-Fusion): the observation is moved by (td - td_k) vel_k,
+  /// i.e. only by the part of the offset estimate the state times do not already account for.
   ReprojectionFactor(const Vec2& xy_i, const Vec2& xy_j, const Vec2& vel_i, const Vec2& vel_j,
-                     double sqrt_info);
+                     double sqrt_info, double td_i = 0.0, double td_j = 0.0);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
  private:
   Vec3 xi_, xj_, vi_, vj_;
   double sqrt_info_;
+  double td_i_, td_j_;
 };
 
 /// Prior on the first state of the window at initialization: pose (position, tilt, yaw) and

@@ -8,6 +8,7 @@
 
 #include "tptio/core/error.h"
 #include "tptio/core/log.h"
+#include "tptio/core/text.h"
 
 namespace tptio {
 namespace {
@@ -37,12 +38,6 @@ std::vector<std::string> split(const std::string& s, char sep) {
   while (std::getline(in, cur, sep)) out.push_back(cur);
   if (!s.empty() && s.back() == sep) out.emplace_back();
   return out;
-}
-
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t");
-  if (b == std::string::npos) return "";
-  return s.substr(b, s.find_last_not_of(" \t") - b + 1);
 }
 
 FaultSpan span(const std::string& item, const std::vector<std::string>& parts) {

@@ -4,19 +4,18 @@
 #include <condition_variable>
 #include <deque>
 #include <exception>
+#include <future>
 #include <mutex>
 #include <stdexcept>
 #include <thread>
 
 #include "tptio/core/error.h"
 #include "tptio/core/log.h"
+#include "tptio/core/stopwatch.h"
 
 namespace tptio::odometry {
 namespace {
 using Clock = std::chrono::steady_clock;
-double msBetween(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double, std::milli>(b - a).count();
-}
 backend::EstimatorConfig withNoise(backend::EstimatorConfig e, const ImuCalibration& imu) {
   e.imu_noise = toImuNoise(imu);
   return e;
@@ -44,19 +43,20 @@ std::string imageTypeProblem(const cv::Mat& image) {
 }
 
 FrameRecord recordOf(Timestamp t, const FrameFeatures& ff, const backend::FrameResult& r,
-                     backend::EstimatorStatus status) {
+                     const backend::Estimator& estimator) {
   FrameRecord rec;
   rec.t = t;
   rec.valid = r.valid;
   rec.state = r.state;
-  rec.state.t = t;
+  if (!r.valid) rec.state.t = t;  // valid: the state's own time (the image time + the time offset)
   rec.frozen = ff.frozen;
   rec.imu_only = r.imu_only;
   rec.keyframe = r.keyframe;
   rec.reset = r.reset;
   rec.features = static_cast<int>(ff.features.size());
   rec.features_used = r.features_used;
-  rec.status = status;
+  rec.status = estimator.status();
+  rec.time_offset_s = estimator.timeOffset();
   return rec;
 }
 
@@ -68,7 +68,7 @@ FrameRecord Odometry::process(Timestamp t, const cv::Mat& image, const std::vect
   for (const auto& s : imu_since_last) estimator_->addImu(s);
   const backend::FrameResult r = estimator_->addFrame(last_features_);
   const auto t2 = Clock::now();
-  FrameRecord rec = recordOf(t, last_features_, r, estimator_->status());
+  FrameRecord rec = recordOf(t, last_features_, r, *estimator_);
   rec.frontend_ms = msBetween(t0, t1);
   rec.backend_ms = msBetween(t1, t2);
   rec.frame_features = &last_features_;
@@ -87,9 +87,8 @@ struct Packet {
 
 // Loads frame i; a frame that does not load, has another size than the calibration or another
 // bit depth than the run's first frame (*depth, set by it) is skipped with a warning naming it.
-bool loadChecked(const Sequence& seq, std::size_t i, const CameraCalibration& cam, int* depth, cv::Mat* image,
-                 RunStats* st) {
-  LoadedImage li = seq.loadFrame(i);
+bool loadChecked(const Sequence& seq, std::size_t i, LoadedImage li, const CameraCalibration& cam, int* depth,
+                 cv::Mat* image, RunStats* st) {
   std::string problem;
   if (!li.ok()) {
     problem = li.error;
@@ -109,6 +108,43 @@ bool loadChecked(const Sequence& seq, std::size_t i, const CameraCalibration& ca
   return true;
 }
 
+// Replay: the next frame's image is read and decoded on a second thread while the current one is
+// processed (PNG decoding is ~15 % of a frame at 640x512). Frames are still processed one by one
+// in order on the calling thread, so the replay stays deterministic.
+class FramePrefetcher {
+ public:
+  explicit FramePrefetcher(const Sequence& seq) : seq_(seq) {
+    for (const Measurement& m : seq.stream())
+      if (m.kind == Measurement::Kind::Image) order_.push_back(m.index);
+  }
+  ~FramePrefetcher() {
+    if (pending_.valid()) pending_.wait();
+  }
+  /// Frame `index` (from the prefetch when it was the expected one); starts loading the next.
+  LoadedImage load(std::size_t index) {
+    LoadedImage li;
+    if (pending_.valid() && pending_index_ == index) {
+      li = pending_.get();  // rethrows what loadFrame threw
+    } else {
+      if (pending_.valid()) pending_.wait();
+      li = seq_.loadFrame(index);
+    }
+    while (cursor_ < order_.size() && order_[cursor_] <= index) ++cursor_;
+    if (cursor_ < order_.size()) {
+      pending_index_ = order_[cursor_];
+      pending_ = std::async(std::launch::async, [this, k = pending_index_] { return seq_.loadFrame(k); });
+    }
+    return li;
+  }
+
+ private:
+  const Sequence& seq_;
+  std::vector<std::size_t> order_;  ///< camera frame indices in stream order
+  std::size_t cursor_ = 0;
+  std::future<LoadedImage> pending_;
+  std::size_t pending_index_ = 0;
+};
+
 RunStats runReplay(const Sequence& seq, const OdometryConfig& config, const CameraCalibration& camera,
                    const ImuCalibration& imu, const std::function<void(const FrameRecord&)>& on_frame,
                    const std::function<bool()>& stop) {
@@ -117,6 +153,7 @@ RunStats runReplay(const Sequence& seq, const OdometryConfig& config, const Came
   Odometry odo(config, camera, imu);
   std::vector<ImuSample> batch;
   int depth = 0;
+  FramePrefetcher prefetch(seq);
   for (const Measurement& m : seq.stream()) {
     if (stop && stop()) break;
     if (m.kind == Measurement::Kind::Imu) {
@@ -126,7 +163,7 @@ RunStats runReplay(const Sequence& seq, const OdometryConfig& config, const Came
     if (config.pipeline.max_frames > 0 && st.frames >= config.pipeline.max_frames) break;
     const auto t0 = Clock::now();
     cv::Mat image;
-    if (!loadChecked(seq, m.index, camera, &depth, &image, &st)) continue;
+    if (!loadChecked(seq, m.index, prefetch.load(m.index), camera, &depth, &image, &st)) continue;
     const auto t1 = Clock::now();
     FrameRecord rec = odo.process(seq.frames()[m.index].t, image, batch);
     batch.clear();
@@ -184,7 +221,7 @@ RunStats runRealtime(const Sequence& seq, const OdometryConfig& config, const Ca
         for (const auto& s : item.p.imu) odo.estimator().addImu(s);
         const backend::FrameResult r = odo.estimator().addFrame(item.ff);
         const auto t1 = Clock::now();
-        FrameRecord rec = recordOf(item.p.t, item.ff, r, odo.estimator().status());
+        FrameRecord rec = recordOf(item.p.t, item.ff, r, odo.estimator());
         rec.t_file = item.p.t_file;
         rec.load_ms = item.p.load_ms;
         rec.frontend_ms = item.frontend_ms;
@@ -239,7 +276,7 @@ RunStats runRealtime(const Sequence& seq, const OdometryConfig& config, const Ca
       p.t = ref.t;
       p.t_file = ref.t_file;
       RunStats load_stats;
-      if (!loadChecked(seq, m.index, camera, &depth, &p.image, &load_stats)) {
+      if (!loadChecked(seq, m.index, seq.loadFrame(m.index), camera, &depth, &p.image, &load_stats)) {
         st.skipped += load_stats.skipped;
         continue;
       }

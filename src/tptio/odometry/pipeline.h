@@ -29,6 +29,7 @@ struct FrameRecord {
   bool reset = false;
   int features = 0;       ///< from the frontend
   int features_used = 0;  ///< in the optimization
+  double time_offset_s = 0;  ///< estimator's camera-IMU time offset after this frame (s)
   backend::EstimatorStatus status = backend::EstimatorStatus::Initializing;
   double load_ms = 0, frontend_ms = 0, backend_ms = 0, total_ms = 0;
   double latency_ms = 0;  ///< real-time mode: frame available -> estimate (includes queueing)

@@ -149,6 +149,16 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
   if (!timing) throw InputError(rep.timing_path + ": cannot open for writing");
   std::fprintf(timing, "timestamp_ns,status,valid,frozen,keyframe,reset,features,features_used,load_ms,frontend_ms,"
                        "backend_ms,total_ms,latency_ms\n");
+  // states.csv: the rest of the estimated state per valid frame, for bias and calibration plots.
+  const std::string states_path = (fs::path(req.out) / "states.csv").string();
+  std::FILE* states = std::fopen(states_path.c_str(), "w");
+  if (!states) {
+    std::fclose(timing);
+    throw InputError(states_path + ": cannot open for writing");
+  }
+  std::fprintf(states, "# v_w: IMU velocity in the world (m/s); bg, ba: gyro (rad/s) and accelerometer (m/s^2) biases "
+                       "in the IMU frame; td: camera-IMU time offset (ms)\n"
+                       "timestamp_ns,vx,vy,vz,bgx,bgy,bgz,bax,bay,baz,td_ms\n");
   // events.csv (results/report.h): initialization, resets and NUC freezes, for the report.
   results::EventsCsvWriter events;
   events.open((fs::path(req.out) / "events.csv").string());
@@ -187,8 +197,13 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
     was_frozen = r.frozen;
     if (r.reset) TPTIO_LOG(Warn) << "run: estimator reset at t=" << results::formatSeconds(r.t) << " s; trajectory gap until re-initialized";
     if (r.valid) {
-      tum.write(r.t, r.state.T_w_b);
-      est.push_back({r.t, r.state.T_w_b});
+      const NavState& s = r.state;
+      std::fprintf(states, "%lld,%.5f,%.5f,%.5f,%.6f,%.6f,%.6f,%.5f,%.5f,%.5f,%.3f\n", static_cast<long long>(s.t),
+                   s.v_w.x(), s.v_w.y(), s.v_w.z(), s.bias_gyro.x(), s.bias_gyro.y(), s.bias_gyro.z(),
+                   s.bias_accel.x(), s.bias_accel.y(), s.bias_accel.z(), 1e3 * r.time_offset_s);
+      std::fflush(states);
+      tum.write(r.state.t, r.state.T_w_b);
+      est.push_back({r.state.t, r.state.T_w_b});
     }
     tot.push_back(r.total_ms);
     fe.push_back(r.frontend_ms);
@@ -204,9 +219,11 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
     rep.stats = runSequence(*seq, req.config, *cam, *imu, on_frame, stop);
   } catch (...) {
     std::fclose(timing);
+    std::fclose(states);
     throw;
   }
   std::fclose(timing);
+  std::fclose(states);
   tum.close();
   frontend_csv.close();
   if (video) {

@@ -12,6 +12,7 @@
 
 #include "tptio/core/error.h"
 #include "tptio/core/log.h"
+#include "tptio/core/text.h"
 #include "tptio/results/trajectory_io.h"
 
 namespace tptio::results {
@@ -21,13 +22,6 @@ using plot::Marker;
 using plot::Series;
 
 namespace {
-
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r\n");
-  if (b == std::string::npos) return "";
-  const auto e = s.find_last_not_of(" \t\r\n");
-  return s.substr(b, e - b + 1);
-}
 
 std::vector<std::string> splitComma(const std::string& line, std::size_t max_fields = 0) {
   std::vector<std::string> out;
@@ -51,13 +45,6 @@ bool parseInt(const std::string& s, long long* v) {
   char* end = nullptr;
   *v = std::strtoll(s.c_str(), &end, 10);
   return errno == 0 && end && *end == '\0';
-}
-
-bool parseDouble(const std::string& s, double* v) {
-  if (s.empty()) return false;
-  char* end = nullptr;
-  *v = std::strtod(s.c_str(), &end);
-  return end && *end == '\0' && std::isfinite(*v);
 }
 
 // Reads a csv with a required header; calls row(line_no, fields) for every non-empty data line.

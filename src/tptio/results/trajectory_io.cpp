@@ -13,16 +13,10 @@
 
 #include "tptio/core/error.h"
 #include "tptio/core/log.h"
+#include "tptio/core/text.h"
 
 namespace tptio::results {
 namespace {
-
-std::string trim(const std::string& s) {
-  std::size_t b = 0, e = s.size();
-  while (b < e && std::isspace(static_cast<unsigned char>(s[b]))) ++b;
-  while (e > b && std::isspace(static_cast<unsigned char>(s[e - 1]))) --e;
-  return s.substr(b, e - b);
-}
 
 /// Splits on commas and/or whitespace ("1, 2,3  4" -> 4 fields). An empty field between two
 /// commas is kept as "" so that it is reported instead of silently shifting columns; one
@@ -48,17 +42,6 @@ std::vector<std::string> splitFields(const std::string& line) {
     }
   }
   return out;  // a trailing comma adds nothing
-}
-
-bool parseDouble(const std::string& s, double* v) {
-  if (s.empty()) return false;
-  errno = 0;
-  char* end = nullptr;
-  const double x = std::strtod(s.c_str(), &end);
-  if (end != s.c_str() + s.size() || errno == ERANGE) return false;
-  if (!std::isfinite(x)) return false;
-  *v = x;
-  return true;
 }
 
 /// Exact decimal "digits * 10^exp10" representation of a plain decimal / scientific number.
