@@ -30,10 +30,11 @@ done
 #    under ASan (together ~85 % of the sanitizer test time). The same code paths run under the
 #    sanitizers in the short integration tests: Estimator.* (backend on synthetic data) and the
 #    tests/app suites (Cli, BadInput, RunOutputs: `tptio run` on small sequences, instrumented).
+#  * training.python: the Python training package (no C++ to instrument), run by the release suite.
 #  * RunOutputs.RealtimeModeVideoAndPngFramesWithoutFfmpeg: real-time mode drops frames when the
 #    pipeline is slower than the recorded rate, which it is under ASan (asserts a frame count).
 EXCLUDE='^(Odometry\.(DemoSequenceReachesAccuracy|MovingStartInitializesDynamically|NucFreezesBreakNeitherTrackingNorEstimation)'
-EXCLUDE+='|OdometryFaults\.InjectedFaultsKeepTheErrorBounded|RunOutputs\.RealtimeModeVideoAndPngFramesWithoutFfmpeg)$'
+EXCLUDE+='|OdometryFaults\.InjectedFaultsKeepTheErrorBounded|RunOutputs\.RealtimeModeVideoAndPngFramesWithoutFfmpeg|training\.python)$'
 
 start=$(date +%s)
 if [ -n "$build" ]; then
