@@ -279,6 +279,7 @@ TEST(Frontend, NeighboursFlowRecoversTracksWhereTheGyroPredictionIsFarOff) {
   auto run = [&](bool retry) {
     FrontendConfig cfg;
     cfg.retry_from_neighbours = retry;
+    cfg.retry_only_after_freeze = false;  // no freeze here
     cfg.geometric_check = GeometricCheck::None;  // the 2-point check would trust the wrong gyro
     auto fe = makeFrontend("radiometric", rig.camera(), SE3(), cfg);
     const auto f0 = fe->process(0, rig.render(Mat3::Identity(), 1, 0, 1), still);

@@ -70,6 +70,7 @@ struct Eval {
   std::map<std::int64_t, int> final_length;
   std::vector<double> errors;
   std::vector<double> errors_after_nuc;  // the subset on the first frame after a NUC freeze
+  std::vector<double> errors_other;      // ... and on all other frames
   long outliers_stuck = 0;  // outliers that did not move (< 0.3 px) although the truth did: stuck on FPN
   long features = 0, frames = 0;
   std::vector<double> t_pyr, t_pred, t_track, t_rej, t_det, t_tracking_total;
@@ -221,7 +222,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         if (!truth) continue;
         e.errors.push_back((*truth - o.uv).norm());
         if (e.errors.back() > a.outlier_px && (o.uv - it->second).norm() < 0.3) ++e.outliers_stuck;
-        if (nuc_ended) e.errors_after_nuc.push_back(e.errors.back());
+        (nuc_ended ? e.errors_after_nuc : e.errors_other).push_back(e.errors.back());
         if (a.depth_edges && (++e.continued_scored % 8) == 0)  // subsampled: ray casts are slow
           e.continued_depth_edge += onDepthEdge(simulator, e.prev_T_w_c, it->second);
       }
@@ -282,9 +283,13 @@ int runBenchTracking(const BenchTrackingArgs& a) {
     if (e.errors_after_nuc.empty()) continue;
     long out = 0;
     for (double x : e.errors_after_nuc) out += x > a.outlier_px;
-    std::printf("%-24s first frames after a NUC: %ld tracks continued, error median %.3f p95 %.3f px, outliers %.2f%%\n",
+    long out_other = 0;
+    for (double x : e.errors_other) out_other += x > a.outlier_px;
+    std::printf("%-24s first frames after a NUC: %ld tracks continued, error median %.3f p95 %.3f px, outliers %.2f%%;"
+                " other frames: p95 %.3f px, outliers %.2f%%\n",
                 e.fe->name().c_str(), static_cast<long>(e.errors_after_nuc.size()), quantile(e.errors_after_nuc, 0.5),
-                quantile(e.errors_after_nuc, 0.95), 100.0 * out / e.errors_after_nuc.size());
+                quantile(e.errors_after_nuc, 0.95), 100.0 * out / e.errors_after_nuc.size(),
+                quantile(e.errors_other, 0.95), e.errors_other.empty() ? 0.0 : 100.0 * out_other / e.errors_other.size());
   }
   for (auto& e : evals) {
     long out = 0;

@@ -56,6 +56,7 @@ struct FrontendConfig {
   bool retry_from_neighbours = true;   ///< failed tracks: second attempt from the neighbours' residual flow
   float retry_radius_px = 80.0f;       ///< neighbours: converged tracks predicted within this distance
   float retry_min_offset_px = 4.0f;    ///< retry only when their median residual is at least this (0.5: outliers rise)
+  bool retry_only_after_freeze = true; ///< only on the first frame after a NUC freeze (elsewhere outliers rise)
   /// No detections for this many frames where a young track failed (0: off). 30 doubles the track
   /// length and lowers the outlier rate in bench tracking (demo, nuc_storm), but the one demo
   /// odometry run measured with it was worse (ATE 0.049 m vs 0.043 m): off until checked on more runs.

@@ -110,6 +110,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   if (frozen && have_prev_) {
     // Keep the previous frame as the reference; the gyro keeps integrating over the freeze.
     last_.frozen = true;
+    after_freeze_ = true;
     FrameFeatures out;
     out.t = t;
     return out;
@@ -258,7 +259,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     // Second chance from the neighbours' flow: where the gyro prediction is off (translation
     // parallax, long gaps such as a NUC freeze), the tracks around a failed one that did converge
     // tell how far off; retry from the prediction corrected by their median residual.
-    if (config_.retry_from_neighbours && !failed.empty()) {
+    if (config_.retry_from_neighbours && (after_freeze_ || !config_.retry_only_after_freeze) && !failed.empty()) {
       residual_uv_.clear();
       residual_d_.clear();
       for (std::size_t i = 0; i < n; ++i)
@@ -362,6 +363,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   std::swap(pyr_prev_, pyr_cur_);
   std::swap(tmpl_prev_, tmpl_cur_);
   have_prev_ = true;
+  after_freeze_ = false;
   t_prev_ = t;
   pruneImu(t);
   return output(t);

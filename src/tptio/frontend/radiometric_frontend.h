@@ -35,6 +35,7 @@ class RadiometricFrontend : public Frontend {
   cv::Mat corrected_, median_scratch_;
   PatchTemplates tmpl_prev_, tmpl_cur_;
   bool have_prev_ = false;
+  bool after_freeze_ = false;  ///< frozen frames were skipped since the previous tracked frame
   Timestamp t_prev_ = 0;
   int next_slot_ = 0;
   // Per-frame scratch (reused).
