@@ -121,7 +121,8 @@ FrameResult Estimator::addFrame(const FrameFeatures& input) {
   }
   last_input_t_ = input.t;
   double td = 0.0;
-  if (cfg_.estimate_time_offset && cfg_.offset_state_times && initialized_ && std::isfinite(td_[0])) td = std::clamp(td_[0], -0.2, 0.2);
+  if (cfg_.estimate_time_offset && initialized_ && std::isfinite(td_[0]) &&
+      std::abs(td_[0]) > cfg_.offset_state_threshold_s) td = std::clamp(td_[0], -0.2, 0.2);
   if (td == 0.0) return processFrame(input, 0.0);
   FrameFeatures frame = input;
   frame.t = input.t + fromSeconds(td);

@@ -57,11 +57,13 @@ struct EstimatorConfig {
   // --- online calibration (off: the extrinsic and time offset are held constant)
   bool estimate_extrinsic = false;
   bool estimate_time_offset = false;
-  /// With estimate_time_offset: place each new frame's state at its image time + the current
-  /// offset estimate (VINS-Fusion); false: states at the image times, the whole offset corrected
-  /// to first order in the reprojection factors (x - td v), which is biased for offsets of tens
-  /// of ms (demo with a 20 ms clock offset: ATE 3.2x nominal vs 1.1x).
-  bool offset_state_times = true;
+  /// With estimate_time_offset, once |offset estimate| exceeds this (s): each new frame's state
+  /// is placed at its image time + the estimate (VINS-Fusion) and the factors correct only the
+  /// remainder. Below it the states stay at the image times and the whole offset is corrected to
+  /// first order (x - td v), which is biased for offsets of tens of ms (demo + 20 ms clock offset:
+  /// ATE 3.2x nominal) but measured better for the few ms of a bolometer's lag (demo, moving
+  /// start, drone: ATE 8-26 % lower than with the states moved). 0: always move the states.
+  double offset_state_threshold_s = 0.010;
   // --- re-integration of a preintegration when its bias moved further than this
   double reintegrate_accel_bias = 0.05;  ///< m/s^2
   double reintegrate_gyro_bias = 0.005;  ///< rad/s
@@ -105,9 +107,9 @@ class Estimator {
   Estimator(const EstimatorConfig& config, const CameraModel& camera, const SE3& T_c_i);
 
   void addImu(const ImuSample& s);
-  /// With estimate_time_offset, the frame's state is placed at frame.t + timeOffset() (the
-  /// estimate at arrival; FrameResult::state.t says where), as VINS-Fusion does, so the
-  /// reprojection factors only correct the small remainder of the offset linearly.
+  /// With estimate_time_offset and a large offset (see offset_state_threshold_s), the frame's
+  /// state is placed at frame.t + timeOffset() (the estimate at arrival; FrameResult::state.t
+  /// says where), as VINS-Fusion does, so the reprojection factors only correct the remainder.
   FrameResult addFrame(const FrameFeatures& frame);
 
   EstimatorStatus status() const { return initialized_ ? EstimatorStatus::Tracking : EstimatorStatus::Initializing; }

@@ -92,7 +92,7 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"outlier_chi2", num(&e.outlier_chi2, "chi-square gate (2 dof) on reprojection residuals")},
       {"estimate_extrinsic", num(&e.estimate_extrinsic, "online camera-IMU extrinsic calibration")},
       {"estimate_time_offset", num(&e.estimate_time_offset, "online camera-IMU time offset")},
-      {"offset_state_times", num(&e.offset_state_times, "states at image time + the offset estimate (VINS-Fusion)")},
+      {"offset_state_threshold_s", num(&e.offset_state_threshold_s, "|time offset| above which states move to image time + offset")},
       {"static_window_s", num(&e.static_window_s, "IMU span tested for a static start")},
       {"static_max_accel_std", num(&e.static_max_accel_std, "m/s^2, static start threshold")},
       {"static_max_gyro_std", num(&e.static_max_gyro_std, "rad/s, static start threshold")},
