@@ -8,17 +8,12 @@
 #include <opencv2/video/tracking.hpp>
 
 #include "tptio/core/log.h"
+#include "tptio/core/stopwatch.h"
 
 namespace tptio {
 
 namespace {
 using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point& t0) {
-  const auto t1 = Clock::now();
-  const double ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
-  t0 = t1;
-  return ms;
-}
 }  // namespace
 
 void stretchTo8Bit(const cv::Mat& image, cv::Mat& out8, EightBitStretch mode) {
@@ -73,7 +68,7 @@ FrameFeatures OpenCvLkFrontend::processFrame(Timestamp t, const cv::Mat& image, 
   stretchTo8Bit(image, cur8_, config_.lk_stretch);
   const cv::Size win(config_.lk_window, config_.lk_window);
   cv::buildOpticalFlowPyramid(cur8_, cur_pyr_, win, config_.lk_levels);
-  tm.pyramid = msSince(clock);
+  tm.pyramid = lapMs(&clock);
   auto& tracks = manager_.tracks();
   const int W = image.cols, H = image.rows;
 
@@ -109,7 +104,7 @@ FrameFeatures OpenCvLkFrontend::processFrame(Timestamp t, const cv::Mat& image, 
       }
       keep[i] = 1;
     }
-    tm.tracking = msSince(clock);
+    tm.tracking = lapMs(&clock);
     // VINS rejectWithF: undistort, map to a virtual camera with focal 460, F-RANSAC.
     std::vector<cv::Point2f> u0, u1;
     std::vector<int> idx;
@@ -166,7 +161,7 @@ FrameFeatures OpenCvLkFrontend::processFrame(Timestamp t, const cv::Mat& image, 
       manager_.keepOnly(k2);
     }
     last_.tracked = static_cast<int>(manager_.tracks().size());
-    tm.rejection = msSince(clock);
+    tm.rejection = lapMs(&clock);
   } else if (!tracks.empty()) {
     manager_.keepOnly(std::vector<std::uint8_t>(tracks.size(), 0));
   }
@@ -195,7 +190,7 @@ FrameFeatures OpenCvLkFrontend::processFrame(Timestamp t, const cv::Mat& image, 
     }
     manager_.keepOnly(keep);
   }
-  tm.detection = msSince(clock);
+  tm.detection = lapMs(&clock);
 
   std::swap(prev_pyr_, cur_pyr_);
   std::swap(prev8_, cur8_);

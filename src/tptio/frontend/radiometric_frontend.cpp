@@ -3,6 +3,7 @@
 #include <chrono>
 
 #include "tptio/core/log.h"
+#include "tptio/core/stopwatch.h"
 #include "tptio/frontend/detector_factory.h"
 #include "tptio/frontend/gyro_prior.h"
 
@@ -10,12 +11,6 @@ namespace tptio {
 
 namespace {
 using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point& t0) {
-  const auto t1 = Clock::now();
-  const double ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
-  t0 = t1;
-  return ms;
-}
 FeatureManagerConfig managerConfig(const FrontendConfig& c) {
   FeatureManagerConfig m;
   m.max_features = c.max_features;
@@ -106,7 +101,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   const bool frozen = frozen_.update(image);
   last_.frame_difference = frozen_.lastDifference();
   last_.noise_sigma = frozen_.lastNoise();
-  tm.frozen_check = msSince(clock);
+  tm.frozen_check = lapMs(&clock);
   if (frozen && have_prev_) {
     // Keep the previous frame as the reference; the gyro keeps integrating over the freeze.
     last_.frozen = true;
@@ -123,7 +118,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     input = &corrected_;
   }
   pyr_cur_.build(*input, levels);
-  tm.pyramid = msSince(clock);
+  tm.pyramid = lapMs(&clock);
   const int n_points = tracker_.numPoints();
   // Slots are handed out in order: to every track that passes the alignment (some are dropped
   // later by RANSAC / crowding, their slots stay unused), then to the new detections.
@@ -157,7 +152,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       cooldown_[kept_spots++] = sp;
     }
     cooldown_.resize(kept_spots);
-    tm.prediction = msSince(clock);
+    tm.prediction = lapMs(&clock);
 
     // --- tracking: forward, new template, backward ---
     const int top = pyr_cur_.levels() - 1;
@@ -310,7 +305,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
         if (config_.cooldown_frames > 0 && tracks[i].length <= config_.cooldown_max_age && at.why != LossReason::OutOfImage)
           cooldown_.push_back({pred_uv_[i], config_.cooldown_frames});
       }
-    tm.tracking = msSince(clock);
+    tm.tracking = lapMs(&clock);
 
     // --- geometric check on bearings ---
     f0_.clear();
@@ -351,14 +346,14 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     manager_.keepOnly(keep_);
     lost.crowded += manager_.removeCrowded();
     last_.tracked = static_cast<int>(manager_.tracks().size());
-    tm.rejection = msSince(clock);
+    tm.rejection = lapMs(&clock);
   } else if (!tracks.empty()) {
     manager_.keepOnly(std::vector<std::uint8_t>(tracks.size(), 0));
   }
 
   // --- detection in the free regions ---
   detectNew(*input);
-  tm.detection = msSince(clock);
+  tm.detection = lapMs(&clock);
 
   std::swap(pyr_prev_, pyr_cur_);
   std::swap(tmpl_prev_, tmpl_cur_);
