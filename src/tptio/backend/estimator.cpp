@@ -126,6 +126,10 @@ FrameResult Estimator::addFrame(const FrameFeatures& input) {
   if (td == 0.0) return processFrame(input, 0.0);
   FrameFeatures frame = input;
   frame.t = input.t + fromSeconds(td);
+  // A positive offset would need IMU beyond what has been fed (up to the image stamp): go only as
+  // far as the IMU reaches; the factors correct the rest (they use the shift actually applied).
+  const Timestamp imu_end = !imu_queue_.empty() ? imu_queue_.back().t : (have_imu_ ? last_imu_.t : input.t);
+  if (frame.t > input.t) frame.t = std::max(input.t, std::min(frame.t, imu_end));
   if (!frames_.empty() && frame.t <= frames_.back().t) frame.t = frames_.back().t + 1;
   return processFrame(frame, toSeconds(frame.t - input.t));
 }
