@@ -31,6 +31,19 @@ const char* toString(LossReason r) {
   return "?";
 }
 
+void TrackLossCounts::add(LossReason r) {
+  switch (r) {
+    case LossReason::OutOfImage: ++out_of_image; break;
+    case LossReason::NotConverged: ++not_converged; break;
+    case LossReason::LowZncc: ++low_zncc; break;
+    case LossReason::BadTemplate: ++bad_template; break;
+    case LossReason::ForwardBackward: ++forward_backward; break;
+    case LossReason::Geometric: ++geometric; break;
+    case LossReason::Crowded: ++crowded; break;
+    case LossReason::LkFailed: ++lk_failed; break;
+  }
+}
+
 TrackLossCounts& TrackLossCounts::operator+=(const TrackLossCounts& o) {
   out_of_image += o.out_of_image;
   not_converged += o.not_converged;

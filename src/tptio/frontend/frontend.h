@@ -74,6 +74,11 @@ struct FrontendConfig {
   bool record_lost_tracks = false;  ///< fill FrontendStats::lost_tracks (bench: were the rejections right?)
 };
 
+enum class LossReason : std::uint8_t {
+  OutOfImage, NotConverged, LowZncc, BadTemplate, ForwardBackward, Geometric, Crowded, LkFailed
+};
+const char* toString(LossReason r);
+
 /// Why tracks ended (counts of tracks).
 struct TrackLossCounts {
   long out_of_image = 0;
@@ -89,12 +94,8 @@ struct TrackLossCounts {
            lk_failed;
   }
   TrackLossCounts& operator+=(const TrackLossCounts& o);
+  void add(LossReason r);  ///< one more track lost for r
 };
-
-enum class LossReason : std::uint8_t {
-  OutOfImage, NotConverged, LowZncc, BadTemplate, ForwardBackward, Geometric, Crowded, LkFailed
-};
-const char* toString(LossReason r);
 
 /// One track that ended this frame (FrontendConfig::record_lost_tracks).
 struct LostTrack {

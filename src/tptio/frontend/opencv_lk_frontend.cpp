@@ -79,7 +79,8 @@ FrameFeatures OpenCvLkFrontend::processFrame(Timestamp t, const cv::Mat& image, 
     std::vector<float> err;
     cv::calcOpticalFlowPyrLK(prev_pyr_, cur_pyr_, p0, p1, status, err, win, config_.lk_levels);
     std::vector<std::uint8_t> keep(tracks.size(), 0);
-    auto record = [&](std::size_t i, LossReason why) {
+    auto lose = [&](std::size_t i, LossReason why) {
+      last_.lost.add(why);
       if (!config_.record_lost_tracks) return;
       LostTrack l;
       l.id = tracks[i].id;
@@ -92,14 +93,12 @@ FrameFeatures OpenCvLkFrontend::processFrame(Timestamp t, const cv::Mat& image, 
     };
     for (std::size_t i = 0; i < tracks.size(); ++i) {
       if (!status[i]) {
-        ++last_.lost.lk_failed;
-        record(i, LossReason::LkFailed);
+        lose(i, LossReason::LkFailed);
         continue;
       }
       // VINS inBorder: 1 px.
       if (p1[i].x < 1 || p1[i].y < 1 || p1[i].x >= W - 1 || p1[i].y >= H - 1) {
-        ++last_.lost.out_of_image;
-        record(i, LossReason::OutOfImage);
+        lose(i, LossReason::OutOfImage);
         continue;
       }
       keep[i] = 1;
@@ -131,8 +130,7 @@ FrameFeatures OpenCvLkFrontend::processFrame(Timestamp t, const cv::Mat& image, 
         for (std::size_t k = 0; k < idx.size(); ++k)
           if (!inl[k]) {
             keep[idx[k]] = 0;
-            ++last_.lost.geometric;
-            record(idx[k], LossReason::Geometric);
+            lose(idx[k], LossReason::Geometric);
           }
     }
     for (std::size_t i = 0; i < tracks.size(); ++i)

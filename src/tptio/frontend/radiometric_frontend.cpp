@@ -165,16 +165,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     // Counts the loss and, for the bench's diagnostics, records it (with the position the
     // tracker proposed, when there was one, so that the bench can tell right from wrong refusals).
     auto lose = [&](std::size_t i, LossReason why, const Eigen::Vector2f* candidate) {
-      switch (why) {
-        case LossReason::OutOfImage: ++lost.out_of_image; break;
-        case LossReason::NotConverged: ++lost.not_converged; break;
-        case LossReason::LowZncc: ++lost.low_zncc; break;
-        case LossReason::BadTemplate: ++lost.bad_template; break;
-        case LossReason::ForwardBackward: ++lost.forward_backward; break;
-        case LossReason::Geometric: ++lost.geometric; break;
-        case LossReason::Crowded: ++lost.crowded; break;
-        case LossReason::LkFailed: ++lost.lk_failed; break;
-      }
+      lost.add(why);
       if (!config_.record_lost_tracks) return;
       LostTrack l;
       l.id = tracks[i].id;
@@ -262,38 +253,37 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
           residual_uv_.push_back(pred_uv_[i]);
           residual_d_.push_back(tracks[i].uv.cast<double>() - pred_uv_[i]);
         }
-      const double r2 = double(config_.retry_radius_px) * config_.retry_radius_px;
-      std::vector<double> dx, dy;
-      auto median = [&]() {
-        std::nth_element(dx.begin(), dx.begin() + dx.size() / 2, dx.end());
-        std::nth_element(dy.begin(), dy.begin() + dy.size() / 2, dy.end());
-        return Vec2(dx[dx.size() / 2], dy[dy.size() / 2]);
-      };
-      // Fallback where a failed track has fewer than 3 converged neighbours: the global median.
-      dx.clear();
-      dy.clear();
-      for (const auto& d : residual_d_) {
-        dx.push_back(d.x());
-        dy.push_back(d.y());
-      }
-      const Vec2 global = residual_d_.size() >= 3 ? median() : Vec2::Zero();
-      for (auto& [i, at] : failed) {
-        if (residual_d_.size() < 3) break;
-        dx.clear();
-        dy.clear();
-        for (std::size_t k = 0; k < residual_uv_.size(); ++k)
-          if ((residual_uv_[k] - pred_uv_[i]).squaredNorm() < r2) {
-            dx.push_back(residual_d_[k].x());
-            dy.push_back(residual_d_[k].y());
+      if (residual_d_.size() >= 3) {  // a median needs a few converged tracks
+        const double r2 = double(config_.retry_radius_px) * config_.retry_radius_px;
+        std::vector<double> dx, dy;
+        auto median = [&]() {
+          std::nth_element(dx.begin(), dx.begin() + dx.size() / 2, dx.end());
+          std::nth_element(dy.begin(), dy.begin() + dy.size() / 2, dy.end());
+          return Vec2(dx[dx.size() / 2], dy[dy.size() / 2]);
+        };
+        // Fallback where a failed track has fewer than 3 converged neighbours: the global median.
+        for (const auto& d : residual_d_) {
+          dx.push_back(d.x());
+          dy.push_back(d.y());
+        }
+        const Vec2 global = median();
+        for (auto& [i, at] : failed) {
+          dx.clear();
+          dy.clear();
+          for (std::size_t k = 0; k < residual_uv_.size(); ++k)
+            if ((residual_uv_[k] - pred_uv_[i]).squaredNorm() < r2) {
+              dx.push_back(residual_d_[k].x());
+              dy.push_back(residual_d_[k].y());
+            }
+          const Vec2 offset = dx.size() >= 3 ? median() : global;
+          if (offset.norm() < config_.retry_min_offset_px) continue;  // same start: same answer
+          Attempt again = attempt(i, offset);
+          if (again.ok) {
+            accept(i, again.r);
+            ++last_.retried_ok;
+          } else {
+            at = again;
           }
-        const Vec2 offset = dx.size() >= 3 ? median() : global;
-        if (offset.norm() < config_.retry_min_offset_px) continue;  // same start: same answer
-        Attempt again = attempt(i, offset);
-        if (again.ok) {
-          accept(i, again.r);
-          ++last_.retried_ok;
-        } else {
-          at = again;
         }
       }
     }

@@ -117,9 +117,6 @@ class FramePrefetcher {
     for (const Measurement& m : seq.stream())
       if (m.kind == Measurement::Kind::Image) order_.push_back(m.index);
   }
-  ~FramePrefetcher() {
-    if (pending_.valid()) pending_.wait();
-  }
   /// Frame `index` (from the prefetch when it was the expected one); starts loading the next.
   LoadedImage load(std::size_t index) {
     LoadedImage li;
@@ -141,7 +138,7 @@ class FramePrefetcher {
   const Sequence& seq_;
   std::vector<std::size_t> order_;  ///< camera frame indices in stream order
   std::size_t cursor_ = 0;
-  std::future<LoadedImage> pending_;
+  std::future<LoadedImage> pending_;  ///< std::async: its destructor waits for the load
   std::size_t pending_index_ = 0;
 };
 
