@@ -71,6 +71,42 @@ TEST(NmsTopK, MatchesBruteForceGreedyAndKeepsInvariants) {
   }
 }
 
+TEST(NmsTopK, EqualsTheOccupancyMapVersionWithTiesNegativeScoresAndManyCandidates) {
+  // Heavy ties (8 score levels, +0 and -0 among them, negative scores) must keep the input order
+  // as std::stable_sort does; 20000 candidates on a 640x512 image exercise every radix pass.
+  std::mt19937 g(11);
+  std::uniform_real_distribution<float> ux(-2, 642), uy(-2, 514), us(0, 1);
+  std::uniform_int_distribution<int> level(0, 7);
+  const float levels[8] = {-0.5f, -0.f, 0.f, 1e-4f, 0.01f, 0.2f, 0.2000001f, 0.9f};
+  for (int trial = 0; trial < 12; ++trial) {
+    std::vector<Keypoint> c(trial < 6 ? 20000 : 300);
+    for (auto& k : c) k = {ux(g), uy(g), trial % 2 ? levels[level(g)] : us(g) - 0.1f};
+    DetectorOptions o;
+    o.nms_radius = trial % 5;  // 0: no suppression at all
+    o.max_keypoints = trial % 3 == 0 ? 0 : 500;
+    o.border = trial % 3;
+    o.threshold = trial % 4 == 0 ? -1.f : 0.f;
+    cv::Mat mask;
+    if (trial % 4 == 1) {
+      mask = cv::Mat(512, 640, CV_8U, cv::Scalar(255));
+      mask(cv::Rect(100, 50, 300, 200)).setTo(0);
+    }
+    const auto got = nmsTopK(c, 640, 512, o, mask);
+    const auto want = nmsTopKOccupancyMap(c, 640, 512, o, mask);
+    ASSERT_EQ(got.size(), want.size()) << "trial " << trial;
+    for (size_t i = 0; i < got.size(); ++i) {
+      ASSERT_EQ(got[i].x, want[i].x) << "trial " << trial << " rank " << i;
+      ASSERT_EQ(got[i].y, want[i].y) << "trial " << trial << " rank " << i;
+      ASSERT_EQ(got[i].score, want[i].score) << "trial " << trial << " rank " << i;
+    }
+    if (c.size() <= 300 && o.nms_radius > 0) {  // the brute force blocks the same pixel at radius 0
+      const auto brute = bruteForceNms(c, 640, 512, o, mask);
+      ASSERT_EQ(got.size(), brute.size());
+      for (size_t i = 0; i < got.size(); ++i) EXPECT_TRUE(got[i].x == brute[i].x && got[i].y == brute[i].y);
+    }
+  }
+}
+
 TEST(NmsTopK, TopKReturnsTheBestIsolatedPoints) {
   std::vector<Keypoint> c{{10, 10, 0.1f}, {50, 50, 0.9f}, {52, 51, 0.95f}, {90, 20, 0.5f}, {5, 60, 0.99f}};
   DetectorOptions o;

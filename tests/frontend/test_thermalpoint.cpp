@@ -138,6 +138,75 @@ TEST(ThermalPoint, DetectsOnAnySizeWithHalfResolutionAndLandsOnCorners) {
   EXPECT_FALSE(det.detect(to8BitStretch(im), cv::Mat(), DetectorOptions{}).empty());
 }
 
+/// Real 16-bit frames when ../shared is present, else none (the synthetic image still runs).
+std::vector<cv::Mat> sharedFrames(int n) {
+  std::vector<cv::Mat> out;
+  const std::string dir = std::string(TPTIO_SOURCE_DIR) + "/../shared/data/flir_adas_16bit/";
+  for (const char* name : {"FLIR_00004.tiff", "FLIR_00009.tiff", "FLIR_00014.tiff"}) {
+    if (int(out.size()) >= n) break;
+    cv::Mat im = cv::imread(dir + name, cv::IMREAD_UNCHANGED);
+    if (!im.empty() && im.type() == CV_16UC1) out.push_back(im);
+  }
+  return out;
+}
+
+TEST(ThermalPoint, SparseDecoderGivesTheKeypointsOfTheDensePostProcessing) {
+  // The fast path (cells skipped by the probability bound, sparse NMS) against the previous
+  // dense heatmap + occupancy-map NMS: the same keypoints, bit for bit, in the same order.
+  std::vector<cv::Mat> images;
+  {
+    cv::Mat f(243, 325, CV_32F);
+    cv::RNG rng(4);
+    rng.fill(f, cv::RNG::UNIFORM, 6500, 7500);
+    cv::GaussianBlur(f, f, cv::Size(0, 0), 2.5);
+    cv::Mat im;
+    f.convertTo(im, CV_16U);
+    images.push_back(im);
+  }
+  for (const auto& im : sharedFrames(2)) {
+    images.push_back(im);
+    cv::Mat small;
+    cv::resize(im, small, cv::Size(320, 240), 0, 0, cv::INTER_AREA);
+    images.push_back(small);
+  }
+  int compared = 0;
+  for (bool half : {false, true}) {
+    for (float cand_thr : {0.f, 1e-4f, 0.01f}) {
+      ThermalPointConfig c = modelConfig();
+      c.half_resolution = half;
+      c.candidate_threshold = cand_thr;
+      ThermalPointDetector fast(c);
+      c.reference_postprocess = true;
+      ThermalPointDetector ref(c);
+      for (const auto& im : images) {
+        cv::Mat mask(im.size(), CV_8U, cv::Scalar(255));
+        mask(cv::Rect(im.cols / 4, im.rows / 3, im.cols / 3, im.rows / 4)).setTo(0);
+        for (float thr : {0.f, 0.05f, 0.5f}) {
+          DetectorOptions o;
+          o.threshold = thr;
+          o.max_keypoints = thr == 0.f ? 500 : 0;
+          o.nms_radius = thr == 0.05f ? 4 : 8;
+          o.border = 4;
+          const cv::Mat m = thr == 0.05f ? mask : cv::Mat();
+          const auto a = fast.detect(im, m, o), b = ref.detect(im, m, o);
+          ASSERT_EQ(a.size(), b.size()) << im.size() << " half " << half << " thr " << thr << " cand " << cand_thr;
+          for (size_t i = 0; i < a.size(); ++i) {
+            ASSERT_EQ(a[i].x, b[i].x) << i;
+            ASSERT_EQ(a[i].y, b[i].y) << i;
+            ASSERT_EQ(a[i].score, b[i].score) << i;
+          }
+          if (thr == 0.5f) {
+            EXPECT_LT(fast.lastTimings().cells_decoded, fast.lastTimings().cells) << "the bound skips cells";
+          }
+          EXPECT_EQ(fast.lastTimings().candidates, ref.lastTimings().candidates);
+          ++compared;
+        }
+      }
+    }
+  }
+  EXPECT_GE(compared, 18);
+}
+
 TEST(ThermalPoint, BadInputGivesInputError) {
   ThermalPointConfig c;
   c.model_path = kModels + "does_not_exist.onnx";

@@ -15,7 +15,11 @@
 // Time: median ms of detect() (including normalization / 8-bit conversion, NMS) at 240x320
 // and 640x512, single-threaded by default (--threads): wall time, and the process CPU time of
 // the call ("cpu ms"), which on a loaded machine is close to the unloaded single-thread time
-// (with --threads > 1 it sums over threads).
+// (with --threads > 1 it sums over threads). The timing repetitions interleave the detectors, so
+// a load change on the shared machine hits them alike. For ThermalPoint rows a second table
+// gives the median stage CPU times of detect() (normalization, cv::dnn forward, decode = softmax /
+// dustbin / depth-to-space / threshold, NMS + top-k) and how many cells the decoder evaluated;
+// `thermalpoint-ref` runs the previous dense post-processing (same keypoints) for comparison.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -65,6 +69,9 @@ struct Row {
   double fpn_hits = 0, fpn_total = 0, chance = 0;
   int chance_n = 0;
   std::vector<double> ms240, ms512, cpu240, cpu512;
+  /// ThermalPoint stage CPU times per size (0: 240x320, 1: 640x512): normalize, forward, decode, nms
+  std::vector<double> stage[2][4];
+  std::vector<double> decoded_frac[2], candidates[2];
 };
 
 cv::Mat randomHomography(std::mt19937& g, int w, int h) {
@@ -179,8 +186,13 @@ std::unique_ptr<Detector> makeRow(const std::string& token, const BenchArgs& a) 
       c.half_resolution = true;
       rest = rest.substr(5);
     }
+    if (rest.rfind("-ref", 0) == 0) {
+      c.reference_postprocess = true;
+      rest = rest.substr(4);
+    }
     if (rest.rfind("@", 0) == 0) c.model_path = rest.substr(1);
-    else if (!rest.empty()) throw InputError("--detectors: bad entry '" + token + "' (thermalpoint[-half][@MODEL.onnx])");
+    else if (!rest.empty())
+      throw InputError("--detectors: bad entry '" + token + "' (thermalpoint[-half][-ref][@MODEL.onnx])");
     return std::make_unique<ThermalPointDetector>(c);
   }
   try {
@@ -208,7 +220,12 @@ int runBench(const BenchArgs& a) {
   std::vector<Row> rows;
   std::stringstream ss(a.detectors);
   for (std::string tok; std::getline(ss, tok, ',');)
-    if (!tok.empty()) rows.push_back({tok, makeRow(tok, a)});
+    if (!tok.empty()) {
+      Row r;
+      r.label = tok;
+      r.det = makeRow(tok, a);
+      rows.push_back(std::move(r));
+    }
 
   const Setting settings[2] = {{"a", 500, 8}, {"b", 300, 4}};
   std::mt19937 g(a.seed);
@@ -286,15 +303,15 @@ int runBench(const BenchArgs& a) {
     }
   }
   if (used == 0) throw InputError(where(a.images, 0, "no readable 8/16-bit image"));
-  // timing
+  // timing: repetitions interleave the detectors (load changes hit all alike); 2 warm-up rounds
   {
     cv::Mat small;
     cv::resize(first640, small, cv::Size(320, 240), 0, 0, cv::INTER_AREA);
     DetectorOptions o;
     o.max_keypoints = 500;
     o.nms_radius = 8;
-    for (auto& r : rows) {
-      for (int i = 0; i < a.time_reps + 2; ++i) {
+    for (int i = 0; i < a.time_reps + 2; ++i) {
+      for (auto& r : rows) {
         for (int s = 0; s < 2; ++s) {
           const cv::Mat& im = s == 0 ? small : first640;
           const double c0 = processCpuMs();
@@ -302,8 +319,15 @@ int runBench(const BenchArgs& a) {
           r.det->detect(im, cv::Mat(), o);
           const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
           const double cpu = processCpuMs() - c0;
-          if (i >= 2) (s == 0 ? r.ms240 : r.ms512).push_back(ms);
-          if (i >= 2) (s == 0 ? r.cpu240 : r.cpu512).push_back(cpu);
+          if (i < 2) continue;
+          (s == 0 ? r.ms240 : r.ms512).push_back(ms);
+          (s == 0 ? r.cpu240 : r.cpu512).push_back(cpu);
+          if (const auto* tp = dynamic_cast<const ThermalPointDetector*>(r.det.get())) {
+            const ThermalPointTimings& t = tp->lastTimings();
+            for (int k = 0; k < 4; ++k) r.stage[s][k].push_back(t.cpu_ms[k]);
+            r.decoded_frac[s].push_back(double(t.cells_decoded) / std::max(1, t.cells));
+            r.candidates[s].push_back(t.candidates);
+          }
         }
       }
     }
@@ -336,6 +360,25 @@ int runBench(const BenchArgs& a) {
                  << ',' << c512 << ','
                  << r.kp_sum[0] / std::max(1, r.rep_n[0]) << ',' << r.kp_sum[1] / std::max(1, r.rep_n[1]) << '\n';
   }
+  bool any_stage = false;
+  for (const auto& r : rows) any_stage = any_stage || !r.stage[0][0].empty();
+  if (any_stage) {
+    table << "\nThermalPoint stages of detect() (median process CPU ms, top 500, NMS 8; decoded = share of cells "
+             "the decoder evaluated, cand = candidates into NMS)\n";
+    table << std::left << std::setw(34) << "detector / size" << std::right << std::setw(11) << "normalize"
+          << std::setw(11) << "forward" << std::setw(11) << "decode" << std::setw(11) << "nms" << std::setw(11)
+          << "total" << std::setw(10) << "decoded" << std::setw(9) << "cand" << "\n";
+    for (const auto& r : rows) {
+      if (r.stage[0][0].empty()) continue;
+      for (int s = 0; s < 2; ++s) {
+        table << std::left << std::setw(34) << (r.label + (s == 0 ? " 240x320" : " 640x512")) << std::right
+              << std::fixed << std::setprecision(2);
+        for (int k = 0; k < 4; ++k) table << std::setw(11) << median(r.stage[s][k]);
+        table << std::setw(11) << median(s == 0 ? r.cpu240 : r.cpu512) << std::setw(10) << median(r.decoded_frac[s])
+              << std::setprecision(0) << std::setw(9) << median(r.candidates[s]) << "\n";
+      }
+    }
+  }
   std::cout << table.str();
   return kExitOk;
 }
@@ -348,7 +391,8 @@ void addBenchDetectors(CLI::App& bench, Registry& reg) {
   sub->add_option("--images", a->images, "folder of 8/16-bit frames (e.g. ../shared/data/flir_adas_16bit)");
   sub->add_option("--scenario", a->scenario, "simulator scenario (not yet: use tptio simulate + --images)");
   sub->add_option("--detectors", a->detectors,
-                  "comma list: thermalpoint[-half][@MODEL.onnx], harris, gftt, fast, orb, sift")->capture_default_str();
+                  "comma list: thermalpoint[-half][-ref][@MODEL.onnx] (-ref: the previous dense post-processing), "
+                  "harris, gftt, fast, orb, sift")->capture_default_str();
   sub->add_option("--model", a->model, "ThermalPoint model (default: models/thermalpoint.onnx)");
   sub->add_option("--pairs-per-image", a->pairs_per_image, "random homography pairs per image")->capture_default_str();
   sub->add_option("--max-images", a->max_images, "use at most this many images (0: all)")->capture_default_str();

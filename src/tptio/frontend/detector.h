@@ -32,8 +32,16 @@ class Detector {
 
 /// Greedy NMS by score: keeps a candidate when no kept one is within `radius` pixels
 /// (Chebyshev distance, like SuperPoint's box NMS), drops those outside `border` or masked
-/// out, returns at most `max_keypoints` (<= 0: all), best first. O(n log n + n) via a grid.
+/// out, returns at most `max_keypoints` (<= 0: all), best first; equal scores keep the input
+/// order (as std::stable_sort). O(n): a radix sort of the scores, kept points checked on an
+/// r x r grid (no image-sized map).
 std::vector<Keypoint> nmsTopK(std::vector<Keypoint> candidates, int width, int height,
                               const DetectorOptions& opts, const cv::Mat& mask = cv::Mat());
+
+/// The previous implementation of nmsTopK (full stable sort, an image-sized occupancy map in
+/// which each kept point blocks its box): the same output, kept as the reference of the tests
+/// and of `tptio bench detectors` (thermalpoint-reference).
+std::vector<Keypoint> nmsTopKOccupancyMap(std::vector<Keypoint> candidates, int width, int height,
+                                          const DetectorOptions& opts, const cv::Mat& mask = cv::Mat());
 
 }  // namespace tptio

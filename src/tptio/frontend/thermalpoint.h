@@ -3,6 +3,13 @@
 // the channel softmax, dustbin removal and depth-to-space are done here (OpenCV 4.6 cannot
 // import DepthToSpace with dynamic sizes), then the shared nmsTopK (radius 8 by default),
 // border removal, confidence threshold and top-k.
+//
+// detect() decodes sparsely: a cell whose probability bound 1 / (1 + exp(dustbin - max of the
+// 64 pixel logits)) is below the threshold cannot hold a candidate and is skipped (exact, the
+// threshold test is on the probability); only the other cells get the softmax, and only their
+// pixels above the threshold become candidates, in the row-major order of the dense heatmap so
+// that equal scores tie the same way. The dense path (heatmap(), reference_postprocess) gives
+// the same keypoints and is kept as the reference.
 #include <string>
 
 #include <opencv2/dnn.hpp>
@@ -22,6 +29,21 @@ struct ThermalPointConfig {
   /// Pixels with a probability below this are not candidates (keeps NMS cheap; the per-call
   /// DetectorOptions::threshold applies on top).
   float candidate_threshold = 1e-4f;
+  /// The previous dense post-processing: the whole heatmap, a scan of every pixel and
+  /// nmsTopKOccupancyMap. Same keypoints, slower; for tests and `tptio bench detectors`.
+  bool reference_postprocess = false;
+};
+
+/// Stage times of the last detect() call and how much the decoder skipped. Stages: 0 half-
+/// resolution resize + percentile normalization + padding, 1 cv::dnn forward to the 65 cell
+/// logits, 2 decode (softmax, dustbin, depth-to-space, threshold -> candidates), 3 NMS + top-k.
+struct ThermalPointTimings {
+  enum Stage { kNormalize = 0, kForward, kDecode, kNms, kStages };
+  double wall_ms[kStages] = {0, 0, 0, 0};  ///< steady clock
+  double cpu_ms[kStages] = {0, 0, 0, 0};   ///< process CPU time (sums the threads of cv::dnn)
+  int cells = 0;            ///< cells of the network output
+  int cells_decoded = 0;    ///< cells not skipped by the probability bound (all in the reference)
+  int candidates = 0;       ///< pixels at or above the threshold, input to NMS
 };
 
 /// Searches models/thermalpoint.onnx in the directory of the running executable and up to five
@@ -49,11 +71,22 @@ class ThermalPointDetector : public Detector {
 
   const std::string& modelPath() const { return model_path_; }
   const ThermalPointConfig& config() const { return config_; }
+  const ThermalPointTimings& lastTimings() const { return timings_; }
 
  private:
+  /// Network input: resized (half resolution), normalized, padded to a multiple of 8.
+  /// *valid = the size before padding.
+  cv::Mat networkInput(const cv::Mat& image, cv::Size* valid) const;
+  /// Forward pass; the returned blob (1 x 65 x Hc x Wc) is owned by the network until the next call.
+  cv::Mat forward(const cv::Mat& padded);
+  std::vector<Keypoint> detectReference(const cv::Mat& image, const cv::Mat& mask, const DetectorOptions& opts);
+
   ThermalPointConfig config_;
   std::string model_path_;
   cv::dnn::Net net_;
+  ThermalPointTimings timings_;
+  std::vector<float> m64_, probs_;  // decoder scratch, reused across calls
+  std::vector<int> live_;
 };
 
 /// Softmax over the 65 channels of each cell, dustbin dropped, depth-to-space (channel k is
