@@ -71,6 +71,25 @@ TEST(Odometry, DemoSequenceReachesAccuracy) {
   EXPECT_TRUE(fs::exists(dir / "run" / "trajectory_tum.txt"));
   EXPECT_TRUE(fs::exists(dir / "run" / "timing.csv"));
   EXPECT_TRUE(fs::exists(dir / "run" / "run.log"));
+
+  // Overlapped replay (tracking of frame k+1 beside the solve of frame k): the same trajectory in
+  // every run, and about as accurate as the sequential replay (the tracker's gyro bias is one
+  // frame older).
+  OdometryConfig ov;
+  ov.pipeline.replay_overlap = true;
+  const RunReport a = runOn(dir / "data", dir / "ov_a", ov);
+  const RunReport b = runOn(dir / "data", dir / "ov_b", ov);
+  ASSERT_TRUE(a.eval.has_value() && b.eval.has_value());
+  const auto slurp = [](const fs::path& p) {
+    std::ifstream f(p);
+    return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+  };
+  const std::string ta = slurp(dir / "ov_a" / "trajectory_tum.txt");
+  EXPECT_GT(ta.size(), 1000u);
+  EXPECT_EQ(ta, slurp(dir / "ov_b" / "trajectory_tum.txt"));
+  EXPECT_EQ(a.stats.frames, rep.stats.frames);
+  EXPECT_EQ(a.stats.resets, 0);
+  EXPECT_LT(a.eval->ate_trans_m.rmse, 1.5 * rep.eval->ate_trans_m.rmse + 0.01);
 }
 
 TEST(Odometry, MovingStartInitializesDynamically) {

@@ -10,6 +10,7 @@ void addBench(CLI::App& app, Registry& reg) {
   addBenchTracking(*bench, reg);
   addBenchDetectors(*bench, reg);
   addBenchPipeline(*bench, reg);
+  addBenchBackend(*bench, reg);
   addBenchFaults(*bench, reg);
   addBenchSoak(*bench, reg);
 }

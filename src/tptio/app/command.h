@@ -33,5 +33,6 @@ void addBenchDetectors(CLI::App& bench, Registry& reg);  // bench_detectors.cpp
 void addBenchPipeline(CLI::App& bench, Registry& reg);   // bench_pipeline.cpp
 void addBenchFaults(CLI::App& bench, Registry& reg);     // bench_faults.cpp
 void addBenchSoak(CLI::App& bench, Registry& reg);       // bench_soak.cpp
+void addBenchBackend(CLI::App& bench, Registry& reg);    // bench_backend.cpp
 
 }  // namespace tptio::app

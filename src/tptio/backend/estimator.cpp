@@ -226,6 +226,8 @@ FrameResult Estimator::processFrame(const FrameFeatures& frame, double td) {
     FrameResult r2;
     optimize(&r2);
     r.solve_ms += r2.solve_ms;
+    r.solver_iterations += r2.solver_iterations;
+    r.solves += r2.solves;
     r.features_used = r2.features_used;
   }
   std::string why;
@@ -505,10 +507,14 @@ void Estimator::optimize(FrameResult* r) {
   so.linear_solver_type = ceres::DENSE_SCHUR;
   so.trust_region_strategy_type = ceres::DOGLEG;
   so.max_num_iterations = cfg_.max_iterations;
+  so.function_tolerance = cfg_.function_tolerance;
+  so.parameter_tolerance = cfg_.parameter_tolerance;
   if (cfg_.max_solver_time_s > 0.0) so.max_solver_time_in_seconds = cfg_.max_solver_time_s;
   so.num_threads = cfg_.num_threads;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
+  r->solver_iterations += static_cast<int>(summary.iterations.size());
+  ++r->solves;
   solver_failed_ = summary.termination_type == ceres::FAILURE || !summary.IsSolutionUsable();
   if (!solver_failed_) {
     fromParams();

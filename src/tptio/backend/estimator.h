@@ -48,6 +48,12 @@ struct EstimatorConfig {
   double min_triangulation_angle_deg = 0.5;  ///< parallax needed to triangulate a track
   // --- solver
   int max_iterations = 8;
+  /// Ceres: stop when the cost changes relatively less. 1e-3, not Ceres' 1e-6: the window is
+  /// re-solved every frame from the previous solution, so most solves start near the optimum;
+  /// on demo / demo_moving_start / drone / fast_rotation the CPU time halves (8.2-12.5 -> 3.0-4.4
+  /// iterations per frame) and the ATE changes by -3..+5 % (`tptio bench backend`).
+  double function_tolerance = 1e-3;
+  double parameter_tolerance = 1e-8;  ///< Ceres: stop when the step is relatively smaller
   double max_solver_time_s = 0.0;  ///< wall-clock limit per solve; 0: none (deterministic replay)
   int num_threads = 1;
   // --- outliers: chi-square gate on the whitened 2-dof reprojection residual
@@ -100,6 +106,8 @@ struct FrameResult {
   int outliers_removed = 0;
   double solve_ms = 0.0;
   double marginalization_ms = 0.0;
+  int solver_iterations = 0;  ///< summed over the solves of this frame
+  int solves = 0;
 };
 
 class Estimator {

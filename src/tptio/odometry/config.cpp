@@ -87,6 +87,10 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"max_depth", num(&e.max_depth, "m")},
       {"min_triangulation_angle_deg", num(&e.min_triangulation_angle_deg, "parallax to triangulate a track")},
       {"max_iterations", num(&e.max_iterations, "solver iterations per frame")},
+      {"function_tolerance", num(&e.function_tolerance, "solver: relative cost change that ends a solve")},
+      {"parameter_tolerance", num(&e.parameter_tolerance, "solver: relative step that ends a solve")},
+      {"resolve_after_outliers", num(&e.resolve_after_outliers, "solve again when outliers were removed")},
+      {"min_outliers_to_resolve", num(&e.min_outliers_to_resolve, "outliers removed that trigger the second solve")},
       {"max_solver_time_s", num(&e.max_solver_time_s, "solver wall-time limit (0: none, deterministic)")},
       {"num_threads", num(&e.num_threads, "Ceres threads")},
       {"outlier_chi2", num(&e.outlier_chi2, "chi-square gate (2 dof) on reprojection residuals")},
@@ -108,6 +112,7 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
   s["pipeline"] = {
       {"realtime", num(&p.realtime, "false: deterministic replay; true: two threads, bounded queue")},
       {"queue_size", num(&p.queue_size, "real-time queue length (full: drop the oldest frame, keep its IMU)")},
+      {"replay_overlap", num(&p.replay_overlap, "replay: track frame k+1 on a second thread while frame k is estimated (deterministic)")},
       {"realtime_speed", num(&p.realtime_speed, "real-time playback speed (0: as fast as possible)")},
       {"max_frames", num(&p.max_frames, "stop after this many frames (0: all)")},
   };

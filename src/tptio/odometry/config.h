@@ -28,6 +28,12 @@ struct PipelineConfig {
   double realtime_speed = 1.0;
   /// Stop after this many frames (0: all).
   int max_frames = 0;
+  /// Replay only. false: one frame at a time on one thread. true: frame k+1 is tracked on a second
+  /// thread while the estimator solves frame k (2 cores: throughput max(frontend, backend) instead
+  /// of their sum). Still deterministic: frame k+1's tracker always gets the gyro bias estimated
+  /// after frame k-1 (one frame older than in the sequential replay, so the trajectory differs
+  /// slightly from it, but is the same in every overlapped run).
+  bool replay_overlap = false;
 };
 
 struct OdometryConfig {

@@ -6,6 +6,7 @@
 #include <exception>
 #include <future>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <thread>
 
@@ -62,16 +63,28 @@ FrameRecord recordOf(Timestamp t, const FrameFeatures& ff, const backend::FrameR
 
 FrameRecord Odometry::process(Timestamp t, const cv::Mat& image, const std::vector<ImuSample>& imu_since_last) {
   const auto t0 = Clock::now();
-  last_features_ = frontend_->process(t, image, imu_since_last, estimator_->gyroBias());
-  last_features_.t = t;
+  last_features_ = track(t, image, imu_since_last, estimator_->gyroBias());
   const auto t1 = Clock::now();
-  for (const auto& s : imu_since_last) estimator_->addImu(s);
-  const backend::FrameResult r = estimator_->addFrame(last_features_);
-  const auto t2 = Clock::now();
-  FrameRecord rec = recordOf(t, last_features_, r, *estimator_);
+  FrameRecord rec = estimate(last_features_, imu_since_last);
   rec.frontend_ms = msBetween(t0, t1);
-  rec.backend_ms = msBetween(t1, t2);
   rec.frame_features = &last_features_;
+  return rec;
+}
+
+FrameFeatures Odometry::track(Timestamp t, const cv::Mat& image, const std::vector<ImuSample>& imu_since_last,
+                              const Vec3& gyro_bias) {
+  FrameFeatures ff = frontend_->process(t, image, imu_since_last, gyro_bias);
+  ff.t = t;
+  return ff;
+}
+
+FrameRecord Odometry::estimate(const FrameFeatures& features, const std::vector<ImuSample>& imu_since_last) {
+  const auto t0 = Clock::now();
+  for (const auto& s : imu_since_last) estimator_->addImu(s);
+  const backend::FrameResult r = estimator_->addFrame(features);
+  FrameRecord rec = recordOf(features.t, features, r, *estimator_);
+  rec.backend_ms = msSince(t0);
+  rec.frame_features = &features;
   return rec;
 }
 
@@ -148,33 +161,76 @@ RunStats runReplay(const Sequence& seq, const OdometryConfig& config, const Came
   RunStats st;
   const auto start = Clock::now();
   Odometry odo(config, camera, imu);
+  // A frame between the stages: loaded and tracked, waiting for the estimator.
+  struct Tracked {
+    Timestamp t = 0, t_file = 0;
+    cv::Mat image;
+    std::vector<ImuSample> imu;
+    FrameFeatures ff;
+    double load_ms = 0, frontend_ms = 0;
+    Clock::time_point begin;
+  };
+  const auto trackOne = [&odo](Tracked* f, const Vec3& bias) {
+    const auto t0 = Clock::now();
+    f->ff = odo.track(f->t, f->image, f->imu, bias);
+    f->frontend_ms = msSince(t0);
+  };
+  const auto estimateOne = [&](Tracked& f) {
+    FrameRecord rec = odo.estimate(f.ff, f.imu);
+    rec.t_file = f.t_file;
+    rec.load_ms = f.load_ms;
+    rec.frontend_ms = f.frontend_ms;
+    // Overlapped: the frame's own stages (its tracking ran beside the previous frame's solve).
+    rec.total_ms = config.pipeline.replay_overlap ? rec.load_ms + rec.frontend_ms + rec.backend_ms
+                                                  : msSince(f.begin);
+    rec.latency_ms = msSince(f.begin);
+    rec.image = &f.image;
+    ++st.frames;
+    st.valid += rec.valid;
+    st.frozen += rec.frozen;
+    if (on_frame) on_frame(rec);
+  };
   std::vector<ImuSample> batch;
   int depth = 0;
   FramePrefetcher prefetch(seq);
+  std::optional<Tracked> waiting;  // overlapped mode: tracked, not yet estimated
   for (const Measurement& m : seq.stream()) {
     if (stop && stop()) break;
     if (m.kind == Measurement::Kind::Imu) {
       batch.push_back(seq.imu()[m.index]);
       continue;
     }
-    if (config.pipeline.max_frames > 0 && st.frames >= config.pipeline.max_frames) break;
-    const auto t0 = Clock::now();
-    cv::Mat image;
-    if (!loadChecked(seq, m.index, prefetch.load(m.index), camera, &depth, &image, &st)) continue;
-    const auto t1 = Clock::now();
-    FrameRecord rec = odo.process(seq.frames()[m.index].t, image, batch);
+    if (config.pipeline.max_frames > 0 && st.frames + (waiting ? 1 : 0) >= config.pipeline.max_frames) break;
+    Tracked f;
+    f.begin = Clock::now();
+    if (!loadChecked(seq, m.index, prefetch.load(m.index), camera, &depth, &f.image, &st)) continue;
+    f.load_ms = msSince(f.begin);
+    f.t = seq.frames()[m.index].t;
+    f.t_file = seq.frames()[m.index].t_file;
+    f.imu = std::move(batch);
     batch.clear();
-    rec.t_file = seq.frames()[m.index].t_file;
-    rec.load_ms = msBetween(t0, t1);
-    rec.total_ms = msBetween(t0, Clock::now());
-    rec.latency_ms = rec.total_ms;
-    rec.image = &image;
-    ++st.frames;
-    st.valid += rec.valid;
-    st.frozen += rec.frozen;
-    st.resets += rec.reset;
-    if (on_frame) on_frame(rec);
+    if (!config.pipeline.replay_overlap) {
+      trackOne(&f, odo.estimator().gyroBias());
+      estimateOne(f);
+      continue;
+    }
+    // Track this frame on a second thread (with the bias as it is before the waiting frame's
+    // update: always the bias after frame k-1, so the run is deterministic) while the estimator
+    // takes the waiting frame. The two touch disjoint objects (frontend / estimator).
+    const Vec3 bias = odo.estimator().gyroBias();
+    auto tracking = std::async(std::launch::async, trackOne, &f, bias);
+    if (waiting) {
+      try {
+        estimateOne(*waiting);
+      } catch (...) {
+        tracking.wait();
+        throw;
+      }
+    }
+    tracking.get();
+    waiting = std::move(f);
   }
+  if (waiting) estimateOne(*waiting);
   st.resets = odo.estimator().resetCount();
   st.initializations = odo.estimator().initCount();
   st.wall_s = std::chrono::duration<double>(Clock::now() - start).count();

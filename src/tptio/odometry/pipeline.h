@@ -55,6 +55,12 @@ class Odometry {
   Odometry(const OdometryConfig& config, const CameraCalibration& camera, const ImuCalibration& imu);
   /// imu_since_last: samples after the previous frame up to t (inclusive).
   FrameRecord process(Timestamp t, const cv::Mat& image, const std::vector<ImuSample>& imu_since_last);
+  /// The two halves of process(), for pipelined use: tracking with a given gyro bias (touches
+  /// only the frontend) ...
+  FrameFeatures track(Timestamp t, const cv::Mat& image, const std::vector<ImuSample>& imu_since_last,
+                      const Vec3& gyro_bias);
+  /// ... and the estimator's update with that frame's features (touches only the estimator).
+  FrameRecord estimate(const FrameFeatures& features, const std::vector<ImuSample>& imu_since_last);
   /// The frontend's output of the last process() call.
   const FrameFeatures& lastFeatures() const { return last_features_; }
   Frontend& frontend() { return *frontend_; }

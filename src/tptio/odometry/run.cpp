@@ -268,7 +268,8 @@ std::string formatSummary(const RunReport& r) {
      << " skipped, " << s.dropped << " dropped), initializations " << s.initializations << ", resets " << s.resets
      << "\n";
   os << "time per frame, ms: mean " << r.mean_total_ms << ", p95 " << r.p95_total_ms << " (frontend " << r.mean_frontend_ms
-     << ", backend " << r.mean_backend_ms << ", load " << r.mean_load_ms << "); real-time factor "
+     << ", backend " << r.mean_backend_ms << ", load " << r.mean_load_ms << "); wall time per frame "
+     << (s.frames > 0 ? 1e3 * s.wall_s / static_cast<double>(s.frames) : 0.0) << ", real-time factor "
      << (s.wall_s > 0 ? r.sequence_s / s.wall_s : 0.0) << "x\n";
   if (r.eval) {
     const auto& e = *r.eval;
