@@ -19,7 +19,8 @@
 // a load change on the shared machine hits them alike. For ThermalPoint rows a second table
 // gives the median stage CPU times of detect() (normalization, cv::dnn forward, decode = softmax /
 // dustbin / depth-to-space / threshold, NMS + top-k) and how many cells the decoder evaluated;
-// `thermalpoint-ref` runs the previous dense post-processing (same keypoints) for comparison.
+// `thermalpoint-ref` runs the previous code (dense post-processing, the whole graph in cv::dnn;
+// the same keypoints), `thermalpoint-nostem` the new post-processing without the C++ stem.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -190,9 +191,13 @@ std::unique_ptr<Detector> makeRow(const std::string& token, const BenchArgs& a) 
       c.reference_postprocess = true;
       rest = rest.substr(4);
     }
+    if (rest.rfind("-nostem", 0) == 0) {
+      c.split_stem = false;
+      rest = rest.substr(7);
+    }
     if (rest.rfind("@", 0) == 0) c.model_path = rest.substr(1);
     else if (!rest.empty())
-      throw InputError("--detectors: bad entry '" + token + "' (thermalpoint[-half][-ref][@MODEL.onnx])");
+      throw InputError("--detectors: bad entry '" + token + "' (thermalpoint[-half][-ref|-nostem][@MODEL.onnx])");
     return std::make_unique<ThermalPointDetector>(c);
   }
   try {
@@ -304,15 +309,17 @@ int runBench(const BenchArgs& a) {
   }
   if (used == 0) throw InputError(where(a.images, 0, "no readable 8/16-bit image"));
   // timing: repetitions interleave the detectors (load changes hit all alike); 2 warm-up rounds
+  // per size
   {
     cv::Mat small;
     cv::resize(first640, small, cv::Size(320, 240), 0, 0, cv::INTER_AREA);
     DetectorOptions o;
     o.max_keypoints = 500;
     o.nms_radius = 8;
-    for (int i = 0; i < a.time_reps + 2; ++i) {
-      for (auto& r : rows) {
-        for (int s = 0; s < 2; ++s) {
+    // sizes one after the other: a cv::dnn net re-plans its buffers when the input size changes
+    for (int s = 0; s < 2; ++s) {
+      for (int i = 0; i < a.time_reps + 2; ++i) {
+        for (auto& r : rows) {
           const cv::Mat& im = s == 0 ? small : first640;
           const double c0 = processCpuMs();
           const auto t0 = std::chrono::steady_clock::now();
@@ -391,7 +398,8 @@ void addBenchDetectors(CLI::App& bench, Registry& reg) {
   sub->add_option("--images", a->images, "folder of 8/16-bit frames (e.g. ../shared/data/flir_adas_16bit)");
   sub->add_option("--scenario", a->scenario, "simulator scenario (not yet: use tptio simulate + --images)");
   sub->add_option("--detectors", a->detectors,
-                  "comma list: thermalpoint[-half][-ref][@MODEL.onnx] (-ref: the previous dense post-processing), "
+                  "comma list: thermalpoint[-half][-ref|-nostem][@MODEL.onnx] (-ref: the previous dense post-processing "
+                  "and the whole graph in cv::dnn; -nostem: the new post-processing, the whole graph in cv::dnn), "
                   "harris, gftt, fast, orb, sift")->capture_default_str();
   sub->add_option("--model", a->model, "ThermalPoint model (default: models/thermalpoint.onnx)");
   sub->add_option("--pairs-per-image", a->pairs_per_image, "random homography pairs per image")->capture_default_str();

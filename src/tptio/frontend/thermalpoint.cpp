@@ -7,6 +7,8 @@
 #include <cmath>
 #include <filesystem>
 
+#include <opencv2/core/utility.hpp>
+#include <opencv2/dnn/all_layers.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "tptio/core/error.h"
@@ -61,17 +63,134 @@ ThermalPointDetector::ThermalPointDetector(const ThermalPointConfig& config) : c
   if (net_.empty()) throw InputError(where(model_path_, 0, "cannot load ONNX model"));
   net_.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
   net_.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
-  TPTIO_LOG(Debug) << "ThermalPoint model " << model_path_;
+  const bool split = config_.split_stem && !config_.reference_postprocess && splitStem();
+  TPTIO_LOG(Debug) << "ThermalPoint model " << model_path_ << (split ? " (stem in C++)" : "");
+}
+
+bool ThermalPointDetector::splitStem() {
+  using cv::dnn::DictValue;
+  const std::vector<cv::String> names = net_.getLayerNames();
+  std::vector<cv::Ptr<cv::dnn::Layer>> layers;
+  for (const auto& n : names) layers.push_back(net_.getLayer(n));
+  // a strict chain: every layer's only input is the previous layer (the first's: the image)
+  for (size_t i = 1; i < layers.size(); ++i) {
+    const auto in = net_.getLayerInputs(net_.getLayerId(names[i]));
+    if (in.size() != 1 || in[0]->name != layers[i - 1]->name) return false;
+  }
+  const auto isPlainRelu = [](const cv::Ptr<cv::dnn::Layer>& l) {
+    const auto relu = l.dynamicCast<cv::dnn::ReLULayer>();
+    return l->type == "ReLU" && relu && relu->negativeSlope == 0.f;
+  };
+  const auto convParams = [](const cv::Ptr<cv::dnn::Layer>& l, int in_channels, cv::dnn::LayerParams* lp) {
+    const auto conv = l.dynamicCast<cv::dnn::BaseConvolutionLayer>();
+    if (l->type != "Convolution" || !conv || l->blobs.empty() || l->blobs.size() > 2) return false;
+    const cv::Mat& w = l->blobs[0];
+    if (w.dims != 4 || w.type() != CV_32F || w.size[1] <= 0 || in_channels % w.size[1] != 0) return false;
+    if (!conv->padMode.empty() || conv->kernel_size.size() != 2 || conv->pads_begin.size() != 2 ||
+        conv->pads_end.size() != 2 || conv->strides.size() != 2 || conv->dilations.size() != 2)
+      return false;
+    for (size_t v : conv->adjust_pads)
+      if (v != 0) return false;
+    const auto arr = [](std::initializer_list<size_t> v) {
+      std::vector<int> i(v.begin(), v.end());
+      return DictValue::arrayInt(i.data(), static_cast<int>(i.size()));
+    };
+    lp->set("kernel_size", arr({conv->kernel_size[0], conv->kernel_size[1]}));
+    lp->set("stride", arr({conv->strides[0], conv->strides[1]}));
+    lp->set("dilation", arr({conv->dilations[0], conv->dilations[1]}));
+    lp->set("pad", arr({conv->pads_begin[0], conv->pads_begin[1], conv->pads_end[0], conv->pads_end[1]}));
+    lp->set("num_output", w.size[0]);
+    lp->set("group", in_channels / w.size[1]);
+    lp->set("bias_term", l->blobs.size() == 2);
+    for (const auto& b : l->blobs) lp->blobs.push_back(b.clone());
+    return true;
+  };
+  if (layers.size() < 3 || !isPlainRelu(layers[1])) return false;
+  {
+    const auto conv = layers[0].dynamicCast<cv::dnn::BaseConvolutionLayer>();
+    cv::dnn::LayerParams lp;
+    if (!conv || !convParams(layers[0], 1, &lp)) return false;
+    const cv::Mat& w = layers[0]->blobs[0];
+    const bool is3x3same = w.size[1] == 1 && w.size[2] == 3 && w.size[3] == 3 && conv->strides[0] == 1 &&
+                           conv->strides[1] == 1 && conv->dilations[0] == 1 && conv->dilations[1] == 1 &&
+                           conv->pads_begin[0] == 1 && conv->pads_begin[1] == 1 && conv->pads_end[0] == 1 &&
+                           conv->pads_end[1] == 1;
+    if (!is3x3same) return false;
+    stem_channels_ = w.size[0];
+    stem_w_.assign(w.ptr<float>(), w.ptr<float>() + w.total());
+    stem_b_.assign(stem_channels_, 0.f);
+    if (layers[0]->blobs.size() == 2) {
+      const cv::Mat& b = layers[0]->blobs[1];
+      if (b.total() != static_cast<size_t>(stem_channels_) || b.type() != CV_32F) return false;
+      stem_b_.assign(b.ptr<float>(), b.ptr<float>() + b.total());
+    }
+  }
+  cv::dnn::Net body;
+  int channels = stem_channels_;
+  for (size_t i = 2; i < layers.size(); ++i) {
+    const auto& l = layers[i];
+    cv::dnn::LayerParams lp;
+    lp.name = l->name;
+    lp.type = l->type;
+    if (l->type == "Identity") continue;
+    if (l->type == "Convolution") {
+      if (!convParams(l, channels, &lp)) return false;
+      channels = l->blobs[0].size[0];
+    } else if (isPlainRelu(l)) {
+      lp.set("negative_slope", 0.f);
+    } else {
+      return false;
+    }
+    body.addLayerToPrev(lp.name, lp.type, lp);
+  }
+  if (channels != 65) return false;
+  body.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
+  body.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
+  body_ = body;
+  return true;
+}
+
+void ThermalPointDetector::stemForward(const cv::Mat& x) {
+  const int H = x.rows, W = x.cols, C = stem_channels_;
+  const int sz[4] = {1, C, H, W};
+  stem_out_.create(4, sz, CV_32F);
+  cv::copyMakeBorder(x, stem_in_, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));  // the ONNX zero padding
+  float* out = stem_out_.ptr<float>();
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      const float* __restrict r0 = stem_in_.ptr<float>(y);
+      const float* __restrict r1 = stem_in_.ptr<float>(y + 1);
+      const float* __restrict r2 = stem_in_.ptr<float>(y + 2);
+      for (int c = 0; c < C; ++c) {
+        const float* w = &stem_w_[static_cast<size_t>(c) * 9];
+        const float w0 = w[0], w1 = w[1], w2 = w[2], w3 = w[3], w4 = w[4], w5 = w[5], w6 = w[6], w7 = w[7], w8 = w[8];
+        const float b = stem_b_[c];
+        float* __restrict o = out + (static_cast<size_t>(c) * H + y) * W;
+        for (int i = 0; i < W; ++i) {
+          const float v = b + w0 * r0[i] + w1 * r0[i + 1] + w2 * r0[i + 2] + w3 * r1[i] + w4 * r1[i + 1] +
+                          w5 * r1[i + 2] + w6 * r2[i] + w7 * r2[i + 1] + w8 * r2[i + 2];
+          o[i] = v > 0.f ? v : 0.f;
+        }
+      }
+    }
+  });
 }
 
 cv::Mat ThermalPointDetector::forward(const cv::Mat& padded) {
   CV_Assert(padded.type() == CV_32FC1 && padded.rows % 8 == 0 && padded.cols % 8 == 0);
   // cv::setNumThreads is process-wide and not free: only when it would change something
   if (config_.threads > 0 && cv::getNumThreads() != config_.threads) cv::setNumThreads(config_.threads);
-  const int shape[4] = {1, 1, padded.rows, padded.cols};
-  const cv::Mat src = padded.isContinuous() ? padded : padded.clone();
-  net_.setInput(cv::Mat(4, shape, CV_32F, const_cast<float*>(src.ptr<float>())));
-  cv::Mat out = net_.forward();  // 1 x 65 x Hc x Wc
+  cv::Mat out;  // 1 x 65 x Hc x Wc
+  if (!body_.empty()) {
+    stemForward(padded);
+    body_.setInput(stem_out_);
+    out = body_.forward();
+  } else {
+    const int shape[4] = {1, 1, padded.rows, padded.cols};
+    const cv::Mat src = padded.isContinuous() ? padded : padded.clone();
+    net_.setInput(cv::Mat(4, shape, CV_32F, const_cast<float*>(src.ptr<float>())));
+    out = net_.forward();
+  }
   CV_Assert(out.dims == 4 && out.size[1] == 65 && out.type() == CV_32F && out.isContinuous());
   return out;
 }

@@ -32,6 +32,12 @@ struct ThermalPointConfig {
   /// The previous dense post-processing: the whole heatmap, a scan of every pixel and
   /// nmsTopKOccupancyMap. Same keypoints, slower; for tests and `tptio bench detectors`.
   bool reference_postprocess = false;
+  /// Run the first layer (3x3 convolution of the 1-channel input + ReLU) in C++ and the rest
+  /// of the graph, rebuilt layer by layer from the same ONNX file, in cv::dnn: OpenCV 4.6's
+  /// convolution is ~4x less efficient with one input channel (a third of the forward time at
+  /// 640x512). Logits equal to the whole graph's within float rounding (~1e-6). Used only when
+  /// the graph is the expected chain of convolutions / ReLUs, else the whole graph runs.
+  bool split_stem = true;
 };
 
 /// Stage times of the last detect() call and how much the decoder skipped. Stages: 0 half-
@@ -70,6 +76,8 @@ class ThermalPointDetector : public Detector {
   cv::Mat heatmap(const cv::Mat& image);
 
   const std::string& modelPath() const { return model_path_; }
+  /// True when the stem runs in C++ and the rest of the graph in a second cv::dnn net.
+  bool stemSplit() const { return !body_.empty(); }
   const ThermalPointConfig& config() const { return config_; }
   const ThermalPointTimings& lastTimings() const { return timings_; }
 
@@ -80,11 +88,18 @@ class ThermalPointDetector : public Detector {
   /// Forward pass; the returned blob (1 x 65 x Hc x Wc) is owned by the network until the next call.
   cv::Mat forward(const cv::Mat& padded);
   std::vector<Keypoint> detectReference(const cv::Mat& image, const cv::Mat& mask, const DetectorOptions& opts);
+  /// Reads the stem weights and builds body_ when the graph allows it (see split_stem).
+  bool splitStem();
+  void stemForward(const cv::Mat& padded);
 
   ThermalPointConfig config_;
   std::string model_path_;
   cv::dnn::Net net_;
   ThermalPointTimings timings_;
+  int stem_channels_ = 0;
+  std::vector<float> stem_w_, stem_b_;  // channels x 9 (3x3, row-major), channels
+  cv::dnn::Net body_;                   // the graph after the stem; empty: net_ runs it all
+  cv::Mat stem_in_, stem_out_;          // zero-padded input, 1 x C x H x W stem output
   std::vector<float> m64_, probs_;  // decoder scratch, reused across calls
   std::vector<int> live_;
 };
