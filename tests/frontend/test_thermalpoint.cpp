@@ -142,7 +142,7 @@ TEST(ThermalPoint, DetectsOnAnySizeWithHalfResolutionAndLandsOnCorners) {
 std::vector<cv::Mat> sharedFrames(int n) {
   std::vector<cv::Mat> out;
   const std::string dir = std::string(TPTIO_SOURCE_DIR) + "/../shared/data/flir_adas_16bit/";
-  for (const char* name : {"FLIR_00004.tiff", "FLIR_00009.tiff", "FLIR_00014.tiff"}) {
+  for (const char* name : {"FLIR_00004.tiff", "FLIR_00010.tiff", "FLIR_00013.tiff"}) {
     if (int(out.size()) >= n) break;
     cv::Mat im = cv::imread(dir + name, cv::IMREAD_UNCHANGED);
     if (!im.empty() && im.type() == CV_16UC1) out.push_back(im);
@@ -175,6 +175,7 @@ TEST(ThermalPoint, SparseDecoderGivesTheKeypointsOfTheDensePostProcessing) {
       ThermalPointConfig c = modelConfig();
       c.half_resolution = half;
       c.candidate_threshold = cand_thr;
+      c.split_stem = false;  // the whole graph in cv::dnn, as the reference: bit-identical logits
       ThermalPointDetector fast(c);
       c.reference_postprocess = true;
       ThermalPointDetector ref(c);
@@ -205,6 +206,47 @@ TEST(ThermalPoint, SparseDecoderGivesTheKeypointsOfTheDensePostProcessing) {
     }
   }
   EXPECT_GE(compared, 18);
+}
+
+TEST(ThermalPoint, StemInCppGivesTheLogitsAndKeypointsOfTheWholeGraph) {
+  // split_stem: the first convolution in C++, the rest rebuilt from the ONNX file. Float
+  // rounding differs from cv::dnn's, so logits agree to ~1e-6 and keypoints may swap places
+  // only where two scores tie to that precision.
+  std::vector<cv::Mat> images = sharedFrames(3);
+  {
+    cv::Mat f(240, 320, CV_32F);
+    cv::RNG rng(9);
+    rng.fill(f, cv::RNG::UNIFORM, 6500, 7500);
+    cv::GaussianBlur(f, f, cv::Size(0, 0), 2.0);
+    cv::Mat im;
+    f.convertTo(im, CV_16U);
+    images.push_back(im);
+  }
+  ThermalPointConfig c = modelConfig();
+  ThermalPointDetector split(c);
+  ASSERT_TRUE(split.stemSplit()) << "the committed model is a conv/ReLU chain";
+  c.split_stem = false;
+  ThermalPointDetector whole(c);
+  ASSERT_FALSE(whole.stemSplit());
+  size_t same = 0, total = 0;
+  for (const auto& im : images) {
+    cv::Mat norm = normalizeForNetwork(im);
+    cv::Mat padded;
+    cv::copyMakeBorder(norm, padded, 0, (8 - norm.rows % 8) % 8, 0, (8 - norm.cols % 8) % 8, cv::BORDER_REPLICATE);
+    const cv::Mat la = split.logits(padded), lb = whole.logits(padded);
+    ASSERT_EQ(la.total(), lb.total());
+    EXPECT_LE(cv::norm(la.reshape(1, 1), lb.reshape(1, 1), cv::NORM_INF), 1e-4);
+    DetectorOptions o;
+    o.max_keypoints = 500;
+    const auto a = split.detect(im, cv::Mat(), o), b = whole.detect(im, cv::Mat(), o);
+    ASSERT_NEAR(double(a.size()), double(b.size()), 0.01 * b.size() + 1);
+    for (size_t i = 0; i < std::min(a.size(), b.size()); ++i) {
+      EXPECT_NEAR(a[i].score, b[i].score, 1e-5);
+      same += a[i].x == b[i].x && a[i].y == b[i].y;
+    }
+    total += b.size();
+  }
+  EXPECT_GE(double(same), 0.98 * double(total)) << same << " of " << total << " at the same rank and pixel";
 }
 
 TEST(ThermalPoint, BadInputGivesInputError) {
