@@ -238,6 +238,57 @@ TEST(Tracker, ZnccRejectsAWrongPatch) {
   EXPECT_GT(low, 0.5 * kps.size());
 }
 
+TEST(Tracker, SimdKernelsAgreeWithTheScalarReference) {
+  // The AVX2 kernels do the same arithmetic in another summation order: templates and tracks
+  // must agree to float rounding, for both photometric models and a rotated, shifted target.
+  if (!kltSimdAvailable()) GTEST_SKIP() << "no AVX2/FMA on this CPU";
+  const cv::Mat tex = test::makeTexture(640, 512, 21);
+  const cv::Matx23d A = test::rotationAbout(320, 256, 3.0 * M_PI / 180.0, 4.3, -2.2);
+  const cv::Mat img0 = test::to16(tex, 15.0, 1), img1 = test::to16(test::warp(tex, A) * 1.2 + 300.0, 15.0, 2);
+  for (const auto model : {PhotometricModel::Affine, PhotometricModel::MeanNormalized}) {
+    KltConfig cs = config(WarpModel::SE2, model), cv = cs;
+    cs.simd = false;
+    cv.simd = true;
+    ImagePyramid p0, p1;
+    p0.build(img0, cs.levels);
+    p1.build(img1, cs.levels);
+    ShiTomasiDetector det;
+    DetectorOptions opts;
+    opts.max_keypoints = 150;
+    opts.border = 10;  // some patches reach the border at coarse levels
+    const auto kps = det.detect(img0, cv::Mat(), opts);
+    PatchTracker ts(cs), tv(cv);
+    ASSERT_FALSE(ts.usesSimd());
+    ASSERT_TRUE(tv.usesSimd());
+    PatchTemplates tpl_s, tpl_v;
+    tpl_s.reset(static_cast<int>(kps.size()), p0.levels(), ts.numPoints());
+    tpl_v.reset(static_cast<int>(kps.size()), p0.levels(), tv.numPoints());
+    int same = 0, compared = 0;
+    for (std::size_t i = 0; i < kps.size(); ++i) {
+      const Eigen::Vector2f uv(kps[i].x, kps[i].y);
+      const int slot = static_cast<int>(i);
+      const bool ok_s = ts.makeTemplate(p0, uv, tpl_s, slot), ok_v = tv.makeTemplate(p0, uv, tpl_v, slot);
+      ASSERT_EQ(ok_s, ok_v);
+      if (!ok_s) continue;
+      for (int l = 0; l < p0.levels(); ++l) {
+        ASSERT_EQ(tpl_s.valid(slot, l), tpl_v.valid(slot, l));
+        if (!tpl_s.valid(slot, l)) continue;
+        for (int k = 0; k < ts.numPoints(); ++k) {
+          ASSERT_NEAR(tpl_s.values(slot, l)[k], tpl_v.values(slot, l)[k], 1e-4f);
+          ASSERT_NEAR(tpl_s.jacobian(slot, l)[k], tpl_v.jacobian(slot, l)[k], 1e-4f);
+        }
+      }
+      const Eigen::Vector2f guess = uv + Eigen::Vector2f(4.f, -2.f);
+      const auto rs = ts.track(p1, tpl_s, slot, guess, 0.f, 3), rv = tv.track(p1, tpl_v, slot, guess, 0.f, 3);
+      ++compared;
+      same += rs.status == rv.status && (rs.uv - rv.uv).norm() < 1e-3f && std::abs(rs.zncc - rv.zncc) < 1e-4f;
+    }
+    ASSERT_GT(compared, 100);
+    // Rounding can flip a threshold decision now and then; nearly all must match.
+    EXPECT_GE(same, compared - 2) << toString(model);
+  }
+}
+
 TEST(Tracker, LeavingTheImageIsReported) {
   const cv::Mat img = test::to16(test::makeTexture(320, 256, 19));
   KltConfig cfg;

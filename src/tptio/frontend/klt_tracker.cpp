@@ -7,10 +7,230 @@
 #include <limits>
 #include <stdexcept>
 
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <immintrin.h>
+#endif
+
 namespace tptio {
 
 namespace {
 constexpr int kMaxPoints = 128;
+
+// ---- Kernels: scalar (the reference) and AVX2+FMA (x86-64 with GCC/Clang, selected at run time) ----
+//
+// sampleWarped: a_i = I(R(theta) o_i + t) for the n pattern points (bilinear), their sum; false
+// as soon as a point leaves [0, xmax] x [0, ymax].
+// sampleTemplate: a_i = I(c + o_i) and the central-difference gradient (gx, gy) of the bilinear
+// image there, as G0 = gx, G1 = gy, G2 = -oy gx + ox gy (d x_i / d(v, theta) at identity);
+// false when a point leaves [1, xmax] x [1, ymax].
+// The SIMD versions run over the padded points (padding = the center, always inside when the
+// pattern is) and exclude the padding from every sum.
+
+bool sampleWarpedScalar(const float* data, int stride, float xmax, float ymax, const float* px, const float* py,
+                        int n, float c, float s, float tx, float ty, float* a, float* sum) {
+  float acc = 0;
+  for (int i = 0; i < n; ++i) {
+    const float ox = px[i], oy = py[i];
+    const float x = c * ox - s * oy + tx, y = s * ox + c * oy + ty;
+    if (!(x >= 0.f && y >= 0.f && x <= xmax && y <= ymax)) return false;
+    a[i] = sampleBilinear(data, stride, x, y);
+    acc += a[i];
+  }
+  *sum = acc;
+  return true;
+}
+
+bool sampleTemplateScalar(const float* data, int stride, float xmax, float ymax, const float* px, const float* py,
+                          int n, float cx, float cy, float* a, float* G0, float* G1, float* G2) {
+  for (int i = 0; i < n; ++i) {
+    const float ox = px[i], oy = py[i];
+    const float x = cx + ox, y = cy + oy;
+    if (!(x >= 1.0f && y >= 1.0f && x <= xmax && y <= ymax)) return false;
+    a[i] = sampleBilinear(data, stride, x, y);
+    const float gx = 0.5f * (sampleBilinear(data, stride, x + 1, y) - sampleBilinear(data, stride, x - 1, y));
+    const float gy = 0.5f * (sampleBilinear(data, stride, x, y + 1) - sampleBilinear(data, stride, x, y - 1));
+    G0[i] = gx;
+    G1[i] = gy;
+    G2[i] = -oy * gx + ox * gy;
+  }
+  return true;
+}
+
+// Gauss-Newton right-hand side b = J^T r, r_i = a_i * scale + offset - t_i.
+void residualScalar(const float* a, const float* tv, const float* J, int n, int padded, float scale, float offset,
+                    float b[3]) {
+  const float *J0 = J, *J1 = J + padded, *J2 = J + 2 * padded;
+  float b0 = 0, b1 = 0, b2 = 0;
+  for (int i = 0; i < n; ++i) {
+    const float r = a[i] * scale + offset - tv[i];
+    b0 += J0[i] * r;
+    b1 += J1[i] * r;
+    b2 += J2[i] * r;
+  }
+  b[0] = b0;
+  b[1] = b1;
+  b[2] = b2;
+}
+
+float sumSquaredDeviationScalar(const float* a, int n, float mean) {
+  float var = 0;
+  for (int i = 0; i < n; ++i) var += (a[i] - mean) * (a[i] - mean);
+  return var;
+}
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define TPTIO_KLT_AVX2 1
+#define TPTIO_AVX2_FN __attribute__((target("avx2,fma")))
+
+TPTIO_AVX2_FN inline float hsum(__m256 v) {
+  __m128 lo = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps(v, 1));
+  lo = _mm_add_ps(lo, _mm_movehl_ps(lo, lo));
+  lo = _mm_add_ss(lo, _mm_movehdup_ps(lo));
+  return _mm_cvtss_f32(lo);
+}
+/// All-ones in the lanes k + j < n.
+TPTIO_AVX2_FN inline __m256 laneMask(int k, int n) {
+  const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  return _mm256_castsi256_ps(_mm256_cmpgt_epi32(_mm256_set1_epi32(n - k), lane));
+}
+TPTIO_AVX2_FN inline __m256 lerp(__m256 a, __m256 b, __m256 f) { return _mm256_fmadd_ps(f, _mm256_sub_ps(b, a), a); }
+TPTIO_AVX2_FN inline __m256 bilerp(__m256 p00, __m256 p01, __m256 p10, __m256 p11, __m256 fx, __m256 fy) {
+  return lerp(lerp(p00, p01, fx), lerp(p10, p11, fx), fy);
+}
+/// q[j] = (c0_j, c1_j, c2_j, c3_j) for the 8 lanes j -> the four column vectors.
+TPTIO_AVX2_FN inline void transpose8x4(const __m128 q[8], __m256* c0, __m256* c1, __m256* c2, __m256* c3) {
+  const __m256 r0 = _mm256_insertf128_ps(_mm256_castps128_ps256(q[0]), q[4], 1);
+  const __m256 r1 = _mm256_insertf128_ps(_mm256_castps128_ps256(q[1]), q[5], 1);
+  const __m256 r2 = _mm256_insertf128_ps(_mm256_castps128_ps256(q[2]), q[6], 1);
+  const __m256 r3 = _mm256_insertf128_ps(_mm256_castps128_ps256(q[3]), q[7], 1);
+  const __m256d t0 = _mm256_castps_pd(_mm256_unpacklo_ps(r0, r1)), t1 = _mm256_castps_pd(_mm256_unpackhi_ps(r0, r1));
+  const __m256d t2 = _mm256_castps_pd(_mm256_unpacklo_ps(r2, r3)), t3 = _mm256_castps_pd(_mm256_unpackhi_ps(r2, r3));
+  *c0 = _mm256_castpd_ps(_mm256_unpacklo_pd(t0, t2));
+  *c1 = _mm256_castpd_ps(_mm256_unpackhi_pd(t0, t2));
+  *c2 = _mm256_castpd_ps(_mm256_unpacklo_pd(t1, t3));
+  *c3 = _mm256_castpd_ps(_mm256_unpackhi_pd(t1, t3));
+}
+/// (p[0], p[1], p[stride], p[stride + 1]): the 2x2 pixels of a bilinear sample.
+TPTIO_AVX2_FN inline __m128 loadQuad(const float* p, int stride) {
+  return _mm_loadh_pi(_mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(p))),
+                      reinterpret_cast<const __m64*>(p + stride));
+}
+/// Lanes of (x, y) inside [lo, xmax] x [lo, ymax] (false for NaN).
+TPTIO_AVX2_FN inline bool allInside(__m256 x, __m256 y, __m256 lo, __m256 xmax, __m256 ymax) {
+  const __m256 in = _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(x, lo, _CMP_GE_OQ), _mm256_cmp_ps(y, lo, _CMP_GE_OQ)),
+                                  _mm256_and_ps(_mm256_cmp_ps(x, xmax, _CMP_LE_OQ), _mm256_cmp_ps(y, ymax, _CMP_LE_OQ)));
+  return _mm256_movemask_ps(in) == 0xFF;
+}
+
+TPTIO_AVX2_FN bool sampleWarpedAvx2(const float* data, int stride, float xmax, float ymax, const float* px,
+                                    const float* py, int n, int padded, float c, float s, float tx, float ty, float* a,
+                                    float* sum) {
+  const __m256 vc = _mm256_set1_ps(c), vs = _mm256_set1_ps(s), vtx = _mm256_set1_ps(tx), vty = _mm256_set1_ps(ty);
+  const __m256 lo = _mm256_setzero_ps(), vxmax = _mm256_set1_ps(xmax), vymax = _mm256_set1_ps(ymax);
+  const __m256i vstride = _mm256_set1_epi32(stride);
+  __m256 acc = _mm256_setzero_ps();
+  for (int k = 0; k < padded; k += 8) {
+    const __m256 ox = _mm256_loadu_ps(px + k), oy = _mm256_loadu_ps(py + k);
+    const __m256 x = _mm256_add_ps(_mm256_sub_ps(_mm256_mul_ps(vc, ox), _mm256_mul_ps(vs, oy)), vtx);
+    const __m256 y = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(vs, ox), _mm256_mul_ps(vc, oy)), vty);
+    if (!allInside(x, y, lo, vxmax, vymax)) return false;
+    const __m256i ix = _mm256_cvttps_epi32(x), iy = _mm256_cvttps_epi32(y);  // x, y >= 0: truncation = floor
+    const __m256 fx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(ix)), fy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(iy));
+    // Per lane two 64-bit loads of the 2x2 pixels, then a transpose: faster than AVX2 gathers
+    // (measured on Zen 4: 4 gathers of 8 ~2x slower, 64-bit pair gathers ~1.4x).
+    alignas(32) std::int32_t idx[8];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(idx), _mm256_add_epi32(_mm256_mullo_epi32(iy, vstride), ix));
+    __m128 q[8];
+    for (int j = 0; j < 8; ++j) q[j] = loadQuad(data + idx[j], stride);
+    __m256 p00, p01, p10, p11;
+    transpose8x4(q, &p00, &p01, &p10, &p11);
+    const __m256 v = bilerp(p00, p01, p10, p11, fx, fy);
+    _mm256_storeu_ps(a + k, v);
+    acc = _mm256_add_ps(acc, k + 8 <= n ? v : _mm256_and_ps(v, laneMask(k, n)));
+  }
+  *sum = hsum(acc);
+  return true;
+}
+
+TPTIO_AVX2_FN bool sampleTemplateAvx2(const float* data, int stride, float xmax, float ymax, const float* px,
+                                      const float* py, int padded, float cx, float cy, float* a, float* G0, float* G1,
+                                      float* G2) {
+  const __m256 vcx = _mm256_set1_ps(cx), vcy = _mm256_set1_ps(cy);
+  const __m256 lo = _mm256_set1_ps(1.0f), vxmax = _mm256_set1_ps(xmax), vymax = _mm256_set1_ps(ymax);
+  const __m256 half = _mm256_set1_ps(0.5f);
+  const __m256i vstride = _mm256_set1_epi32(stride);
+  for (int k = 0; k < padded; k += 8) {
+    const __m256 ox = _mm256_loadu_ps(px + k), oy = _mm256_loadu_ps(py + k);
+    const __m256 x = _mm256_add_ps(vcx, ox), y = _mm256_add_ps(vcy, oy);
+    if (!allInside(x, y, lo, vxmax, vymax)) return false;
+    const __m256i ix = _mm256_cvttps_epi32(x), iy = _mm256_cvttps_epi32(y);
+    const __m256 fx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(ix)), fy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(iy));
+    // The 4x4 neighbourhood minus its corners: the bilinear samples at (x, y), (x +- 1, y) and
+    // (x, y +- 1) share the fractional parts, so they are the same weights on shifted pixels.
+    // Per lane: columns ix-1..ix+2 of rows iy and iy+1, columns ix, ix+1 of rows iy-1 and iy+2.
+    alignas(32) std::int32_t idx[8];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(idx), _mm256_add_epi32(_mm256_mullo_epi32(iy, vstride), ix));
+    __m128 q0[8], q1[8], qv[8];
+    for (int j = 0; j < 8; ++j) {
+      const float* p = data + idx[j];
+      q0[j] = _mm_loadu_ps(p - 1);
+      q1[j] = _mm_loadu_ps(p + stride - 1);
+      qv[j] = _mm_loadh_pi(_mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(p - stride))),
+                           reinterpret_cast<const __m64*>(p + 2 * stride));
+    }
+    __m256 l0, c00, c01, r0, l1, c10, c11, r1, t0, t1, d0, d1;
+    transpose8x4(q0, &l0, &c00, &c01, &r0);
+    transpose8x4(q1, &l1, &c10, &c11, &r1);
+    transpose8x4(qv, &t0, &t1, &d0, &d1);
+    const __m256 v = bilerp(c00, c01, c10, c11, fx, fy);
+    const __m256 gx = _mm256_mul_ps(half, _mm256_sub_ps(bilerp(c01, r0, c11, r1, fx, fy), bilerp(l0, c00, l1, c10, fx, fy)));
+    const __m256 gy = _mm256_mul_ps(half, _mm256_sub_ps(bilerp(c10, c11, d0, d1, fx, fy), bilerp(t0, t1, c00, c01, fx, fy)));
+    _mm256_storeu_ps(a + k, v);
+    _mm256_storeu_ps(G0 + k, gx);
+    _mm256_storeu_ps(G1 + k, gy);
+    _mm256_storeu_ps(G2 + k, _mm256_sub_ps(_mm256_mul_ps(ox, gy), _mm256_mul_ps(oy, gx)));
+  }
+  return true;
+}
+
+TPTIO_AVX2_FN void residualAvx2(const float* a, const float* tv, const float* J, int padded, float scale, float offset,
+                                float b[3]) {
+  // Padding: J = 0 there, so it adds nothing (a is a finite sample of the center).
+  const __m256 vscale = _mm256_set1_ps(scale), voffset = _mm256_set1_ps(offset);
+  __m256 b0 = _mm256_setzero_ps(), b1 = _mm256_setzero_ps(), b2 = _mm256_setzero_ps();
+  for (int k = 0; k < padded; k += 8) {
+    const __m256 r =
+        _mm256_sub_ps(_mm256_fmadd_ps(_mm256_loadu_ps(a + k), vscale, voffset), _mm256_loadu_ps(tv + k));
+    b0 = _mm256_fmadd_ps(_mm256_loadu_ps(J + k), r, b0);
+    b1 = _mm256_fmadd_ps(_mm256_loadu_ps(J + padded + k), r, b1);
+    b2 = _mm256_fmadd_ps(_mm256_loadu_ps(J + 2 * padded + k), r, b2);
+  }
+  b[0] = hsum(b0);
+  b[1] = hsum(b1);
+  b[2] = hsum(b2);
+}
+
+TPTIO_AVX2_FN float sumSquaredDeviationAvx2(const float* a, int n, int padded, float mean) {
+  const __m256 vmean = _mm256_set1_ps(mean);
+  __m256 acc = _mm256_setzero_ps();
+  for (int k = 0; k < padded; k += 8) {
+    __m256 d = _mm256_sub_ps(_mm256_loadu_ps(a + k), vmean);
+    if (k + 8 > n) d = _mm256_and_ps(d, laneMask(k, n));
+    acc = _mm256_fmadd_ps(d, d, acc);
+  }
+  return hsum(acc);
+}
+#endif
+
+}  // namespace
+
+bool kltSimdAvailable() {
+#ifdef TPTIO_KLT_AVX2
+  static const bool available = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return available;
+#else
+  return false;
+#endif
 }
 
 PatchPatternType parsePatchPattern(const std::string& name) {
@@ -63,9 +283,10 @@ void PatchTemplates::reset(int slots, int levels, int points) {
   slots_ = slots;
   levels_ = levels;
   points_ = points;
+  padded_ = padPoints(points);
   const std::size_t n = static_cast<std::size_t>(slots) * levels;
-  if (values_.size() < n * points) values_.resize(n * points);
-  if (jac_.size() < n * points * 3) jac_.resize(n * points * 3);
+  if (values_.size() < n * padded_) values_.resize(n * padded_);
+  if (jac_.size() < n * padded_ * 3) jac_.resize(n * padded_ * 3);
   if (hinv_.size() < n * 9) hinv_.resize(n * 9);
   if (valid_.size() < n) valid_.resize(n);
   std::fill(valid_.begin(), valid_.begin() + n, 0);
@@ -76,16 +297,28 @@ PatchTracker::PatchTracker(const KltConfig& config) : config_(config) {
   if (static_cast<int>(pattern_.size()) > kMaxPoints) throw std::invalid_argument("pattern too large");
   for (const auto& o : pattern_) radius_ = std::max(radius_, o.norm());
   if (config_.levels < 1) config_.levels = 1;
+  padded_ = PatchTemplates::padPoints(numPoints());
+  px_.assign(padded_, 0.f);
+  py_.assign(padded_, 0.f);
+  for (int i = 0; i < numPoints(); ++i) {
+    px_[i] = pattern_[i].x();
+    py_[i] = pattern_[i].y();
+  }
+  simd_ = config_.simd && kltSimdAvailable();
 }
 
 bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& uv,
                                 PatchTemplates& out, int slot) const {
   const int n = numPoints();
+  const int np = padded_;
   const bool se2 = config_.warp == WarpModel::SE2;
   const int levels = std::min(pyr.levels(), out.levels());
   for (int l = 0; l < out.levels(); ++l) out.setValid(slot, l, false);
-  std::array<float, kMaxPoints> a;
-  std::array<float, kMaxPoints * 3> G;
+  alignas(32) std::array<float, kMaxPoints> a;
+  alignas(32) std::array<float, kMaxPoints * 3> G;  // SoA: gx | gy | d/dtheta, np each
+  float* G0 = G.data();
+  float* G1 = G0 + np;
+  float* G2 = G1 + np;
   for (int l = 0; l < levels; ++l) {
     const cv::Mat& img = pyr.level(l);
     const float* data = img.ptr<float>();
@@ -93,31 +326,30 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
     const float s = ImagePyramid::levelScale(l);
     const float cx = uv.x() * s, cy = uv.y() * s;
     // Central differences of the bilinear image need one extra pixel on each side.
-    const float xmin = 1.0f, ymin = 1.0f, xmax = img.cols - 2.001f, ymax = img.rows - 2.001f;
-    bool inside = true;
+    const float xmax = img.cols - 2.001f, ymax = img.rows - 2.001f;
+#ifdef TPTIO_KLT_AVX2
+    const bool inside = simd_ ? sampleTemplateAvx2(data, stride, xmax, ymax, px_.data(), py_.data(), np, cx, cy,
+                                                   a.data(), G0, G1, G2)
+                              : sampleTemplateScalar(data, stride, xmax, ymax, px_.data(), py_.data(), n, cx, cy,
+                                                     a.data(), G0, G1, G2);
+#else
+    const bool inside =
+        sampleTemplateScalar(data, stride, xmax, ymax, px_.data(), py_.data(), n, cx, cy, a.data(), G0, G1, G2);
+#endif
+    if (!inside) continue;
     double sum = 0;
     float gsum[3] = {0, 0, 0};
-    for (int i = 0; i < n && inside; ++i) {
-      const float ox = pattern_[i].x(), oy = pattern_[i].y();
-      const float x = cx + ox, y = cy + oy;
-      if (!(x >= xmin && y >= ymin && x <= xmax && y <= ymax)) {
-        inside = false;
-        break;
-      }
-      a[i] = sampleBilinear(data, stride, x, y);
-      const float gx = 0.5f * (sampleBilinear(data, stride, x + 1, y) - sampleBilinear(data, stride, x - 1, y));
-      const float gy = 0.5f * (sampleBilinear(data, stride, x, y + 1) - sampleBilinear(data, stride, x, y - 1));
-      // d x_i / d(v, theta) at identity = [1 0 -oy; 0 1 ox].
-      G[3 * i] = gx;
-      G[3 * i + 1] = gy;
-      G[3 * i + 2] = -oy * gx + ox * gy;
+    for (int i = 0; i < n; ++i) {
       sum += a[i];
-      for (int k = 0; k < 3; ++k) gsum[k] += G[3 * i + k];
+      gsum[0] += G0[i];
+      gsum[1] += G1[i];
+      gsum[2] += G2[i];
     }
-    if (!inside) continue;
     const float mean = static_cast<float>(sum / n);
     float* v = out.values(slot, l);
-    float* J = out.jacobian(slot, l);
+    float* J0 = out.jacobian(slot, l);
+    float* J1 = J0 + np;
+    float* J2 = J1 + np;
     const float gbar[3] = {gsum[0] / n, gsum[1] / n, gsum[2] / n};
     if (config_.photometric == PhotometricModel::Affine) {
       double var = 0;
@@ -127,25 +359,41 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
       float tg[3] = {0, 0, 0};
       for (int i = 0; i < n; ++i) {
         v[i] = (a[i] - mean) * inv_norm;
-        for (int k = 0; k < 3; ++k) tg[k] += v[i] * G[3 * i + k];
+        tg[0] += v[i] * G0[i];
+        tg[1] += v[i] * G1[i];
+        tg[2] += v[i] * G2[i];
       }
       // d t_i = (dG_i - dGbar)/s - t_i (sum_j t_j dG_j)/s.
-      for (int i = 0; i < n; ++i)
-        for (int k = 0; k < 3; ++k) J[3 * i + k] = (G[3 * i + k] - gbar[k] - v[i] * tg[k]) * inv_norm;
+      for (int i = 0; i < n; ++i) {
+        J0[i] = (G0[i] - gbar[0] - v[i] * tg[0]) * inv_norm;
+        J1[i] = (G1[i] - gbar[1] - v[i] * tg[1]) * inv_norm;
+        J2[i] = (G2[i] - gbar[2] - v[i] * tg[2]) * inv_norm;
+      }
     } else {
       if (!(mean > 1e-6f)) continue;
       const float inv_mean = 1.0f / mean;
       // t_i = a_i / m:  d t_i = dG_i / m - t_i dGbar / m.
       for (int i = 0; i < n; ++i) {
         v[i] = a[i] * inv_mean;
-        for (int k = 0; k < 3; ++k) J[3 * i + k] = (G[3 * i + k] - v[i] * gbar[k]) * inv_mean;
+        J0[i] = (G0[i] - v[i] * gbar[0]) * inv_mean;
+        J1[i] = (G1[i] - v[i] * gbar[1]) * inv_mean;
+        J2[i] = (G2[i] - v[i] * gbar[2]) * inv_mean;
       }
     }
-    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+    for (int i = n; i < np; ++i) v[i] = J0[i] = J1[i] = J2[i] = 0.f;  // the kernels rely on zero padding
+    // Gauss-Newton Hessian in double (the 6 distinct entries).
+    double h00 = 0, h01 = 0, h02 = 0, h11 = 0, h12 = 0, h22 = 0;
     for (int i = 0; i < n; ++i) {
-      const Eigen::Vector3d j(J[3 * i], J[3 * i + 1], J[3 * i + 2]);
-      H.noalias() += j * j.transpose();
+      const double j0 = J0[i], j1 = J1[i], j2 = J2[i];
+      h00 += j0 * j0;
+      h01 += j0 * j1;
+      h02 += j0 * j2;
+      h11 += j1 * j1;
+      h12 += j1 * j2;
+      h22 += j2 * j2;
     }
+    Eigen::Matrix3d H;
+    H << h00, h01, h02, h01, h11, h12, h02, h12, h22;
     float* hi = out.hessianInverse(slot, l);
     Eigen::Map<Eigen::Matrix<float, 3, 3, Eigen::RowMajor>> Hi(hi);
     Hi.setZero();
@@ -154,13 +402,13 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
       // like units (pixels of motion at the patch rim).
       Eigen::Matrix3d D = Eigen::Vector3d(1, 1, radius_).asDiagonal();
       const Eigen::Matrix3d Hs = D.inverse() * H * D.inverse();
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(Hs);
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(Hs, Eigen::EigenvaluesOnly);
       const auto ev = es.eigenvalues();
       if (!(ev(0) > 1e-4 * ev(2)) || !(ev(2) > 0)) continue;
       Hi = H.inverse().cast<float>();
     } else {
       const Eigen::Matrix2d H2 = H.topLeftCorner<2, 2>();
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(H2);
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(H2, Eigen::EigenvaluesOnly);
       const auto ev = es.eigenvalues();
       if (!(ev(0) > 1e-4 * ev(1)) || !(ev(1) > 0)) continue;
       Hi.topLeftCorner<2, 2>() = H2.inverse().cast<float>();
@@ -175,6 +423,7 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
                                 int coarsest_level) const {
   TrackResult res;
   const int n = numPoints();
+  const int np = padded_;
   const bool se2 = config_.warp == WarpModel::SE2;
   const bool affine = config_.photometric == PhotometricModel::Affine;
   const int top = std::max(0, std::min({coarsest_level, target.levels() - 1, templates.levels() - 1}));
@@ -185,7 +434,13 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
   const float s_top = ImagePyramid::levelScale(top);
   float tx = guess_uv.x() * s_top, ty = guess_uv.y() * s_top;
   float last_step = std::numeric_limits<float>::infinity();
-  std::array<float, kMaxPoints> a;
+  alignas(32) std::array<float, kMaxPoints> a;
+  auto sample = [&](const float* data, int stride, float xmax, float ymax, float* sum) {
+#ifdef TPTIO_KLT_AVX2
+    if (simd_) return sampleWarpedAvx2(data, stride, xmax, ymax, px_.data(), py_.data(), n, np, c, s, tx, ty, a.data(), sum);
+#endif
+    return sampleWarpedScalar(data, stride, xmax, ymax, px_.data(), py_.data(), n, c, s, tx, ty, a.data(), sum);
+  };
 
   for (int l = top; l >= 0; --l) {
     if (l < top) {
@@ -203,19 +458,8 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
     last_step = std::numeric_limits<float>::infinity();
     const float tol = l == 0 ? config_.step_tolerance : config_.coarse_step_tolerance;
     for (int it = 0; it < config_.max_iterations; ++it) {
-      bool inside = true;
       float sum = 0;
-      for (int i = 0; i < n; ++i) {
-        const float ox = pattern_[i].x(), oy = pattern_[i].y();
-        const float x = c * ox - s * oy + tx, y = s * ox + c * oy + ty;
-        if (!(x >= 0.f && y >= 0.f && x <= xmax && y <= ymax)) {
-          inside = false;
-          break;
-        }
-        a[i] = sampleBilinear(data, stride, x, y);
-        sum += a[i];
-      }
-      if (!inside) {
+      if (!sample(data, stride, xmax, ymax, &sum)) {
         if (l == 0) {
           res.status = TrackStatus::OutOfImage;
           res.uv = {tx, ty};
@@ -228,8 +472,11 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
       float scale;
       float offset;
       if (affine) {
-        float var = 0;
-        for (int i = 0; i < n; ++i) var += (a[i] - mean) * (a[i] - mean);
+#ifdef TPTIO_KLT_AVX2
+        const float var = simd_ ? sumSquaredDeviationAvx2(a.data(), n, np, mean) : sumSquaredDeviationScalar(a.data(), n, mean);
+#else
+        const float var = sumSquaredDeviationScalar(a.data(), n, mean);
+#endif
         if (!(var > 0.f)) break;
         scale = 1.0f / std::sqrt(var);
         offset = -mean * scale;
@@ -238,13 +485,14 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
         scale = 1.0f / mean;
         offset = 0.f;
       }
-      float b0 = 0, b1 = 0, b2 = 0;
-      for (int i = 0; i < n; ++i) {
-        const float r = a[i] * scale + offset - tv[i];
-        b0 += J[3 * i] * r;
-        b1 += J[3 * i + 1] * r;
-        b2 += J[3 * i + 2] * r;
-      }
+      float b[3];
+#ifdef TPTIO_KLT_AVX2
+      if (simd_)
+        residualAvx2(a.data(), tv, J, np, scale, offset, b);
+      else
+#endif
+        residualScalar(a.data(), tv, J, n, np, scale, offset, b);
+      const float b0 = b[0], b1 = b[1], b2 = b[2];
       // inc = -H^-1 b ; T <- T * exp(inc)
       const float vx = -(Hi[0] * b0 + Hi[1] * b1 + Hi[2] * b2);
       const float vy = -(Hi[3] * b0 + Hi[4] * b1 + Hi[5] * b2);
@@ -278,19 +526,10 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
 
   // Final check at level 0: ZNCC of the aligned patch against the template.
   const cv::Mat& img = target.level(0);
-  const float* data = img.ptr<float>();
-  const int stride = static_cast<int>(img.step1());
-  const float xmax = img.cols - 1.001f, ymax = img.rows - 1.001f;
   float sum = 0;
-  for (int i = 0; i < n; ++i) {
-    const float ox = pattern_[i].x(), oy = pattern_[i].y();
-    const float x = c * ox - s * oy + tx, y = s * ox + c * oy + ty;
-    if (!(x >= 0.f && y >= 0.f && x <= xmax && y <= ymax)) {
-      res.status = TrackStatus::OutOfImage;
-      return res;
-    }
-    a[i] = sampleBilinear(data, stride, x, y);
-    sum += a[i];
+  if (!sample(img.ptr<float>(), static_cast<int>(img.step1()), img.cols - 1.001f, img.rows - 1.001f, &sum)) {
+    res.status = TrackStatus::OutOfImage;
+    return res;
   }
   const float* tv = templates.values(slot, 0);
   float tmean = 0;

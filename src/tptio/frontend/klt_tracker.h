@@ -49,23 +49,35 @@ struct KltConfig {
   float coarse_step_tolerance = 0.05f;  ///< the same for coarser levels (level px); finer levels refine
   float max_final_step = 0.2f;   ///< last step at level 0 larger than this: not converged (px)
   float min_zncc = 0.4f;         ///< final ZNCC at level 0 (low: noisy low-contrast patches; the FB check guards)
+  /// AVX2+FMA kernels for sampling and accumulation when the CPU has them (checked at run time;
+  /// the build stays baseline x86-64). Same arithmetic as the scalar path up to summation order
+  /// and fused multiply-adds, so results agree to float rounding, not bit for bit.
+  bool simd = true;
 };
+
+/// Whether this CPU runs the AVX2+FMA kernels (false on other architectures).
+bool kltSimdAvailable();
 
 /// Pattern offsets in pixels of a level, centered on the feature.
 std::vector<Eigen::Vector2f> makePatchPattern(PatchPatternType type, float spacing);
 
 /// Templates of many patches (slot = one patch), one per pyramid level: normalized sample values,
-/// the Jacobian rows of the normalized values w.r.t. the warp increment, and the inverse
-/// Hessian. Storage is flat and grows only, so tracking allocates nothing per patch.
+/// the Jacobian of the normalized values w.r.t. the warp increment, and the inverse Hessian.
+/// Per (slot, level) the values are paddedPoints() floats and the Jacobian is three such rows
+/// (d/dvx, d/dvy, d/dtheta; structure of arrays for the SIMD kernels); the padding is zero.
+/// Storage is flat and grows only, so tracking allocates nothing per patch.
 class PatchTemplates {
  public:
   void reset(int slots, int levels, int points);
   int slots() const { return slots_; }
   int levels() const { return levels_; }
-  float* values(int slot, int level) { return &values_[index(slot, level) * points_]; }
-  const float* values(int slot, int level) const { return &values_[index(slot, level) * points_]; }
-  float* jacobian(int slot, int level) { return &jac_[index(slot, level) * points_ * 3]; }
-  const float* jacobian(int slot, int level) const { return &jac_[index(slot, level) * points_ * 3]; }
+  int paddedPoints() const { return padded_; }
+  /// Points rounded up to a multiple of the SIMD width.
+  static int padPoints(int points) { return (points + 7) / 8 * 8; }
+  float* values(int slot, int level) { return &values_[index(slot, level) * padded_]; }
+  const float* values(int slot, int level) const { return &values_[index(slot, level) * padded_]; }
+  float* jacobian(int slot, int level) { return &jac_[index(slot, level) * padded_ * 3]; }
+  const float* jacobian(int slot, int level) const { return &jac_[index(slot, level) * padded_ * 3]; }
   float* hessianInverse(int slot, int level) { return &hinv_[index(slot, level) * 9]; }
   const float* hessianInverse(int slot, int level) const { return &hinv_[index(slot, level) * 9]; }
   bool valid(int slot, int level) const { return valid_[index(slot, level)] != 0; }
@@ -75,7 +87,7 @@ class PatchTemplates {
   std::size_t index(int slot, int level) const {
     return static_cast<std::size_t>(slot) * levels_ + level;
   }
-  int slots_ = 0, levels_ = 0, points_ = 0;
+  int slots_ = 0, levels_ = 0, points_ = 0, padded_ = 0;
   std::vector<float> values_, jac_, hinv_;
   std::vector<std::uint8_t> valid_;
 };
@@ -104,6 +116,8 @@ class PatchTracker {
   int numPoints() const { return static_cast<int>(pattern_.size()); }
   /// Pattern radius (max |o_i|) in level pixels.
   float patternRadius() const { return radius_; }
+  /// Whether the AVX2 kernels run (config().simd and the CPU has them).
+  bool usesSimd() const { return simd_; }
 
   /// Builds the templates of a patch centered at level-0 pixel `uv` of `pyr` into `slot` of `out`
   /// for every level. Returns whether the level-0 template is usable.
@@ -118,7 +132,10 @@ class PatchTracker {
  private:
   KltConfig config_;
   std::vector<Eigen::Vector2f> pattern_;
+  std::vector<float> px_, py_;  ///< pattern offsets, padded with zeros (the center) to a multiple of 8
+  int padded_ = 0;
   float radius_ = 0;
+  bool simd_ = false;
 };
 
 }  // namespace tptio
