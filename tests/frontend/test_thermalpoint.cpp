@@ -151,8 +151,9 @@ std::vector<cv::Mat> sharedFrames(int n) {
 }
 
 TEST(ThermalPoint, SparseDecoderGivesTheKeypointsOfTheDensePostProcessing) {
-  // The fast path (cells skipped by the probability bound, sparse NMS) against the previous
-  // dense heatmap + occupancy-map NMS: the same keypoints, bit for bit, in the same order.
+  // The fast path (cells skipped by the probability bound, the top-k threshold ladder, sparse
+  // NMS) against the previous dense heatmap + occupancy-map NMS: the same keypoints, bit for
+  // bit, in the same order.
   std::vector<cv::Mat> images;
   {
     cv::Mat f(243, 325, CV_32F);
@@ -169,7 +170,7 @@ TEST(ThermalPoint, SparseDecoderGivesTheKeypointsOfTheDensePostProcessing) {
     cv::resize(im, small, cv::Size(320, 240), 0, 0, cv::INTER_AREA);
     images.push_back(small);
   }
-  int compared = 0;
+  int compared = 0, shortcut = 0;
   for (bool half : {false, true}) {
     for (float cand_thr : {0.f, 1e-4f, 0.01f}) {
       ThermalPointConfig c = modelConfig();
@@ -199,13 +200,20 @@ TEST(ThermalPoint, SparseDecoderGivesTheKeypointsOfTheDensePostProcessing) {
           if (thr == 0.5f) {
             EXPECT_LT(fast.lastTimings().cells_decoded, fast.lastTimings().cells) << "the bound skips cells";
           }
-          EXPECT_EQ(fast.lastTimings().candidates, ref.lastTimings().candidates);
+          // with top-k the fast path may stop at a higher threshold of its ladder (fewer candidates)
+          if (o.max_keypoints > 0) {
+            EXPECT_LE(fast.lastTimings().candidates, ref.lastTimings().candidates);
+            shortcut += fast.lastTimings().candidates < ref.lastTimings().candidates;
+          } else {
+            EXPECT_EQ(fast.lastTimings().candidates, ref.lastTimings().candidates);
+          }
           ++compared;
         }
       }
     }
   }
   EXPECT_GE(compared, 18);
+  EXPECT_GT(shortcut, 0) << "the top-k threshold ladder was exercised";
 }
 
 TEST(ThermalPoint, StemInCppGivesTheLogitsAndKeypointsOfTheWholeGraph) {

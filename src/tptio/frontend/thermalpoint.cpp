@@ -4,7 +4,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 
 #include <opencv2/core/utility.hpp>
@@ -105,29 +107,50 @@ bool ThermalPointDetector::splitStem() {
     for (const auto& b : l->blobs) lp->blobs.push_back(b.clone());
     return true;
   };
+  // 3x3 kernel, padding 1, dilation 1, the given stride
+  const auto is3x3 = [](const cv::Ptr<cv::dnn::Layer>& l, size_t stride) {
+    const auto conv = l.dynamicCast<cv::dnn::BaseConvolutionLayer>();
+    if (!conv || l->blobs.empty() || l->blobs[0].dims != 4) return false;
+    const cv::Mat& w = l->blobs[0];
+    return w.size[2] == 3 && w.size[3] == 3 && conv->strides.size() == 2 && conv->strides[0] == stride &&
+           conv->strides[1] == stride && conv->dilations.size() == 2 && conv->dilations[0] == 1 &&
+           conv->dilations[1] == 1 && conv->pads_begin.size() == 2 && conv->pads_begin[0] == 1 &&
+           conv->pads_begin[1] == 1 && conv->pads_end.size() == 2 && conv->pads_end[0] == 1 && conv->pads_end[1] == 1;
+  };
+  const auto weightsAndBias = [](const cv::Ptr<cv::dnn::Layer>& l, std::vector<float>* w, std::vector<float>* b) {
+    const cv::Mat& wm = l->blobs[0];
+    w->assign(wm.ptr<float>(), wm.ptr<float>() + wm.total());
+    b->assign(wm.size[0], 0.f);
+    if (l->blobs.size() == 2) {
+      const cv::Mat& bm = l->blobs[1];
+      if (bm.total() != static_cast<size_t>(wm.size[0]) || bm.type() != CV_32F) return false;
+      b->assign(bm.ptr<float>(), bm.ptr<float>() + bm.total());
+    }
+    return true;
+  };
   if (layers.size() < 3 || !isPlainRelu(layers[1])) return false;
   {
-    const auto conv = layers[0].dynamicCast<cv::dnn::BaseConvolutionLayer>();
     cv::dnn::LayerParams lp;
-    if (!conv || !convParams(layers[0], 1, &lp)) return false;
-    const cv::Mat& w = layers[0]->blobs[0];
-    const bool is3x3same = w.size[1] == 1 && w.size[2] == 3 && w.size[3] == 3 && conv->strides[0] == 1 &&
-                           conv->strides[1] == 1 && conv->dilations[0] == 1 && conv->dilations[1] == 1 &&
-                           conv->pads_begin[0] == 1 && conv->pads_begin[1] == 1 && conv->pads_end[0] == 1 &&
-                           conv->pads_end[1] == 1;
-    if (!is3x3same) return false;
-    stem_channels_ = w.size[0];
-    stem_w_.assign(w.ptr<float>(), w.ptr<float>() + w.total());
-    stem_b_.assign(stem_channels_, 0.f);
-    if (layers[0]->blobs.size() == 2) {
-      const cv::Mat& b = layers[0]->blobs[1];
-      if (b.total() != static_cast<size_t>(stem_channels_) || b.type() != CV_32F) return false;
-      stem_b_.assign(b.ptr<float>(), b.ptr<float>() + b.total());
+    if (!convParams(layers[0], 1, &lp) || !is3x3(layers[0], 1) || layers[0]->blobs[0].size[1] != 1) return false;
+    stem_channels_ = layers[0]->blobs[0].size[0];
+    if (!weightsAndBias(layers[0], &stem_w_, &stem_b_)) return false;
+  }
+  // The next block's depthwise 3x3 stride-2 convolution + ReLU joins the stem when present:
+  // the full-resolution stem output then never goes to memory.
+  size_t first_body = 2;
+  fused_dw_ = false;
+  if (layers.size() >= 5 && isPlainRelu(layers[3])) {
+    cv::dnn::LayerParams lp;
+    const auto& l = layers[2];
+    if (convParams(l, stem_channels_, &lp) && is3x3(l, 2) && l->blobs[0].size[0] == stem_channels_ &&
+        l->blobs[0].size[1] == 1 && weightsAndBias(l, &dw_w_, &dw_b_)) {
+      fused_dw_ = true;
+      first_body = 4;
     }
   }
   cv::dnn::Net body;
   int channels = stem_channels_;
-  for (size_t i = 2; i < layers.size(); ++i) {
+  for (size_t i = first_body; i < layers.size(); ++i) {
     const auto& l = layers[i];
     cv::dnn::LayerParams lp;
     lp.name = l->name;
@@ -148,6 +171,97 @@ bool ThermalPointDetector::splitStem() {
   body.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
   body_ = body;
   return true;
+}
+
+void ThermalPointDetector::stemDepthwiseForward(const cv::Mat& x) {
+  // Stem (3x3, stride 1, zero padding 1, ReLU) and depthwise 3x3 stride 2 (zero padding 1,
+  // ReLU) per output row band. Each stem row is kept deinterleaved into even / odd columns,
+  // so the stride-2 taps S[2X-1], S[2X], S[2X+1] are odd[X-1], even[X], odd[X]: contiguous,
+  // vectorizable loops. The input is deinterleaved once the same way.
+  const int H = x.rows, W = x.cols, C = stem_channels_;
+  const int Ho = H / 2, Wo = W / 2;  // H, W are multiples of 8
+  const int sz[4] = {1, C, Ho, Wo};
+  stem_out_.create(4, sz, CV_32F);
+  // padded input P (H+2 rows, W+2 columns, zeros around): even columns Pe[j] = P[2j],
+  // odd columns Po[j] = P[2j+1], j = 0..Wo
+  const int Wp = Wo + 1;
+  stem_in_.create(2 * (H + 2), Wp, CV_32F);
+  stem_in_.setTo(0);
+  for (int y = 0; y < H; ++y) {
+    const float* src = x.ptr<float>(y);
+    float* pe = stem_in_.ptr<float>(2 * (y + 1));
+    float* po = stem_in_.ptr<float>(2 * (y + 1) + 1);
+    // P[i] = src[i - 1]: P[2j] = src[2j - 1], P[2j + 1] = src[2j]
+    for (int j = 1; j <= Wo; ++j) pe[j] = src[2 * j - 1];
+    for (int j = 0; j < Wo; ++j) po[j] = src[2 * j];
+  }
+  float* out = stem_out_.ptr<float>();
+  const size_t plane_out = static_cast<size_t>(Ho) * Wo;
+  cv::parallel_for_(cv::Range(0, Ho), [&](const cv::Range& rows) {
+    // ring of 3 stem rows: per slot, per channel, even columns (Wo) and odd columns with one
+    // leading zero (Wo + 1: index X holds S[2X - 1])
+    const size_t even_len = Wo, odd_len = Wo + 1, slot_len = static_cast<size_t>(C) * (even_len + odd_len);
+    std::vector<float> ring(3 * slot_len);
+    int slot_row[3] = {INT32_MIN, INT32_MIN, INT32_MIN};
+    const auto stemRow = [&](int sr) -> const float* {  // slot of stem row sr (-1 .. H-1)
+      const int k = (sr + 3) % 3;
+      float* slot = &ring[k * slot_len];
+      if (slot_row[k] == sr) return slot;
+      slot_row[k] = sr;
+      if (sr < 0 || sr >= H) {
+        std::fill(slot, slot + slot_len, 0.f);  // the depthwise conv's zero padding
+        return slot;
+      }
+      const float* __restrict e0 = stem_in_.ptr<float>(2 * sr);
+      const float* __restrict o0 = stem_in_.ptr<float>(2 * sr + 1);
+      const float* __restrict e1 = stem_in_.ptr<float>(2 * sr + 2);
+      const float* __restrict o1 = stem_in_.ptr<float>(2 * sr + 3);
+      const float* __restrict e2 = stem_in_.ptr<float>(2 * sr + 4);
+      const float* __restrict o2 = stem_in_.ptr<float>(2 * sr + 5);
+      for (int c = 0; c < C; ++c) {
+        const float* w = &stem_w_[static_cast<size_t>(c) * 9];
+        const float w0 = w[0], w1 = w[1], w2 = w[2], w3 = w[3], w4 = w[4], w5 = w[5], w6 = w[6], w7 = w[7], w8 = w[8];
+        const float b = stem_b_[c];
+        float* __restrict ev = slot + static_cast<size_t>(c) * (even_len + odd_len);
+        float* __restrict od = ev + even_len;
+        od[0] = 0.f;
+        for (int j = 0; j < Wo; ++j) {  // stem column 2j: P[2j], P[2j+1], P[2j+2]
+          const float v = b + w0 * e0[j] + w1 * o0[j] + w2 * e0[j + 1] + w3 * e1[j] + w4 * o1[j] + w5 * e1[j + 1] +
+                          w6 * e2[j] + w7 * o2[j] + w8 * e2[j + 1];
+          ev[j] = v > 0.f ? v : 0.f;
+        }
+        for (int j = 0; j < Wo; ++j) {  // stem column 2j+1: P[2j+1], P[2j+2], P[2j+3]
+          const float v = b + w0 * o0[j] + w1 * e0[j + 1] + w2 * o0[j + 1] + w3 * o1[j] + w4 * e1[j + 1] +
+                          w5 * o1[j + 1] + w6 * o2[j] + w7 * e2[j + 1] + w8 * o2[j + 1];
+          od[j + 1] = v > 0.f ? v : 0.f;
+        }
+      }
+      return slot;
+    };
+    for (int Y = rows.start; Y < rows.end; ++Y) {
+      const float* sa = stemRow(2 * Y - 1);
+      const float* sb = stemRow(2 * Y);
+      const float* sc = stemRow(2 * Y + 1);
+      for (int c = 0; c < C; ++c) {
+        const size_t off = static_cast<size_t>(c) * (even_len + odd_len);
+        const float* __restrict ea = sa + off;
+        const float* __restrict oa = ea + even_len;
+        const float* __restrict eb = sb + off;
+        const float* __restrict ob = eb + even_len;
+        const float* __restrict ec = sc + off;
+        const float* __restrict oc = ec + even_len;
+        const float* w = &dw_w_[static_cast<size_t>(c) * 9];
+        const float w0 = w[0], w1 = w[1], w2 = w[2], w3 = w[3], w4 = w[4], w5 = w[5], w6 = w[6], w7 = w[7], w8 = w[8];
+        const float b = dw_b_[c];
+        float* __restrict o = out + c * plane_out + static_cast<size_t>(Y) * Wo;
+        for (int X = 0; X < Wo; ++X) {
+          const float v = b + w0 * oa[X] + w1 * ea[X] + w2 * oa[X + 1] + w3 * ob[X] + w4 * eb[X] + w5 * ob[X + 1] +
+                          w6 * oc[X] + w7 * ec[X] + w8 * oc[X + 1];
+          o[X] = v > 0.f ? v : 0.f;
+        }
+      }
+    }
+  });
 }
 
 void ThermalPointDetector::stemForward(const cv::Mat& x) {
@@ -182,7 +296,8 @@ cv::Mat ThermalPointDetector::forward(const cv::Mat& padded) {
   if (config_.threads > 0 && cv::getNumThreads() != config_.threads) cv::setNumThreads(config_.threads);
   cv::Mat out;  // 1 x 65 x Hc x Wc
   if (!body_.empty()) {
-    stemForward(padded);
+    if (fused_dw_) stemDepthwiseForward(padded);
+    else stemForward(padded);
     body_.setInput(stem_out_);
     out = body_.forward();
   } else {
@@ -209,14 +324,14 @@ double processCpuMs() {
   return double(t.tv_sec) * 1e3 + double(t.tv_nsec) * 1e-6;
 }
 
-/// Consecutive stages of one detect(): wall and process CPU time of each.
+/// Consecutive stages of one detect(): wall and process CPU time of each (summed when a stage repeats).
 class StageClock {
  public:
   explicit StageClock(ThermalPointTimings* t) : t_(t), wall_(SteadyClock::now()), cpu_(processCpuMs()) {}
   void lap(ThermalPointTimings::Stage s) {
-    t_->wall_ms[s] = lapMs(&wall_);
+    t_->wall_ms[s] += lapMs(&wall_);
     const double c = processCpuMs();
-    t_->cpu_ms[s] = c - cpu_;
+    t_->cpu_ms[s] += c - cpu_;
     cpu_ = c;
   }
 
@@ -340,19 +455,45 @@ std::vector<Keypoint> ThermalPointDetector::detect(const cv::Mat& image, const c
   const int hc = out.size[2], wc = out.size[3];
   const size_t plane = static_cast<size_t>(hc) * wc;
   const float* L = out.ptr<float>();
-  const float* Ld = L + 64 * plane;
   const float thr = std::max(config_.candidate_threshold, opts.threshold);
+  pixelLogitMax(L, plane, &m64_);
+  // Top-k shortcut, exact: greedy NMS visits candidates best first and stops at the k-th kept
+  // point, so if the candidates >= t already give k kept points, the lower ones are never
+  // visited and the result is the same as with all of them. Try t = 0.01, then 0.001, then
+  // the real threshold (low thresholds such as the default 1e-4 make most pixels candidates).
+  std::vector<float> ladder;
+  if (opts.max_keypoints > 0)
+    for (float t : {1e-2f, 1e-3f})
+      if (t > thr) ladder.push_back(t);
+  ladder.push_back(thr);
+  std::vector<Keypoint> kept;
+  timings_.cells = static_cast<int>(plane);
+  for (size_t step = 0; step < ladder.size(); ++step) {
+    std::vector<Keypoint> cand;
+    timings_.cells_decoded = decodeCandidates(L, hc, wc, valid, ladder[step], &cand);
+    timings_.candidates = static_cast<int>(cand.size());
+    clock.lap(ThermalPointTimings::kDecode);
+    kept = nmsTopK(std::move(cand), image.cols, image.rows, opts, mask);
+    clock.lap(ThermalPointTimings::kNms);
+    if (static_cast<int>(kept.size()) >= opts.max_keypoints) break;
+  }
+  return kept;
+}
+
+int ThermalPointDetector::decodeCandidates(const float* L, int hc, int wc, cv::Size valid, float thr,
+                                           std::vector<Keypoint>* cand) {
+  const size_t plane = static_cast<size_t>(hc) * wc;
+  const float* Ld = L + 64 * plane;
   const float s = config_.half_resolution ? 2.f : 1.f;
   // A cell's best pixel has p = e_max / sum <= e_max / (e_max + e_dustbin) = 1 / (1 + exp(Ld - m64)):
   // below thr when Ld - m64 > log(1/thr - 1). The 1e-3 margin (0.1 % in probability) covers
   // the float rounding of the computed probabilities, so no pixel >= thr is ever skipped.
   const bool can_skip = thr > 0.f && thr < 1.f;
   const float skip_gap = can_skip ? static_cast<float>(std::log(1.0 / thr - 1.0)) + 1e-3f : 0.f;
-  pixelLogitMax(L, plane, &m64_);
   probs_.resize(static_cast<size_t>(wc) * 64);
   live_.resize(wc);
-  std::vector<Keypoint> cand;
-  cand.reserve(2048);
+  cand->clear();
+  cand->reserve(2048);
   int decoded = 0;
   for (int cy = 0; cy < hc && cy * 8 < valid.height; ++cy) {
     int n_live = 0;
@@ -367,22 +508,17 @@ std::vector<Keypoint> ThermalPointDetector::detect(const cv::Mat& image, const c
     for (int r = 0; r < 8; ++r) {
       const int y = cy * 8 + r;
       if (y >= valid.height) break;
+      const float yc = (y + 0.5f) * s - 0.5f;
       for (int i = 0; i < n_live; ++i) {
         const float* p = &probs_[static_cast<size_t>(i) * 64 + r * 8];
         const int x0 = live_[i] * 8;
         const int nc = std::min(8, valid.width - x0);
         for (int c = 0; c < nc; ++c)
-          if (p[c] >= thr) cand.push_back({(x0 + c + 0.5f) * s - 0.5f, (y + 0.5f) * s - 0.5f, p[c]});
+          if (p[c] >= thr) cand->push_back({(x0 + c + 0.5f) * s - 0.5f, yc, p[c]});
       }
     }
   }
-  timings_.cells = static_cast<int>(plane);
-  timings_.cells_decoded = decoded;
-  timings_.candidates = static_cast<int>(cand.size());
-  clock.lap(ThermalPointTimings::kDecode);
-  auto kept = nmsTopK(std::move(cand), image.cols, image.rows, opts, mask);
-  clock.lap(ThermalPointTimings::kNms);
-  return kept;
+  return decoded;
 }
 
 std::unique_ptr<Detector> makeThermalPointDetector(const DetectorFactoryOptions& options) {

@@ -40,7 +40,8 @@ struct ThermalPointConfig {
   bool split_stem = true;
 };
 
-/// Stage times of the last detect() call and how much the decoder skipped. Stages: 0 half-
+/// Stage times of the last detect() call and how much the decoder skipped (decode and NMS
+/// summed over the top-k threshold ladder of detect(); cells / candidates of its last step). Stages: 0 half-
 /// resolution resize + percentile normalization + padding, 1 cv::dnn forward to the 65 cell
 /// logits, 2 decode (softmax, dustbin, depth-to-space, threshold -> candidates), 3 NMS + top-k.
 struct ThermalPointTimings {
@@ -87,10 +88,15 @@ class ThermalPointDetector : public Detector {
   cv::Mat networkInput(const cv::Mat& image, cv::Size* valid) const;
   /// Forward pass; the returned blob (1 x 65 x Hc x Wc) is owned by the network until the next call.
   cv::Mat forward(const cv::Mat& padded);
+  /// Candidates >= thr from the logits (m64_ filled), skipping cells by the probability bound;
+  /// returns the number of cells evaluated.
+  int decodeCandidates(const float* L, int hc, int wc, cv::Size valid, float thr, std::vector<Keypoint>* cand);
   std::vector<Keypoint> detectReference(const cv::Mat& image, const cv::Mat& mask, const DetectorOptions& opts);
   /// Reads the stem weights and builds body_ when the graph allows it (see split_stem).
   bool splitStem();
   void stemForward(const cv::Mat& padded);
+  /// The stem and the following depthwise stride-2 convolution + ReLU fused (fused_dw_).
+  void stemDepthwiseForward(const cv::Mat& padded);
 
   ThermalPointConfig config_;
   std::string model_path_;
@@ -98,8 +104,10 @@ class ThermalPointDetector : public Detector {
   ThermalPointTimings timings_;
   int stem_channels_ = 0;
   std::vector<float> stem_w_, stem_b_;  // channels x 9 (3x3, row-major), channels
+  bool fused_dw_ = false;               // the depthwise conv after the stem runs in C++ too
+  std::vector<float> dw_w_, dw_b_;      // its weights (channels x 9) and biases
   cv::dnn::Net body_;                   // the graph after the stem; empty: net_ runs it all
-  cv::Mat stem_in_, stem_out_;          // zero-padded input, 1 x C x H x W stem output
+  cv::Mat stem_in_, stem_out_;          // padded (deinterleaved) input, body input 1 x C x h x w
   std::vector<float> m64_, probs_;  // decoder scratch, reused across calls
   std::vector<int> live_;
 };
