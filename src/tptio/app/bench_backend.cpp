@@ -53,6 +53,7 @@ struct Variant {
   odometry::OdometryConfig config;
   std::vector<double> cpu_ms, wall_ms, solve_ms, marg_ms, iterations, solves;  // per frame, over all reps
   double ate_m = -1, ate_pct = -1;
+  double td_ms = 0;  ///< the time-offset estimate at the end
   int resets = 0;
   long valid = 0, frames = 0;
 };
@@ -87,6 +88,7 @@ void replay(const Recorded& rec, const std::vector<ImuSample>& imu, const Trajec
     }
   }
   v->resets = est.resetCount();
+  v->td_ms = 1e3 * est.timeOffset();
   v->valid = valid;
   v->frames = static_cast<long>(rec.frames.size());
   if (!gt.empty()) {
@@ -165,11 +167,11 @@ void addBenchBackend(CLI::App& app, Registry& reg) {
     const double base_cpu_mean = mean(vars.front().cpu_ms);
     std::printf("estimator on %zu recorded frames (%s), %d passes per variant, interleaved; time per frame, ms\n",
                 rec.frames.size(), a->dataset.c_str(), std::max(1, a->reps));
-    std::printf("%-22s %8s %7s %6s %7s %9s %9s %9s %9s %9s %9s %6s %6s %8s\n", "variant", "ATE_m", "ATE_%", "resets", "valid",
+    std::printf("%-22s %8s %7s %7s %6s %7s %9s %9s %9s %9s %9s %9s %6s %6s %8s\n", "variant", "ATE_m", "ATE_%", "td_ms", "resets", "valid",
                 "cpu_mean", "cpu_med", "cpu_p95", "wall_mean", "solve", "marg", "iters", "solves", "cpu_x");
     for (const auto& v : vars) {
-      std::printf("%-22s %8.3f %7.2f %6d %6.0f%% %9.2f %9.2f %9.2f %9.2f %9.2f %9.2f %6.1f %6.2f %8.2f\n", v.name.c_str(), v.ate_m,
-                  v.ate_pct, v.resets, v.frames ? 100.0 * v.valid / v.frames : 0.0, mean(v.cpu_ms),
+      std::printf("%-22s %8.3f %7.2f %7.1f %6d %6.0f%% %9.2f %9.2f %9.2f %9.2f %9.2f %9.2f %6.1f %6.2f %8.2f\n", v.name.c_str(), v.ate_m,
+                  v.ate_pct, v.td_ms, v.resets, v.frames ? 100.0 * v.valid / v.frames : 0.0, mean(v.cpu_ms),
                   percentile(v.cpu_ms, 0.5), percentile(v.cpu_ms, 0.95), mean(v.wall_ms), mean(v.solve_ms),
                   mean(v.marg_ms), mean(v.iterations), mean(v.solves), base_cpu_mean > 0 ? mean(v.cpu_ms) / base_cpu_mean : 0.0);
     }

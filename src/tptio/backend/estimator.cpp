@@ -486,14 +486,14 @@ void Estimator::optimize(FrameResult* r) {
   if (static_cast<int>(use.size()) > cfg_.max_features) use.resize(cfg_.max_features);
   para_depth_.clear();
   ceres::LossFunction* loss = makeLoss();
-  const double sqrt_info = focal_ / cfg_.pixel_sigma;
   for (FeatureTrack* tr : use) {
     double* depth = &para_depth_[tr->id];
     *depth = tr->inv_depth;
     const auto& a = tr->obs.front();
     for (size_t j = 1; j < tr->obs.size(); ++j) {
       const auto& o = tr->obs[j];
-      problem.AddResidualBlock(new ReprojectionFactor(a.xy, o.xy, a.vel, o.vel, sqrt_info, frames_[a.slot].td,
+      problem.AddResidualBlock(new ReprojectionFactor(a.xy, o.xy, a.vel, o.vel, 1.0 / observationSigma(a.vel, o.vel),
+                                                      frames_[a.slot].td,
                                                       frames_[o.slot].td),
                                loss,
                                para_pose_[a.slot].data(), para_pose_[o.slot].data(), para_ex_.data(), depth,
@@ -546,7 +546,6 @@ void Estimator::optimize(FrameResult* r) {
 
 int Estimator::removeOutliers() {
   const CameraPoses cam = cameraPoses();
-  const double sigma = cfg_.pixel_sigma / focal_;
   // The same time-offset correction as the reprojection factor (x - td v): without it, a camera
   // lag or clock offset of some ms turns every fast-moving feature into an "outlier".
   const double td = td_[0];
@@ -560,6 +559,7 @@ int Estimator::removeOutliers() {
     for (size_t j = 1; j < tr.obs.size(); ++j) {
       const auto& o = tr.obs[j];
       const Vec3 p = cam.R_w_c[o.slot].transpose() * (p_w - cam.p_w_c[o.slot]);
+      const double sigma = observationSigma(a.vel, o.vel);
       const double chi2 = p.z() > 1e-6 ? ((p.head<2>() / p.z() - (o.xy - (td - frames_[o.slot].td) * o.vel)) / sigma).squaredNorm() : 1e12;
       if (chi2 > cfg_.outlier_chi2) bad.push_back(j);
     }
@@ -572,6 +572,13 @@ int Estimator::removeOutliers() {
     for (auto it = bad.rbegin(); it != bad.rend(); ++it) tr.obs.erase(tr.obs.begin() + static_cast<long>(*it));
   }
   return removed;
+}
+
+double Estimator::observationSigma(const Vec2& vel_i, const Vec2& vel_j) const {
+  const double px = cfg_.pixel_sigma / focal_;
+  if (cfg_.motion_sigma_s <= 0.0) return px;
+  const double m2 = cfg_.motion_sigma_s * cfg_.motion_sigma_s;
+  return std::sqrt(px * px + m2 * (vel_i.squaredNorm() + vel_j.squaredNorm()));
 }
 
 bool Estimator::detectFailure(std::string* why) const {
@@ -666,7 +673,6 @@ void Estimator::marginalizeAndSlide(Margin m, FrameResult* r) {
       info->add(rb);
       any = true;
     }
-    const double sqrt_info = focal_ / cfg_.pixel_sigma;
     for (auto& [id, tr] : features_.tracks()) {
       if (tr.anchor() != 0 || tr.outlier || tr.obs.size() < 2) continue;
       auto it = para_depth_.find(id);
@@ -676,7 +682,8 @@ void Estimator::marginalizeAndSlide(Margin m, FrameResult* r) {
       for (size_t j = 1; j < tr.obs.size(); ++j) {
         const auto& o = tr.obs[j];
         ResidualBlockInfo rb;
-        rb.cost = std::make_shared<ReprojectionFactor>(a.xy, o.xy, a.vel, o.vel, sqrt_info, frames_[a.slot].td,
+        rb.cost = std::make_shared<ReprojectionFactor>(a.xy, o.xy, a.vel, o.vel, 1.0 / observationSigma(a.vel, o.vel),
+                                                       frames_[a.slot].td,
                                                        frames_[o.slot].td);
         rb.loss.reset(makeLoss());
         rb.blocks = {pose0, para_pose_[o.slot].data(), para_ex_.data(), &it->second, td_.data()};

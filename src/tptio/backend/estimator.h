@@ -39,6 +39,11 @@ struct EstimatorConfig {
   ImuNoise imu_noise;                  ///< continuous-time (Kalibr) IMU noise
   double gravity = 9.81;               ///< m/s^2
   double pixel_sigma = 1.5;            ///< reprojection noise, px (std)
+  /// Reprojection noise that grows with the features' image speed (s): per observation pair,
+  /// sigma^2 = pixel_sigma^2 + motion_sigma_s^2 (|v_i|^2 + |v_j|^2), v in px/s. A microbolometer
+  /// smears a moving scene over its time constant, so fast-moving features are located less
+  /// precisely (and their time-offset correction is less exact). 0: constant noise.
+  double motion_sigma_s = 0.0;
   std::string robust_loss = "cauchy";  ///< "cauchy", "huber" or "none"
   double robust_scale = 1.0;           ///< loss scale in standard deviations
   int max_features = 200;              ///< at most this many tracks in the optimization
@@ -153,6 +158,8 @@ class Estimator {
   void triangulateTracks();
   void optimize(FrameResult* r);
   int removeOutliers();
+  /// Std of the normalized reprojection residual of an observation pair (see motion_sigma_s).
+  double observationSigma(const Vec2& vel_i, const Vec2& vel_j) const;
   bool detectFailure(std::string* why) const;
   void marginalizeAndSlide(Margin m, FrameResult* r);
   void slideWithoutPrior(Margin m);

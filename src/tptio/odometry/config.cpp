@@ -80,6 +80,7 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"keyframe_min_tracks", num(&e.keyframe_min_tracks, "fewer continued tracks: keyframe")},
       {"gravity", num(&e.gravity, "m/s^2")},
       {"pixel_sigma", num(&e.pixel_sigma, "reprojection noise std, px")},
+      {"motion_sigma_s", num(&e.motion_sigma_s, "reprojection noise growing with image speed (lag smear), s; 0: off")},
       {"robust_loss", str(&e.robust_loss, "cauchy | huber | none")},
       {"robust_scale", num(&e.robust_scale, "loss scale in standard deviations")},
       {"max_features", num(&e.max_features, "tracks in the optimization at most")},
