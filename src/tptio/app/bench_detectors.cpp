@@ -51,6 +51,7 @@ namespace fs = std::filesystem;
 struct BenchArgs {
   std::string images, scenario, detectors = "thermalpoint,thermalpoint-half,harris,gftt,fast,orb,sift", model, csv;
   int pairs_per_image = 1, max_images = 0, holdout_every = 0, time_reps = 15, threads = 1;
+  int top_a = 500, top_b = 300;  ///< top-k of settings (a) and (b)
   unsigned seed = 1;
   double eps = 3.0;
   float tp_threshold = 0.01f;
@@ -232,7 +233,7 @@ int runBench(const BenchArgs& a) {
       rows.push_back(std::move(r));
     }
 
-  const Setting settings[2] = {{"a", 500, 8}, {"b", 300, 4}};
+  const Setting settings[2] = {{"a", a.top_a, 8}, {"b", a.top_b, 4}};
   std::mt19937 g(a.seed);
   cv::Mat first640;
   int used = 0;
@@ -341,7 +342,7 @@ int runBench(const BenchArgs& a) {
   }
   std::ostringstream table;
   table << "detector benchmark: " << used << " images from " << a.images << ", " << a.pairs_per_image
-        << " pair(s) each, seed " << a.seed << ", eps " << a.eps << ", threads " << a.threads
+        << " pair(s) each, seed " << a.seed << ", top-k (a) " << a.top_a << " / (b) " << a.top_b << ", eps " << a.eps << ", threads " << a.threads
         << ", ThermalPoint threshold " << a.tp_threshold << "\n";
   table << std::left << std::setw(34) << "detector" << std::right << std::setw(10) << "rep(a)" << std::setw(10)
         << "rep(b)" << std::setw(10) << "FPN hit" << std::setw(10) << "chance" << std::setw(12) << "ms 240x320"
@@ -407,6 +408,10 @@ void addBenchDetectors(CLI::App& bench, Registry& reg) {
   sub->add_option("--holdout-every", a->holdout_every,
                   "use only images i with i % N == N-1 (the frames training/ holds out with N=5; 0: all)")->capture_default_str();
   sub->add_option("--eps", a->eps, "correctness distance in pixels")->capture_default_str();
+  sub->add_option("--top-a", a->top_a,
+                  "top-k of setting (a) (the paper: 500); repeatability grows as a detector keeps fewer points, "
+                  "so compare detectors at the same count")->capture_default_str();
+  sub->add_option("--top-b", a->top_b, "top-k of setting (b)")->capture_default_str();
   sub->add_option("--seed", a->seed, "random seed")->capture_default_str();
   sub->add_option("--time-reps", a->time_reps, "timing repetitions")->capture_default_str();
   sub->add_option("--threads", a->threads, "OpenCV threads (cv::setNumThreads)")->capture_default_str();
