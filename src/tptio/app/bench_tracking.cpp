@@ -52,6 +52,7 @@ struct BenchTrackingArgs {
   std::string pattern = toString(KltConfig{}.pattern);  // the tracker's default
   bool no_fb = false, no_defects = false, no_retry = false;
   bool per_frame = false;
+  bool compare_reference = false;  // also run "radiometric" on the scalar reference kernels (in-process speed ratio)
   bool depth_edges = false;  // classify lost tracks by whether they sat on a depth discontinuity  // print a line per frame and frontend (tracked, new, lost by reason)
 };
 
@@ -64,6 +65,7 @@ double quantile(std::vector<double> v, double q) {
 
 struct Eval {
   std::unique_ptr<Frontend> fe;
+  std::string label;  // the frontend's name, "/ref" for the reference-kernel copy
   std::map<std::int64_t, Vec2> prev;  // last non-frozen output
   SE3 prev_T_w_c;  // the view the previous image shows (lag-compensated, SimFrame::T_w_c_seen)
   bool have_prev = false;
@@ -76,6 +78,7 @@ struct Eval {
   std::vector<double> t_pyr, t_pred, t_track, t_rej, t_det, t_tracking_total;
   // Survival across events: ids alive before the event, checked at the first frame after.
   long nuc_before = 0, nuc_survived = 0, nuc_events = 0;
+  long nuc_in_view = 0, nuc_in_view_survived = 0;  // the subset whose point is still in the image after the freeze
   long gain_before = 0, gain_survived = 0;
   std::map<std::int64_t, Vec2> before_nuc;  // snapshot at the last frame before a freeze
   bool waiting_nuc = false;
@@ -140,7 +143,16 @@ int runBenchTracking(const BenchTrackingArgs& a) {
     } catch (const std::invalid_argument& ex) {
       throw InputError(std::string("--frontends: ") + ex.what());
     }
+    e.label = name;
     evals.push_back(std::move(e));
+    if (a.compare_reference && name == "radiometric") {
+      FrontendConfig ref = fcfg;
+      ref.klt.simd = false;
+      Eval r;
+      r.fe = makeFrontend(name, cam.camera, cam.T_c_i, ref);
+      r.label = name + "/ref";
+      evals.push_back(std::move(r));
+    }
   }
   if (evals.empty()) throw InputError("--frontends: no frontend given");
   std::printf("bench tracking: scenario %s, %.1f s, %d frames %dx%d, seed %llu, %s, gain jump %+.0f%% at %.1f s\n",
@@ -184,7 +196,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         const auto& l = st.lost;
         std::printf("frame %4d %-14s %s tracked %3d new %3d lost: oob %ld nconv %ld zncc %ld tmpl %ld fb %ld geo %ld "
                     "crowd %ld lk %ld\n",
-                    k, e.fe->name().c_str(), ff.frozen ? "FROZEN" : "      ", st.tracked, st.detected, l.out_of_image,
+                    k, e.label.c_str(), ff.frozen ? "FROZEN" : "      ", st.tracked, st.detected, l.out_of_image,
                     l.not_converged, l.low_zncc, l.bad_template, l.forward_backward, l.geometric, l.crowded,
                     l.lk_failed);
       }
@@ -228,7 +240,14 @@ int runBenchTracking(const BenchTrackingArgs& a) {
       }
       if (e.waiting_nuc && nuc_ended) {
         long alive = 0;
-        for (const auto& kv : e.before_nuc) alive += cur.count(kv.first);
+        for (const auto& kv : e.before_nuc) {
+          alive += cur.count(kv.first);
+          // Still in view (not out of the image, not occluded) from this frame's pose: could survive.
+          if (simulator.correspondence(e.prev_T_w_c, kv.second, f.T_w_c_seen)) {
+            ++e.nuc_in_view;
+            e.nuc_in_view_survived += cur.count(kv.first);
+          }
+        }
         e.nuc_before += static_cast<long>(e.before_nuc.size());
         e.nuc_survived += alive;
         ++e.nuc_events;
@@ -267,12 +286,12 @@ int runBenchTracking(const BenchTrackingArgs& a) {
     for (const auto& kv : e.final_length) len += kv.second;
     len = e.final_length.empty() ? 0.0 : len / e.final_length.size();
     lens.push_back(len);
-    if (e.fe->name() == "opencv-lk") lk_len = len;
+    if (e.label == "opencv-lk") lk_len = len;
     long outliers = 0;
     for (double x : e.errors) outliers += x > a.outlier_px;
     auto pct = [](long num, long den) { return den > 0 ? 100.0 * num / den : std::nan(""); };
     std::printf("%-24s %9.1f %8.2f %8.2f %9.3f %9.3f %7.2f%% %7.1f%% %7.1f%% | %7.3f %7.3f %7.3f %7.3f %7.3f %8.3f\n",
-                e.fe->name().c_str(), e.frames ? double(e.features) / e.frames : 0.0, len, len_per_obs,
+                e.label.c_str(), e.frames ? double(e.features) / e.frames : 0.0, len, len_per_obs,
                 quantile(e.errors, 0.5), quantile(e.errors, 0.95),
                 pct(outliers, static_cast<long>(e.errors.size())), pct(e.nuc_survived, e.nuc_before),
                 pct(e.gain_survived, e.gain_before), quantile(e.t_pyr, 0.5), quantile(e.t_pred, 0.5),
@@ -287,7 +306,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
     for (double x : e.errors_other) out_other += x > a.outlier_px;
     std::printf("%-24s first frames after a NUC: %ld tracks continued, error median %.3f p95 %.3f px, outliers %.2f%%;"
                 " other frames: p95 %.3f px, outliers %.2f%%\n",
-                e.fe->name().c_str(), static_cast<long>(e.errors_after_nuc.size()), quantile(e.errors_after_nuc, 0.5),
+                e.label.c_str(), static_cast<long>(e.errors_after_nuc.size()), quantile(e.errors_after_nuc, 0.5),
                 quantile(e.errors_after_nuc, 0.95), 100.0 * out / e.errors_after_nuc.size(),
                 quantile(e.errors_other, 0.95), e.errors_other.empty() ? 0.0 : 100.0 * out_other / e.errors_other.size());
   }
@@ -295,14 +314,14 @@ int runBenchTracking(const BenchTrackingArgs& a) {
     long out = 0;
     for (double x : e.errors) out += x > a.outlier_px;
     std::printf("%-24s outliers that did not move (< 0.3 px; stuck on fixed-pattern noise): %ld of %ld\n",
-                e.fe->name().c_str(), e.outliers_stuck, out);
+                e.label.c_str(), e.outliers_stuck, out);
   }
   std::printf("\nlost tracks by reason (whole run):\n");
   for (auto& e : evals) {
     const auto& l = e.fe->totalLost();
     std::printf("  %-22s out_of_image %ld, not_converged %ld, low_zncc %ld, bad_template %ld, forward_backward %ld, "
                 "geometric %ld, crowded %ld, lk_failed %ld; NUC events %ld\n",
-                e.fe->name().c_str(), l.out_of_image, l.not_converged, l.low_zncc, l.bad_template, l.forward_backward,
+                e.label.c_str(), l.out_of_image, l.not_converged, l.low_zncc, l.bad_template, l.forward_backward,
                 l.geometric, l.crowded, l.lk_failed, e.nuc_events);
   }
   std::printf("\nwere the refusals right? per reason: lost; tracks seen 1 / 2-4 / 5+ frames before; candidates scored\n"
@@ -311,7 +330,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
   for (auto& e : evals)
     for (auto& [why, d] : e.loss_diag)
       std::printf("  %-22s %-16s %6ld  age %5ld / %5ld / %5ld  scored %6ld  right %5.1f%%  err med %7.2f px%s\n",
-                  e.fe->name().c_str(), toString(why), d.lost, d.young, d.middle, d.old, d.scored,
+                  e.label.c_str(), toString(why), d.lost, d.young, d.middle, d.old, d.scored,
                   d.scored ? 100.0 * d.right / d.scored : std::nan(""), quantile(d.errors, 0.5),
                   a.depth_edges ? ("  on depth edge " + std::to_string(d.scored ? 100 * d.depth_edge / d.scored : 0) +
                                    "%").c_str()
@@ -319,26 +338,41 @@ int runBenchTracking(const BenchTrackingArgs& a) {
   if (a.depth_edges)
     for (auto& e : evals) {
       const long n = e.continued_scored / 8;
-      std::printf("  %-22s continued tracks on a depth edge: %ld%% (of %ld sampled)\n", e.fe->name().c_str(),
+      std::printf("  %-22s continued tracks on a depth edge: %ld%% (of %ld sampled)\n", e.label.c_str(),
                   n ? 100 * e.continued_depth_edge / n : 0, n);
+    }
+  for (std::size_t i = 0; i + 1 < evals.size(); ++i)
+    if (evals[i + 1].label == evals[i].label + "/ref") {
+      const auto& v = evals[i];
+      const auto& r = evals[i + 1];
+      std::printf("\n%s vs its reference kernels (same process, interleaved per frame), median ms ratios: "
+                  "tracking stage %.2f (%.3f vs %.3f ms), pyramid %.2f, track ms %.2f (%.3f vs %.3f ms)\n",
+                  v.label.c_str(), quantile(v.t_track, 0.5) / quantile(r.t_track, 0.5), quantile(v.t_track, 0.5),
+                  quantile(r.t_track, 0.5), quantile(v.t_pyr, 0.5) / quantile(r.t_pyr, 0.5),
+                  quantile(v.t_tracking_total, 0.5) / quantile(r.t_tracking_total, 0.5),
+                  quantile(v.t_tracking_total, 0.5), quantile(r.t_tracking_total, 0.5));
     }
   if (!std::isnan(lk_len) && lk_len > 0) {
     std::printf("\ntrack length vs opencv-lk:");
     for (std::size_t i = 0; i < evals.size(); ++i)
-      std::printf(" %s %.2fx;", evals[i].fe->name().c_str(), lens[i] / lk_len);
+      std::printf(" %s %.2fx;", evals[i].label.c_str(), lens[i] / lk_len);
     std::printf("\n");
   }
   // Targets of issue 4 for the default frontend.
   for (std::size_t i = 0; i < evals.size(); ++i) {
     auto& e = evals[i];
-    if (e.fe->name() != "radiometric") continue;
+    if (e.label != "radiometric") continue;
     const double med = quantile(e.errors, 0.5), trk = quantile(e.t_tracking_total, 0.5);
-    std::printf("\ntargets (radiometric): tracking %.3f ms <= 2 ms: %s; median error %.3f px <= %.1f px: %s",
-                trk, trk <= 2.0 ? "yes" : "NO", med, a.noise_free ? 0.1 : 0.3,
+    const double feat = e.frames ? double(e.features) / e.frames : 0.0;
+    std::printf("\ntargets (radiometric): tracking %.3f ms <= 2 ms: %s (%.1f features; tracking stage alone %.3f ms, "
+                "%.3f ms scaled to 160 features); median error %.3f px <= %.1f px: %s",
+                trk, trk <= 2.0 ? "yes" : "NO", feat, quantile(e.t_track, 0.5),
+                feat > 0 ? quantile(e.t_track, 0.5) * 160.0 / feat : std::nan(""), med, a.noise_free ? 0.1 : 0.3,
                 med <= (a.noise_free ? 0.1 : 0.3) ? "yes" : "NO");
     if (e.nuc_before > 0)
-      std::printf("; NUC survival %.1f%% >= 90%%: %s", 100.0 * e.nuc_survived / e.nuc_before,
-                  e.nuc_survived >= 0.9 * e.nuc_before ? "yes" : "NO");
+      std::printf("; NUC survival %.1f%% >= 90%%: %s (%.1f%% of the %ld still in view)", 100.0 * e.nuc_survived / e.nuc_before,
+                  e.nuc_survived >= 0.9 * e.nuc_before ? "yes" : "NO",
+                  e.nuc_in_view ? 100.0 * e.nuc_in_view_survived / e.nuc_in_view : std::nan(""), e.nuc_in_view);
     if (e.gain_before > 0)
       std::printf("; gain-jump survival %.1f%% >= 90%%: %s", 100.0 * e.gain_survived / e.gain_before,
                   e.gain_survived >= 0.9 * e.gain_before ? "yes" : "NO");
@@ -378,6 +412,8 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
   sub->add_option("--retry-min-offset", a->frontend.retry_min_offset_px, "second attempt when the neighbours' residual is at least this, px")
       ->capture_default_str();
   sub->add_flag("--depth-edges", a->depth_edges, "diagnostics: share of lost/kept tracks on depth discontinuities");
+  sub->add_flag("--compare-reference", a->compare_reference,
+                "also run radiometric on the scalar reference kernels (same tracks up to rounding; speed ratio in-process)");
   sub->add_flag("--per-frame", a->per_frame, "one line per frame and frontend: tracked, new, lost by reason");
   sub->add_flag("--no-defect-filter", a->no_defects, "no defective-pixel correction");
   sub->add_option("--min-zncc", a->frontend.klt.min_zncc, "ZNCC threshold")->capture_default_str();

@@ -193,32 +193,136 @@ TPTIO_AVX2_FN bool sampleTemplateAvx2(const float* data, int stride, float xmax,
   return true;
 }
 
-TPTIO_AVX2_FN void residualAvx2(const float* a, const float* tv, const float* J, int padded, float scale, float offset,
-                                float b[3]) {
-  // Padding: J = 0 there, so it adds nothing (a is a finite sample of the center).
-  const __m256 vscale = _mm256_set1_ps(scale), voffset = _mm256_set1_ps(offset);
-  __m256 b0 = _mm256_setzero_ps(), b1 = _mm256_setzero_ps(), b2 = _mm256_setzero_ps();
+/// One Gauss-Newton iteration's image work in a single pass: samples the warped pattern and
+/// accumulates, with d_i = a_i - ref (ref = the first sample, which keeps the one-pass variance
+/// well conditioned), S1 = sum d_i, S2 = sum d_i^2 and P_k = sum_i J_ki d_i. False when a point
+/// leaves [0, xmax] x [0, ymax].
+TPTIO_AVX2_FN bool sampleAccumulateAvx2(const float* data, int stride, float xmax, float ymax, const float* px,
+                                        const float* py, int n, int padded, float c, float s, float tx, float ty,
+                                        const float* J, float* ref_out, float* s1, float* s2, float P[3]) {
+  const __m256 vc = _mm256_set1_ps(c), vs = _mm256_set1_ps(s), vtx = _mm256_set1_ps(tx), vty = _mm256_set1_ps(ty);
+  const __m256 lo = _mm256_setzero_ps(), vxmax = _mm256_set1_ps(xmax), vymax = _mm256_set1_ps(ymax);
+  const __m256i vstride = _mm256_set1_epi32(stride);
+  __m256 acc1 = _mm256_setzero_ps(), acc2 = _mm256_setzero_ps();
+  __m256 p0 = _mm256_setzero_ps(), p1 = _mm256_setzero_ps(), p2 = _mm256_setzero_ps();
+  __m256 vref = _mm256_setzero_ps();
   for (int k = 0; k < padded; k += 8) {
-    const __m256 r =
-        _mm256_sub_ps(_mm256_fmadd_ps(_mm256_loadu_ps(a + k), vscale, voffset), _mm256_loadu_ps(tv + k));
-    b0 = _mm256_fmadd_ps(_mm256_loadu_ps(J + k), r, b0);
-    b1 = _mm256_fmadd_ps(_mm256_loadu_ps(J + padded + k), r, b1);
-    b2 = _mm256_fmadd_ps(_mm256_loadu_ps(J + 2 * padded + k), r, b2);
+    const __m256 ox = _mm256_loadu_ps(px + k), oy = _mm256_loadu_ps(py + k);
+    const __m256 x = _mm256_add_ps(_mm256_sub_ps(_mm256_mul_ps(vc, ox), _mm256_mul_ps(vs, oy)), vtx);
+    const __m256 y = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(vs, ox), _mm256_mul_ps(vc, oy)), vty);
+    if (!allInside(x, y, lo, vxmax, vymax)) return false;
+    const __m256i ix = _mm256_cvttps_epi32(x), iy = _mm256_cvttps_epi32(y);
+    const __m256 fx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(ix)), fy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(iy));
+    alignas(32) std::int32_t idx[8];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(idx), _mm256_add_epi32(_mm256_mullo_epi32(iy, vstride), ix));
+    __m128 q[8];
+    for (int j = 0; j < 8; ++j) q[j] = loadQuad(data + idx[j], stride);
+    __m256 p00, p01, p10, p11;
+    transpose8x4(q, &p00, &p01, &p10, &p11);
+    const __m256 v = bilerp(p00, p01, p10, p11, fx, fy);
+    if (k == 0) vref = _mm256_permutevar8x32_ps(v, _mm256_setzero_si256());  // broadcast lane 0
+    __m256 d = _mm256_sub_ps(v, vref);
+    p0 = _mm256_fmadd_ps(_mm256_loadu_ps(J + k), d, p0);  // J = 0 in the padding
+    p1 = _mm256_fmadd_ps(_mm256_loadu_ps(J + padded + k), d, p1);
+    p2 = _mm256_fmadd_ps(_mm256_loadu_ps(J + 2 * padded + k), d, p2);
+    if (k + 8 > n) d = _mm256_and_ps(d, laneMask(k, n));
+    acc1 = _mm256_add_ps(acc1, d);
+    acc2 = _mm256_fmadd_ps(d, d, acc2);
   }
-  b[0] = hsum(b0);
-  b[1] = hsum(b1);
-  b[2] = hsum(b2);
+  *ref_out = _mm256_cvtss_f32(vref);
+  *s1 = hsum(acc1);
+  *s2 = hsum(acc2);
+  P[0] = hsum(p0);
+  P[1] = hsum(p1);
+  P[2] = hsum(p2);
+  return true;
 }
 
-TPTIO_AVX2_FN float sumSquaredDeviationAvx2(const float* a, int n, int padded, float mean) {
-  const __m256 vmean = _mm256_set1_ps(mean);
-  __m256 acc = _mm256_setzero_ps();
+TPTIO_AVX2_FN inline __m256d lowToDouble(__m256 v) { return _mm256_cvtps_pd(_mm256_castps256_ps128(v)); }
+TPTIO_AVX2_FN inline __m256d highToDouble(__m256 v) { return _mm256_cvtps_pd(_mm256_extractf128_ps(v, 1)); }
+TPTIO_AVX2_FN inline double hsumd(__m256d v) {
+  __m128d s = _mm_add_pd(_mm256_castpd256_pd128(v), _mm256_extractf128_pd(v, 1));
+  return _mm_cvtsd_f64(_mm_add_sd(s, _mm_unpackhi_pd(s, s)));
+}
+
+/// The normalized template, its Jacobian (zero padding) and the 6 distinct Hessian entries
+/// (h00 h01 h02 h11 h12 h22, double) from the samples and gradients; the arithmetic of
+/// PatchTracker::makeTemplate's reference path (double sums for the mean, variance and Hessian).
+/// False for a flat patch.
+TPTIO_AVX2_FN bool normalizeTemplateAvx2(const float* a, const float* G0, const float* G1, const float* G2, int n,
+                                         int padded, bool affine, float* v, float* J0, float* J1, float* J2,
+                                         double h[6]) {
+  __m256d sum_d = _mm256_setzero_pd();
+  __m256 g0 = _mm256_setzero_ps(), g1 = _mm256_setzero_ps(), g2 = _mm256_setzero_ps();
   for (int k = 0; k < padded; k += 8) {
-    __m256 d = _mm256_sub_ps(_mm256_loadu_ps(a + k), vmean);
-    if (k + 8 > n) d = _mm256_and_ps(d, laneMask(k, n));
-    acc = _mm256_fmadd_ps(d, d, acc);
+    const __m256 m = laneMask(k, n);
+    const __m256 x = _mm256_and_ps(_mm256_loadu_ps(a + k), m);
+    sum_d = _mm256_add_pd(sum_d, _mm256_add_pd(lowToDouble(x), highToDouble(x)));
+    g0 = _mm256_add_ps(g0, _mm256_and_ps(_mm256_loadu_ps(G0 + k), m));
+    g1 = _mm256_add_ps(g1, _mm256_and_ps(_mm256_loadu_ps(G1 + k), m));
+    g2 = _mm256_add_ps(g2, _mm256_and_ps(_mm256_loadu_ps(G2 + k), m));
   }
-  return hsum(acc);
+  const float mean = static_cast<float>(hsumd(sum_d) / n);
+  const __m256 vmean = _mm256_set1_ps(mean);
+  const __m256 gb0 = _mm256_set1_ps(hsum(g0) / n), gb1 = _mm256_set1_ps(hsum(g1) / n), gb2 = _mm256_set1_ps(hsum(g2) / n);
+  if (affine) {
+    __m256d var_d = _mm256_setzero_pd();
+    for (int k = 0; k < padded; k += 8) {
+      const __m256 d = _mm256_and_ps(_mm256_sub_ps(_mm256_loadu_ps(a + k), vmean), laneMask(k, n));
+      const __m256d lo = lowToDouble(d), hi = highToDouble(d);
+      var_d = _mm256_fmadd_pd(lo, lo, _mm256_fmadd_pd(hi, hi, var_d));
+    }
+    const double var = hsumd(var_d);
+    if (var < 1e-6 * n) return false;  // flat patch (counts are >= 1 apart when textured)
+    const __m256 inv_norm = _mm256_set1_ps(static_cast<float>(1.0 / std::sqrt(var)));
+    __m256 tg0 = _mm256_setzero_ps(), tg1 = _mm256_setzero_ps(), tg2 = _mm256_setzero_ps();
+    for (int k = 0; k < padded; k += 8) {
+      const __m256 t =
+          _mm256_and_ps(_mm256_mul_ps(_mm256_sub_ps(_mm256_loadu_ps(a + k), vmean), inv_norm), laneMask(k, n));
+      _mm256_storeu_ps(v + k, t);
+      tg0 = _mm256_fmadd_ps(t, _mm256_loadu_ps(G0 + k), tg0);
+      tg1 = _mm256_fmadd_ps(t, _mm256_loadu_ps(G1 + k), tg1);
+      tg2 = _mm256_fmadd_ps(t, _mm256_loadu_ps(G2 + k), tg2);
+    }
+    const __m256 vt0 = _mm256_set1_ps(hsum(tg0)), vt1 = _mm256_set1_ps(hsum(tg1)), vt2 = _mm256_set1_ps(hsum(tg2));
+    // d t_i = (dG_i - dGbar)/s - t_i (sum_j t_j dG_j)/s.
+    for (int k = 0; k < padded; k += 8) {
+      const __m256 m = laneMask(k, n), t = _mm256_loadu_ps(v + k);
+      _mm256_storeu_ps(J0 + k, _mm256_and_ps(_mm256_mul_ps(_mm256_fnmadd_ps(t, vt0, _mm256_sub_ps(_mm256_loadu_ps(G0 + k), gb0)), inv_norm), m));
+      _mm256_storeu_ps(J1 + k, _mm256_and_ps(_mm256_mul_ps(_mm256_fnmadd_ps(t, vt1, _mm256_sub_ps(_mm256_loadu_ps(G1 + k), gb1)), inv_norm), m));
+      _mm256_storeu_ps(J2 + k, _mm256_and_ps(_mm256_mul_ps(_mm256_fnmadd_ps(t, vt2, _mm256_sub_ps(_mm256_loadu_ps(G2 + k), gb2)), inv_norm), m));
+    }
+  } else {
+    if (!(mean > 1e-6f)) return false;
+    const __m256 inv_mean = _mm256_set1_ps(1.0f / mean);
+    // t_i = a_i / m:  d t_i = dG_i / m - t_i dGbar / m.
+    for (int k = 0; k < padded; k += 8) {
+      const __m256 m = laneMask(k, n);
+      const __m256 t = _mm256_and_ps(_mm256_mul_ps(_mm256_loadu_ps(a + k), inv_mean), m);
+      _mm256_storeu_ps(v + k, t);
+      _mm256_storeu_ps(J0 + k, _mm256_and_ps(_mm256_mul_ps(_mm256_fnmadd_ps(t, gb0, _mm256_loadu_ps(G0 + k)), inv_mean), m));
+      _mm256_storeu_ps(J1 + k, _mm256_and_ps(_mm256_mul_ps(_mm256_fnmadd_ps(t, gb1, _mm256_loadu_ps(G1 + k)), inv_mean), m));
+      _mm256_storeu_ps(J2 + k, _mm256_and_ps(_mm256_mul_ps(_mm256_fnmadd_ps(t, gb2, _mm256_loadu_ps(G2 + k)), inv_mean), m));
+    }
+  }
+  __m256d hd[6];
+  for (auto& x : hd) x = _mm256_setzero_pd();
+  for (int k = 0; k < padded; k += 8) {
+    const __m256 j0 = _mm256_loadu_ps(J0 + k), j1 = _mm256_loadu_ps(J1 + k), j2 = _mm256_loadu_ps(J2 + k);
+    for (int half = 0; half < 2; ++half) {
+      const __m256d x0 = half ? highToDouble(j0) : lowToDouble(j0);
+      const __m256d x1 = half ? highToDouble(j1) : lowToDouble(j1);
+      const __m256d x2 = half ? highToDouble(j2) : lowToDouble(j2);
+      hd[0] = _mm256_fmadd_pd(x0, x0, hd[0]);
+      hd[1] = _mm256_fmadd_pd(x0, x1, hd[1]);
+      hd[2] = _mm256_fmadd_pd(x0, x2, hd[2]);
+      hd[3] = _mm256_fmadd_pd(x1, x1, hd[3]);
+      hd[4] = _mm256_fmadd_pd(x1, x2, hd[4]);
+      hd[5] = _mm256_fmadd_pd(x2, x2, hd[5]);
+    }
+  }
+  for (int e = 0; e < 6; ++e) h[e] = hsumd(hd[e]);
+  return true;
 }
 #endif
 
@@ -287,6 +391,7 @@ void PatchTemplates::reset(int slots, int levels, int points) {
   const std::size_t n = static_cast<std::size_t>(slots) * levels;
   if (values_.size() < n * padded_) values_.resize(n * padded_);
   if (jac_.size() < n * padded_ * 3) jac_.resize(n * padded_ * 3);
+  if (sums_.size() < n * 6) sums_.resize(n * 6);
   if (hinv_.size() < n * 9) hinv_.resize(n * 9);
   if (valid_.size() < n) valid_.resize(n);
   std::fill(valid_.begin(), valid_.begin() + n, 0);
@@ -337,60 +442,81 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
         sampleTemplateScalar(data, stride, xmax, ymax, px_.data(), py_.data(), n, cx, cy, a.data(), G0, G1, G2);
 #endif
     if (!inside) continue;
-    double sum = 0;
-    float gsum[3] = {0, 0, 0};
-    for (int i = 0; i < n; ++i) {
-      sum += a[i];
-      gsum[0] += G0[i];
-      gsum[1] += G1[i];
-      gsum[2] += G2[i];
-    }
-    const float mean = static_cast<float>(sum / n);
     float* v = out.values(slot, l);
     float* J0 = out.jacobian(slot, l);
     float* J1 = J0 + np;
     float* J2 = J1 + np;
-    const float gbar[3] = {gsum[0] / n, gsum[1] / n, gsum[2] / n};
-    if (config_.photometric == PhotometricModel::Affine) {
-      double var = 0;
-      for (int i = 0; i < n; ++i) var += double(a[i] - mean) * double(a[i] - mean);
-      if (var < 1e-6 * n) continue;  // flat patch (counts are >= 1 apart when textured)
-      const float inv_norm = static_cast<float>(1.0 / std::sqrt(var));
-      float tg[3] = {0, 0, 0};
+    double h00 = 0, h01 = 0, h02 = 0, h11 = 0, h12 = 0, h22 = 0;
+#ifdef TPTIO_KLT_AVX2
+    if (simd_) {
+      double h[6];
+      if (!normalizeTemplateAvx2(a.data(), G0, G1, G2, n, np, config_.photometric == PhotometricModel::Affine, v, J0,
+                                 J1, J2, h))
+        continue;
+      h00 = h[0], h01 = h[1], h02 = h[2], h11 = h[3], h12 = h[4], h22 = h[5];
+    } else
+#endif
+    {
+      double sum = 0;
+      float gsum[3] = {0, 0, 0};
       for (int i = 0; i < n; ++i) {
-        v[i] = (a[i] - mean) * inv_norm;
-        tg[0] += v[i] * G0[i];
-        tg[1] += v[i] * G1[i];
-        tg[2] += v[i] * G2[i];
+        sum += a[i];
+        gsum[0] += G0[i];
+        gsum[1] += G1[i];
+        gsum[2] += G2[i];
       }
-      // d t_i = (dG_i - dGbar)/s - t_i (sum_j t_j dG_j)/s.
-      for (int i = 0; i < n; ++i) {
-        J0[i] = (G0[i] - gbar[0] - v[i] * tg[0]) * inv_norm;
-        J1[i] = (G1[i] - gbar[1] - v[i] * tg[1]) * inv_norm;
-        J2[i] = (G2[i] - gbar[2] - v[i] * tg[2]) * inv_norm;
+      const float mean = static_cast<float>(sum / n);
+      const float gbar[3] = {gsum[0] / n, gsum[1] / n, gsum[2] / n};
+      if (config_.photometric == PhotometricModel::Affine) {
+        double var = 0;
+        for (int i = 0; i < n; ++i) var += double(a[i] - mean) * double(a[i] - mean);
+        if (var < 1e-6 * n) continue;  // flat patch (counts are >= 1 apart when textured)
+        const float inv_norm = static_cast<float>(1.0 / std::sqrt(var));
+        float tg[3] = {0, 0, 0};
+        for (int i = 0; i < n; ++i) {
+          v[i] = (a[i] - mean) * inv_norm;
+          tg[0] += v[i] * G0[i];
+          tg[1] += v[i] * G1[i];
+          tg[2] += v[i] * G2[i];
+        }
+        // d t_i = (dG_i - dGbar)/s - t_i (sum_j t_j dG_j)/s.
+        for (int i = 0; i < n; ++i) {
+          J0[i] = (G0[i] - gbar[0] - v[i] * tg[0]) * inv_norm;
+          J1[i] = (G1[i] - gbar[1] - v[i] * tg[1]) * inv_norm;
+          J2[i] = (G2[i] - gbar[2] - v[i] * tg[2]) * inv_norm;
+        }
+      } else {
+        if (!(mean > 1e-6f)) continue;
+        const float inv_mean = 1.0f / mean;
+        // t_i = a_i / m:  d t_i = dG_i / m - t_i dGbar / m.
+        for (int i = 0; i < n; ++i) {
+          v[i] = a[i] * inv_mean;
+          J0[i] = (G0[i] - v[i] * gbar[0]) * inv_mean;
+          J1[i] = (G1[i] - v[i] * gbar[1]) * inv_mean;
+          J2[i] = (G2[i] - v[i] * gbar[2]) * inv_mean;
+        }
       }
-    } else {
-      if (!(mean > 1e-6f)) continue;
-      const float inv_mean = 1.0f / mean;
-      // t_i = a_i / m:  d t_i = dG_i / m - t_i dGbar / m.
+      for (int i = n; i < np; ++i) v[i] = J0[i] = J1[i] = J2[i] = 0.f;  // the kernels rely on zero padding
+      // Gauss-Newton Hessian in double (the 6 distinct entries).
       for (int i = 0; i < n; ++i) {
-        v[i] = a[i] * inv_mean;
-        J0[i] = (G0[i] - v[i] * gbar[0]) * inv_mean;
-        J1[i] = (G1[i] - v[i] * gbar[1]) * inv_mean;
-        J2[i] = (G2[i] - v[i] * gbar[2]) * inv_mean;
+        const double j0 = J0[i], j1 = J1[i], j2 = J2[i];
+        h00 += j0 * j0;
+        h01 += j0 * j1;
+        h02 += j0 * j2;
+        h11 += j1 * j1;
+        h12 += j1 * j2;
+        h22 += j2 * j2;
       }
     }
-    for (int i = n; i < np; ++i) v[i] = J0[i] = J1[i] = J2[i] = 0.f;  // the kernels rely on zero padding
-    // Gauss-Newton Hessian in double (the 6 distinct entries).
-    double h00 = 0, h01 = 0, h02 = 0, h11 = 0, h12 = 0, h22 = 0;
+    float* sm = out.sums(slot, l);
+    for (int k = 0; k < 6; ++k) sm[k] = 0.f;
     for (int i = 0; i < n; ++i) {
-      const double j0 = J0[i], j1 = J1[i], j2 = J2[i];
-      h00 += j0 * j0;
-      h01 += j0 * j1;
-      h02 += j0 * j2;
-      h11 += j1 * j1;
-      h12 += j1 * j2;
-      h22 += j2 * j2;
+      sm[0] += J0[i];
+      sm[1] += J1[i];
+      sm[2] += J2[i];
+      sm[3] += J0[i] * v[i];
+      sm[4] += J1[i] * v[i];
+      sm[5] += J2[i] * v[i];
     }
     Eigen::Matrix3d H;
     H << h00, h01, h02, h01, h11, h12, h02, h12, h22;
@@ -402,13 +528,22 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
       // like units (pixels of motion at the patch rim).
       Eigen::Matrix3d D = Eigen::Vector3d(1, 1, radius_).asDiagonal();
       const Eigen::Matrix3d Hs = D.inverse() * H * D.inverse();
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(Hs, Eigen::EigenvaluesOnly);
+      // Conditioning only: the fast path takes the closed-form eigenvalues (Eigen's computeDirect).
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+      if (simd_)
+        es.computeDirect(Hs, Eigen::EigenvaluesOnly);
+      else
+        es.compute(Hs, Eigen::EigenvaluesOnly);
       const auto ev = es.eigenvalues();
       if (!(ev(0) > 1e-4 * ev(2)) || !(ev(2) > 0)) continue;
       Hi = H.inverse().cast<float>();
     } else {
       const Eigen::Matrix2d H2 = H.topLeftCorner<2, 2>();
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(H2, Eigen::EigenvaluesOnly);
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es;
+      if (simd_)
+        es.computeDirect(H2, Eigen::EigenvaluesOnly);
+      else
+        es.compute(H2, Eigen::EigenvaluesOnly);
       const auto ev = es.eigenvalues();
       if (!(ev(0) > 1e-4 * ev(1)) || !(ev(1) > 0)) continue;
       Hi.topLeftCorner<2, 2>() = H2.inverse().cast<float>();
@@ -458,8 +593,52 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
     last_step = std::numeric_limits<float>::infinity();
     const float tol = l == 0 ? config_.step_tolerance : config_.coarse_step_tolerance;
     for (int it = 0; it < config_.max_iterations; ++it) {
-      float sum = 0;
-      if (!sample(data, stride, xmax, ymax, &sum)) {
+      // b = J^T r. Reference: sample, mean, (variance,) residuals in separate passes. Fast path:
+      // one pass (sampleAccumulateAvx2) and the template sums, b_k = scale (P_k - (S1/n) c_k) - d_k
+      // (affine) or (P_k + ref c_k) / mean - d_k (mean-normalized) -- the same sums regrouped.
+      float b[3];
+      bool inside = true, degenerate = false;
+#ifdef TPTIO_KLT_AVX2
+      if (simd_) {
+        float ref = 0, S1 = 0, S2 = 0, P[3];
+        inside = sampleAccumulateAvx2(data, stride, xmax, ymax, px_.data(), py_.data(), n, np, c, s, tx, ty, J, &ref,
+                                      &S1, &S2, P);
+        if (inside) {
+          const float* sm = templates.sums(slot, l);
+          const float mean_offset = S1 / n;
+          if (affine) {
+            const float var = S2 - S1 * mean_offset;
+            degenerate = !(var > 0.f);
+            const float scale = 1.0f / std::sqrt(var);
+            for (int k = 0; k < 3; ++k) b[k] = scale * (P[k] - mean_offset * sm[k]) - sm[3 + k];
+          } else {
+            const float mean = ref + mean_offset;
+            degenerate = !(mean > 0.f);
+            const float inv_mean = 1.0f / mean;
+            for (int k = 0; k < 3; ++k) b[k] = (P[k] + ref * sm[k]) * inv_mean - sm[3 + k];
+          }
+        }
+      } else
+#endif
+      {
+        float sum = 0;
+        inside = sample(data, stride, xmax, ymax, &sum);
+        if (inside) {
+          const float mean = sum / n;
+          float scale = 0, offset = 0;
+          if (affine) {
+            const float var = sumSquaredDeviationScalar(a.data(), n, mean);
+            degenerate = !(var > 0.f);
+            scale = 1.0f / std::sqrt(var);
+            offset = -mean * scale;
+          } else {
+            degenerate = !(mean > 0.f);
+            scale = 1.0f / mean;
+          }
+          if (!degenerate) residualScalar(a.data(), tv, J, n, np, scale, offset, b);
+        }
+      }
+      if (!inside) {
         if (l == 0) {
           res.status = TrackStatus::OutOfImage;
           res.uv = {tx, ty};
@@ -468,30 +647,7 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
         }
         break;  // a coarse level that does not fit: refine at the finer levels
       }
-      const float mean = sum / n;
-      float scale;
-      float offset;
-      if (affine) {
-#ifdef TPTIO_KLT_AVX2
-        const float var = simd_ ? sumSquaredDeviationAvx2(a.data(), n, np, mean) : sumSquaredDeviationScalar(a.data(), n, mean);
-#else
-        const float var = sumSquaredDeviationScalar(a.data(), n, mean);
-#endif
-        if (!(var > 0.f)) break;
-        scale = 1.0f / std::sqrt(var);
-        offset = -mean * scale;
-      } else {
-        if (!(mean > 0.f)) break;
-        scale = 1.0f / mean;
-        offset = 0.f;
-      }
-      float b[3];
-#ifdef TPTIO_KLT_AVX2
-      if (simd_)
-        residualAvx2(a.data(), tv, J, np, scale, offset, b);
-      else
-#endif
-        residualScalar(a.data(), tv, J, n, np, scale, offset, b);
+      if (degenerate) break;
       const float b0 = b[0], b1 = b[1], b2 = b[2];
       // inc = -H^-1 b ; T <- T * exp(inc)
       const float vx = -(Hi[0] * b0 + Hi[1] * b1 + Hi[2] * b2);

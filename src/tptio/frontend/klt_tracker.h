@@ -78,6 +78,9 @@ class PatchTemplates {
   const float* values(int slot, int level) const { return &values_[index(slot, level) * padded_]; }
   float* jacobian(int slot, int level) { return &jac_[index(slot, level) * padded_ * 3]; }
   const float* jacobian(int slot, int level) const { return &jac_[index(slot, level) * padded_ * 3]; }
+  /// (sum_i J_ki, sum_i J_ki t_i) for k = 0..2: what the fused SIMD iteration needs besides J.
+  float* sums(int slot, int level) { return &sums_[index(slot, level) * 6]; }
+  const float* sums(int slot, int level) const { return &sums_[index(slot, level) * 6]; }
   float* hessianInverse(int slot, int level) { return &hinv_[index(slot, level) * 9]; }
   const float* hessianInverse(int slot, int level) const { return &hinv_[index(slot, level) * 9]; }
   bool valid(int slot, int level) const { return valid_[index(slot, level)] != 0; }
@@ -88,7 +91,7 @@ class PatchTemplates {
     return static_cast<std::size_t>(slot) * levels_ + level;
   }
   int slots_ = 0, levels_ = 0, points_ = 0, padded_ = 0;
-  std::vector<float> values_, jac_, hinv_;
+  std::vector<float> values_, jac_, sums_, hinv_;
   std::vector<std::uint8_t> valid_;
 };
 
