@@ -43,19 +43,31 @@ PercentileBounds robustPercentiles(const cv::Mat& image, double low, double high
   return b;
 }
 
-cv::Mat normalizeForNetwork(const cv::Mat& image) {
+namespace {
+
+template <typename T>
+void normalizeRows(const cv::Mat& image, float lo, float scale, cv::Mat* out) {
+  for (int r = 0; r < image.rows; ++r) {
+    const T* p = image.ptr<T>(r);
+    float* o = out->ptr<float>(r);
+    for (int c = 0; c < image.cols; ++c) o[c] = std::min(1.f, std::max(0.f, (static_cast<float>(p[c]) - lo) * scale));
+  }
+}
+
+}  // namespace
+
+void normalizeForNetwork(const cv::Mat& image, cv::Mat* out) {
   const PercentileBounds b = robustPercentiles(image);
   const float lo = static_cast<float>(b.lo);
   const float scale = static_cast<float>(1.0 / std::max(b.hi - b.lo, 1.0));
-  cv::Mat out(image.size(), CV_32FC1);
-  for (int r = 0; r < image.rows; ++r) {
-    float* o = out.ptr<float>(r);
-    for (int c = 0; c < image.cols; ++c) {
-      const float v = image.depth() == CV_16U ? static_cast<float>(image.ptr<uint16_t>(r)[c])
-                                              : static_cast<float>(image.ptr<uint8_t>(r)[c]);
-      o[c] = std::min(1.f, std::max(0.f, (v - lo) * scale));
-    }
-  }
+  out->create(image.size(), CV_32FC1);
+  if (image.depth() == CV_16U) normalizeRows<uint16_t>(image, lo, scale, out);
+  else normalizeRows<uint8_t>(image, lo, scale, out);
+}
+
+cv::Mat normalizeForNetwork(const cv::Mat& image) {
+  cv::Mat out;
+  normalizeForNetwork(image, &out);
   return out;
 }
 

@@ -17,6 +17,9 @@ PercentileBounds robustPercentiles(const cv::Mat& image, double low = 0.01, doub
 /// Network input: CV_32FC1, out = clip((v - lo) * s, 0, 1) with s = float(1 / max(hi - lo, 1)),
 /// computed in float exactly as numpy does. image: CV_16UC1 or CV_8UC1.
 cv::Mat normalizeForNetwork(const cv::Mat& image);
+/// The same into *out, reusing its buffer when it already has the size and type (no page
+/// faults of a fresh image-sized allocation per frame).
+void normalizeForNetwork(const cv::Mat& image, cv::Mat* out);
 
 /// The project's documented 16-to-8-bit view for detectors that need 8-bit (Harris, GFTT,
 /// FAST, ORB, SIFT): round(255 * normalizeForNetwork(image)), a per-image 1st/99th percentile

@@ -393,18 +393,20 @@ cv::Mat cellLogitsToHeatmap(const cv::Mat& logits) {
   return heat;
 }
 
-cv::Mat ThermalPointDetector::networkInput(const cv::Mat& image, cv::Size* valid) const {
+cv::Mat ThermalPointDetector::networkInput(const cv::Mat& image, cv::Size* valid) {
   if (image.empty() || image.channels() != 1 || (image.depth() != CV_16U && image.depth() != CV_8U))
     throw InputError("ThermalPoint: expected a CV_16UC1 or CV_8UC1 image");
   cv::Mat src = image;
-  if (config_.half_resolution) cv::resize(image, src, cv::Size(image.cols / 2, image.rows / 2), 0, 0, cv::INTER_AREA);
-  cv::Mat norm = normalizeForNetwork(src);
-  *valid = norm.size();
-  const int ph = (8 - norm.rows % 8) % 8, pw = (8 - norm.cols % 8) % 8;
-  if (!ph && !pw) return norm;
-  cv::Mat padded;
-  cv::copyMakeBorder(norm, padded, 0, ph, 0, pw, cv::BORDER_REPLICATE);
-  return padded;
+  if (config_.half_resolution) {
+    cv::resize(image, half_, cv::Size(image.cols / 2, image.rows / 2), 0, 0, cv::INTER_AREA);
+    src = half_;
+  }
+  normalizeForNetwork(src, &norm_);  // into the reused buffer
+  *valid = norm_.size();
+  const int ph = (8 - norm_.rows % 8) % 8, pw = (8 - norm_.cols % 8) % 8;
+  if (!ph && !pw) return norm_;
+  cv::copyMakeBorder(norm_, padded_, 0, ph, 0, pw, cv::BORDER_REPLICATE);
+  return padded_;
 }
 
 cv::Mat ThermalPointDetector::heatmap(const cv::Mat& image) {

@@ -85,7 +85,7 @@ class ThermalPointDetector : public Detector {
  private:
   /// Network input: resized (half resolution), normalized, padded to a multiple of 8.
   /// *valid = the size before padding.
-  cv::Mat networkInput(const cv::Mat& image, cv::Size* valid) const;
+  cv::Mat networkInput(const cv::Mat& image, cv::Size* valid);
   /// Forward pass; the returned blob (1 x 65 x Hc x Wc) is owned by the network until the next call.
   cv::Mat forward(const cv::Mat& padded);
   /// Candidates >= thr from the logits (m64_ filled), skipping cells by the probability bound;
@@ -108,6 +108,7 @@ class ThermalPointDetector : public Detector {
   std::vector<float> dw_w_, dw_b_;      // its weights (channels x 9) and biases
   cv::dnn::Net body_;                   // the graph after the stem; empty: net_ runs it all
   cv::Mat stem_in_, stem_out_;          // padded (deinterleaved) input, body input 1 x C x h x w
+  cv::Mat half_, norm_, padded_;        // input buffers, reused across calls
   std::vector<float> m64_, probs_;  // decoder scratch, reused across calls
   std::vector<int> live_;
 };
