@@ -16,7 +16,9 @@
 //  * NUC survival: tracks alive at the last frame before each NUC freeze that are still alive at
 //    the first frame after it; gain-jump survival likewise across the injected gain jump
 //    (--gain-jump: counts -> C_ref + (1 + g)(counts - C_ref) from --gain-jump-at on);
-//  * median ms per frame of each stage; "track ms" is everything except detection.
+//  * median ms per frame of each stage; "track ms" is everything except detection;
+//  * with --compare-reference, "radiometric" once more on the scalar reference kernels, and the
+//    median ratios of the stage times and of the thread CPU time of the whole frame.
 // A final block checks the targets.
 #include <algorithm>
 #include <chrono>
@@ -26,6 +28,7 @@
 #include <map>
 #include <memory>
 #include <sstream>
+#include <ctime>
 
 #include "tptio/app/command.h"
 #include "tptio/core/error.h"
@@ -56,6 +59,12 @@ struct BenchTrackingArgs {
   bool depth_edges = false;  // classify lost tracks by whether they sat on a depth discontinuity  // print a line per frame and frontend (tracked, new, lost by reason)
 };
 
+double threadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * ts.tv_sec + 1e-6 * ts.tv_nsec;
+}
+
 double quantile(std::vector<double> v, double q) {
   if (v.empty()) return std::nan("");
   const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5));
@@ -76,6 +85,7 @@ struct Eval {
   long outliers_stuck = 0;  // outliers that did not move (< 0.3 px) although the truth did: stuck on FPN
   long features = 0, frames = 0;
   std::vector<double> t_pyr, t_pred, t_track, t_rej, t_det, t_tracking_total;
+  std::vector<double> cpu_frame;  // thread CPU ms of the whole process() call (robust to a loaded machine)
   // Survival across events: ids alive before the event, checked at the first frame after.
   long nuc_before = 0, nuc_survived = 0, nuc_events = 0;
   long nuc_in_view = 0, nuc_in_view_survived = 0;  // the subset whose point is still in the image after the freeze
@@ -190,7 +200,9 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         e.before_nuc = e.prev;
         e.waiting_nuc = true;
       }
+      const double cpu0 = threadCpuMs();
       const FrameFeatures ff = e.fe->process(t, img, batch);
+      const double cpu_ms = threadCpuMs() - cpu0;
       const auto& st = e.fe->lastStats();
       if (a.per_frame) {
         const auto& l = st.lost;
@@ -207,6 +219,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         e.t_rej.push_back(st.timings.rejection);
         e.t_det.push_back(st.timings.detection);
         e.t_tracking_total.push_back(st.timings.trackingTotal());
+        e.cpu_frame.push_back(cpu_ms);
         e.features += static_cast<long>(ff.features.size());
         ++e.frames;
       }
@@ -346,11 +359,14 @@ int runBenchTracking(const BenchTrackingArgs& a) {
       const auto& v = evals[i];
       const auto& r = evals[i + 1];
       std::printf("\n%s vs its reference kernels (same process, interleaved per frame), median ms ratios: "
-                  "tracking stage %.2f (%.3f vs %.3f ms), pyramid %.2f, track ms %.2f (%.3f vs %.3f ms)\n",
+                  "tracking stage %.2f (%.3f vs %.3f ms), pyramid %.2f, track ms %.2f (%.3f vs %.3f ms); "
+                  "thread CPU of the whole frame (incl. detection) %.2f (%.3f vs %.3f ms)\n",
                   v.label.c_str(), quantile(v.t_track, 0.5) / quantile(r.t_track, 0.5), quantile(v.t_track, 0.5),
                   quantile(r.t_track, 0.5), quantile(v.t_pyr, 0.5) / quantile(r.t_pyr, 0.5),
                   quantile(v.t_tracking_total, 0.5) / quantile(r.t_tracking_total, 0.5),
-                  quantile(v.t_tracking_total, 0.5), quantile(r.t_tracking_total, 0.5));
+                  quantile(v.t_tracking_total, 0.5), quantile(r.t_tracking_total, 0.5),
+                  quantile(v.cpu_frame, 0.5) / quantile(r.cpu_frame, 0.5), quantile(v.cpu_frame, 0.5),
+                  quantile(r.cpu_frame, 0.5));
     }
   if (!std::isnan(lk_len) && lk_len > 0) {
     std::printf("\ntrack length vs opencv-lk:");
