@@ -40,7 +40,7 @@ std::vector<Keypoint> nmsTopK(std::vector<Keypoint> candidates, int width, int h
 
 /// The previous implementation of nmsTopK (full stable sort, an image-sized occupancy map in
 /// which each kept point blocks its box): the same output, kept as the reference of the tests
-/// and of `tptio bench detectors` (thermalpoint-reference).
+/// and of `tptio bench detectors` (thermalpoint-ref).
 std::vector<Keypoint> nmsTopKOccupancyMap(std::vector<Keypoint> candidates, int width, int height,
                                           const DetectorOptions& opts, const cv::Mat& mask = cv::Mat());
 
