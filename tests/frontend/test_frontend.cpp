@@ -85,6 +85,56 @@ Check compare(const CameraModel& cam, const FrameFeatures& a, const FrameFeature
   return c;
 }
 
+// Fixed-pattern-noise corners are pinned to the sensor: they "track" with zero flow while the
+// camera turns. They must be dropped and the detector kept off them, so that the feature budget
+// goes to the scene.
+TEST(Frontend, SensorPinnedCornersAreDroppedAndKeptOffTheDetector) {
+  RotatingRig rig(31);
+  std::vector<cv::Point> spots;  // bright 5x5 squares fixed on the sensor, far above the texture
+  for (int k = 0; k < 24; ++k) spots.push_back({70 + (k % 6) * 100, 70 + (k / 6) * 110});
+  const auto withPattern = [&](cv::Mat img) {
+    for (const auto& p : spots) img(cv::Rect(p.x - 2, p.y - 2, 5, 5)) += cv::Scalar(3000);
+    return img;
+  };
+  const auto nearSpots = [&](const FrameFeatures& f) {
+    int n = 0;
+    for (const auto& o : f.features)
+      for (const auto& p : spots) n += (o.uv - Vec2(p.x, p.y)).norm() < 2.5;
+    return n;
+  };
+  const Vec3 w(0.0, 0.012, 0.004);  // rad per frame: ~5 px of flow per frame at f = 400
+  std::map<bool, int> near_last, correct_last;
+  std::map<bool, long> pinned;
+  for (const bool reject : {false, true}) {
+    FrontendConfig cfg;
+    cfg.reject_pinned = reject;
+    auto fe = makeFrontend("radiometric", rig.camera(), SE3(), cfg);
+    Mat3 R = Mat3::Identity();
+    FrameFeatures prev = fe->process(0, withPattern(rig.render(R, 1, 0, 1)), {});
+    EXPECT_GE(nearSpots(prev), 20) << "the pattern's corners are the strongest in the image";
+    for (int k = 1; k <= 8; ++k) {
+      const Mat3 Rn = R * so3::exp(w);
+      const FrameFeatures f = fe->process(k * kDt, withPattern(rig.render(Rn, 1, 0, 1 + k)),
+                                          RotatingRig::gyro(R, Rn, (k - 1) * kDt, k * kDt));
+      if (k == 8) {
+        near_last[reject] = nearSpots(f);
+        correct_last[reject] = compare(rig.camera(), prev, f, Rn.transpose() * R).correct;
+      }
+      prev = f;
+      R = Rn;
+    }
+    pinned[reject] = fe->totalLost().sensor_pinned;
+  }
+  EXPECT_EQ(pinned[false], 0);
+  EXPECT_GE(pinned[true], 20);
+  // Without the check the detector keeps picking the pattern (RANSAC drops each new track a
+  // frame later); with it, the pattern's pixels stay masked.
+  EXPECT_GE(near_last[false], 12);
+  EXPECT_LE(near_last[true], 1);
+  EXPECT_GE(correct_last[true], correct_last[false]) << "the freed budget goes to scene features";
+  EXPECT_GE(correct_last[true], 60);
+}
+
 TEST(Frontend, ImuPriorRecoversALargeRotationWhereTrackingWithoutItFails) {
   RotatingRig rig(21);
   const Mat3 R0 = Mat3::Identity();
@@ -246,6 +296,7 @@ TEST(Frontend, LostTracksAreRecordedWithTheirReasonAndCandidate) {
         case LossReason::Geometric: ++counted.geometric; break;
         case LossReason::Crowded: ++counted.crowded; break;
         case LossReason::LkFailed: ++counted.lk_failed; break;
+        case LossReason::SensorPinned: ++counted.sensor_pinned; break;
       }
       if (!l.has_candidate) continue;
       ++with_candidate;
@@ -257,6 +308,7 @@ TEST(Frontend, LostTracksAreRecordedWithTheirReasonAndCandidate) {
     EXPECT_EQ(counted.not_converged, st.lost.not_converged) << name;
     EXPECT_EQ(counted.geometric, st.lost.geometric) << name;
     EXPECT_EQ(counted.lk_failed, st.lost.lk_failed) << name;
+    EXPECT_EQ(counted.sensor_pinned, st.lost.sensor_pinned) << name;
     EXPECT_GT(with_candidate, 0.5 * st.lost_tracks.size()) << name;
     EXPECT_GE(candidate_far, 0.9 * with_candidate) << name;
   }

@@ -207,10 +207,10 @@ int runBenchTracking(const BenchTrackingArgs& a) {
       if (a.per_frame) {
         const auto& l = st.lost;
         std::printf("frame %4d %-14s %s tracked %3d new %3d lost: oob %ld nconv %ld zncc %ld tmpl %ld fb %ld geo %ld "
-                    "crowd %ld lk %ld\n",
+                    "crowd %ld lk %ld pinned %ld\n",
                     k, e.label.c_str(), ff.frozen ? "FROZEN" : "      ", st.tracked, st.detected, l.out_of_image,
                     l.not_converged, l.low_zncc, l.bad_template, l.forward_backward, l.geometric, l.crowded,
-                    l.lk_failed);
+                    l.lk_failed, l.sensor_pinned);
       }
       if (!ff.frozen) {
         e.t_pyr.push_back(st.timings.frozen_check + st.timings.pyramid);
@@ -333,9 +333,9 @@ int runBenchTracking(const BenchTrackingArgs& a) {
   for (auto& e : evals) {
     const auto& l = e.fe->totalLost();
     std::printf("  %-22s out_of_image %ld, not_converged %ld, low_zncc %ld, bad_template %ld, forward_backward %ld, "
-                "geometric %ld, crowded %ld, lk_failed %ld; NUC events %ld\n",
+                "geometric %ld, crowded %ld, lk_failed %ld, sensor_pinned %ld; NUC events %ld\n",
                 e.label.c_str(), l.out_of_image, l.not_converged, l.low_zncc, l.bad_template, l.forward_backward,
-                l.geometric, l.crowded, l.lk_failed, e.nuc_events);
+                l.geometric, l.crowded, l.lk_failed, l.sensor_pinned, e.nuc_events);
   }
   std::printf("\nwere the refusals right? per reason: lost; tracks seen 1 / 2-4 / 5+ frames before; candidates scored\n"
               "against ground truth, share within %.1f px of the truth (a needless loss), median candidate error:\n",

@@ -193,7 +193,7 @@ int runTrack(const TrackArgs& a) {
   std::cout << "tracks lost: out_of_image " << lost.out_of_image << ", not_converged " << lost.not_converged
             << ", low_zncc " << lost.low_zncc << ", bad_template " << lost.bad_template << ", forward_backward "
             << lost.forward_backward << ", geometric " << lost.geometric << ", crowded " << lost.crowded
-            << ", lk_failed " << lost.lk_failed << "\n";
+            << ", lk_failed " << lost.lk_failed << ", sensor_pinned " << lost.sensor_pinned << "\n";
   std::cout << "median ms per frame: pyramid " << median(t_pyr) << ", prediction " << median(t_pred)
             << ", tracking " << median(t_track) << ", rejection " << median(t_rej) << ", detection "
             << median(t_det) << ", total " << median(t_total) << "\n";

@@ -66,6 +66,8 @@ std::vector<int> FeatureManager::addDetections(const std::vector<Keypoint>& keyp
     Track t;
     t.id = next_id_++;
     t.uv = {kp.x, kp.y};
+    t.uv_birth = t.uv;
+    t.uv_rotated = t.uv;
     t.length = 1;
     added.push_back(static_cast<int>(tracks_.size()));
     tracks_.push_back(t);

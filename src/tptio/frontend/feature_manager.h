@@ -25,6 +25,11 @@ struct Track {
   int slot = -1;             ///< template slot (tracker-owned storage)
   float angle = 0;           ///< last in-plane rotation estimate (rad), informational
   Eigen::Vector2d xy{0, 0};  ///< undistorted normalized coordinates of uv (set by the frontend)
+  Eigen::Vector2f uv_birth{0, 0};  ///< pixel where the track was detected
+  /// How far the gyro rotation alone has carried the birth pixel since then (px; large once the
+  /// rotation took it out of the image): what a scene point at infinity would have moved.
+  float rotation_flow = 0;
+  Eigen::Vector2f uv_rotated{0, 0};  ///< the birth pixel carried by the rotation (while in the image)
 };
 
 class FeatureManager {

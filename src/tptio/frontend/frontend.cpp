@@ -27,6 +27,7 @@ const char* toString(LossReason r) {
     case LossReason::Geometric: return "geometric";
     case LossReason::Crowded: return "crowded";
     case LossReason::LkFailed: return "lk_failed";
+    case LossReason::SensorPinned: return "sensor_pinned";
   }
   return "?";
 }
@@ -41,6 +42,7 @@ void TrackLossCounts::add(LossReason r) {
     case LossReason::Geometric: ++geometric; break;
     case LossReason::Crowded: ++crowded; break;
     case LossReason::LkFailed: ++lk_failed; break;
+    case LossReason::SensorPinned: ++sensor_pinned; break;
   }
 }
 
@@ -53,6 +55,7 @@ TrackLossCounts& TrackLossCounts::operator+=(const TrackLossCounts& o) {
   geometric += o.geometric;
   crowded += o.crowded;
   lk_failed += o.lk_failed;
+  sensor_pinned += o.sensor_pinned;
   return *this;
 }
 

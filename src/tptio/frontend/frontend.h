@@ -60,6 +60,15 @@ struct FrontendConfig {
   /// No detections for this many frames where a young track failed (0: off). 30 doubles the track
   /// length and lowers the outlier rate in bench tracking (demo, nuc_storm), but the one demo
   /// odometry run measured with it was worse (ATE 0.049 m vs 0.043 m): off until checked on more runs.
+  /// Sensor-pinned tracks: a corner of the fixed-pattern noise is fixed on the sensor, so it
+  /// "tracks" perfectly with zero flow while the camera moves. A track that stayed within
+  /// pinned_max_motion_px of its birth pixel while the gyro rotation alone would have carried a
+  /// point at infinity more than pinned_min_rotation_px is dropped, and no detection is made near
+  /// that pixel for pinned_mask_frames (the pattern stays where it is). Needs the IMU prior.
+  bool reject_pinned = true;
+  float pinned_max_motion_px = 0.5f;
+  float pinned_min_rotation_px = 3.0f;
+  int pinned_mask_frames = 300;
   int cooldown_frames = 0;
   int cooldown_max_age = 2;            ///< "young": seen in at most this many frames
   FrozenFrameConfig frozen;
@@ -75,7 +84,8 @@ struct FrontendConfig {
 };
 
 enum class LossReason : std::uint8_t {
-  OutOfImage, NotConverged, LowZncc, BadTemplate, ForwardBackward, Geometric, Crowded, LkFailed
+  OutOfImage, NotConverged, LowZncc, BadTemplate, ForwardBackward, Geometric, Crowded, LkFailed,
+  SensorPinned  ///< stayed on the sensor while the camera turned: a fixed-pattern-noise corner
 };
 const char* toString(LossReason r);
 
@@ -89,9 +99,10 @@ struct TrackLossCounts {
   long geometric = 0;      ///< RANSAC outlier
   long crowded = 0;        ///< merged into a longer track
   long lk_failed = 0;      ///< baseline: calcOpticalFlowPyrLK status 0
+  long sensor_pinned = 0;  ///< fixed-pattern-noise corner (FrontendConfig::reject_pinned)
   long total() const {
     return out_of_image + not_converged + low_zncc + bad_template + forward_backward + geometric + crowded +
-           lk_failed;
+           lk_failed + sensor_pinned;
   }
   TrackLossCounts& operator+=(const TrackLossCounts& o);
   void add(LossReason r);  ///< one more track lost for r

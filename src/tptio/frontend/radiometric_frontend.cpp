@@ -46,15 +46,16 @@ void RadiometricFrontend::detectNew(const cv::Mat& image) {
   opts.border = config_.border;
   opts.threshold = config_.detector_threshold;
   const cv::Mat* mask = &manager_.freeMask(image.cols, image.rows);
-  if (!cooldown_.empty()) {
+  if (!cooldown_.empty() || !pinned_.empty()) {
     mask->copyTo(mask_cooldown_);
     const int r = std::max(1, config_.nms_radius);
-    for (const auto& sp : cooldown_) {
-      const int x = static_cast<int>(std::lround(sp.uv.x())), y = static_cast<int>(std::lround(sp.uv.y()));
-      const int x0 = std::max(0, x - r), x1 = std::min(image.cols - 1, x + r);
-      const int y0 = std::max(0, y - r), y1 = std::min(image.rows - 1, y + r);
-      if (x0 <= x1 && y0 <= y1) mask_cooldown_(cv::Range(y0, y1 + 1), cv::Range(x0, x1 + 1)).setTo(0);
-    }
+    for (const auto* spots : {&cooldown_, &pinned_})
+      for (const auto& sp : *spots) {
+        const int x = static_cast<int>(std::lround(sp.uv.x())), y = static_cast<int>(std::lround(sp.uv.y()));
+        const int x0 = std::max(0, x - r), x1 = std::min(image.cols - 1, x + r);
+        const int y0 = std::max(0, y - r), y1 = std::min(image.rows - 1, y + r);
+        if (x0 <= x1 && y0 <= y1) mask_cooldown_(cv::Range(y0, y1 + 1), cv::Range(x0, x1 + 1)).setTo(0);
+      }
     mask = &mask_cooldown_;
   }
   const auto kps = detector_->detect(image, *mask, opts);
@@ -139,7 +140,21 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       const auto p = use_prior ? predictWithRotation(camera_, R_c1_c0, uv0, &a) : std::optional<Vec2>(uv0);
       pred_uv_[i] = p ? *p : uv0;
       pred_angle_[i] = p ? a : 0.0;
+      if (use_prior && tracks[i].rotation_flow < 1e3f) {
+        // Where the rotation alone carries the birth pixel (a point at infinity would be there).
+        const auto q = predictWithRotation(camera_, R_c1_c0, tracks[i].uv_rotated.cast<double>());
+        if (q) {
+          tracks[i].uv_rotated = q->cast<float>();
+          tracks[i].rotation_flow = (tracks[i].uv_rotated - tracks[i].uv_birth).norm();
+        } else {
+          tracks[i].rotation_flow = 1e3f;  // turned out of the image
+        }
+      }
     }
+    std::size_t kept_pinned = 0;
+    for (auto& sp : pinned_)
+      if (--sp.frames_left > 0) pinned_[kept_pinned++] = sp;
+    pinned_.resize(kept_pinned);
     // Cool-down spots follow the image through the same rotation prediction.
     std::size_t kept_spots = 0;
     for (auto& sp : cooldown_) {
@@ -287,8 +302,23 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
         }
       }
     }
+    // A fixed-pattern-noise corner: it stayed where it was detected although the rotation alone
+    // would have carried a scene point at infinity away (FrontendConfig::reject_pinned).
+    const auto pinnedAt = [&](const Track& tr, const Eigen::Vector2f& uv) {
+      return config_.reject_pinned && use_prior && tr.rotation_flow > config_.pinned_min_rotation_px &&
+             (uv - tr.uv_birth).norm() <= config_.pinned_max_motion_px;
+    };
+    const auto losePinned = [&](std::size_t i, const Eigen::Vector2f& uv) {
+      keep_[i] = 0;
+      lose(i, LossReason::SensorPinned, &uv);
+      if (config_.pinned_mask_frames > 0) pinned_.push_back({tracks[i].uv_birth.cast<double>(), config_.pinned_mask_frames});
+    };
     for (auto& [i, at] : failed)
       if (!keep_[i]) {
+        if (at.has_candidate && pinnedAt(tracks[i], at.r.uv)) {  // refused by a check, but pinned all the same
+          losePinned(i, at.r.uv);
+          continue;
+        }
         lose(i, at.why, at.has_candidate ? &at.r.uv : nullptr);
         // A fresh detection that fails at once usually sits on something untrackable (an
         // occlusion corner, a T-junction of a depth edge): keep the detector away from it for a while.
@@ -297,6 +327,9 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       }
     tm.tracking = lapMs(&clock);
 
+    // (before RANSAC, which may drop them too but would leave the detector free to pick them again)
+    for (std::size_t i = 0; i < n; ++i)
+      if (keep_[i] && pinnedAt(tracks[i], tracks[i].uv)) losePinned(i, tracks[i].uv);
     // --- geometric check on bearings ---
     f0_.clear();
     f1_.clear();

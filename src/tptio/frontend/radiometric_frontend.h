@@ -47,6 +47,7 @@ class RadiometricFrontend : public Frontend {
     int frames_left;
   };
   std::vector<CooldownSpot> cooldown_;  ///< where fresh detections just failed: no detections there for a while
+  std::vector<CooldownSpot> pinned_;    ///< sensor pixels of fixed-pattern-noise corners (not moved)
   cv::Mat mask_cooldown_;
   std::vector<double> pred_angle_;
   std::vector<std::uint8_t> keep_;

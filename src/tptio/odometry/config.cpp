@@ -72,6 +72,10 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"use_imu_prior", num(&fe.use_imu_prior, "gyro rotation as the tracker's initial guess")},
       {"forward_backward", num(&fe.forward_backward, "track back and compare")},
       {"fb_threshold_px", num(&fe.fb_threshold_px, "forward-backward distance threshold, px")},
+      {"reject_pinned", num(&fe.reject_pinned, "drop tracks that stay on the sensor while the camera turns (FPN corners)")},
+      {"pinned_max_motion_px", num(&fe.pinned_max_motion_px, "sensor-pinned: at most this motion since detection, px")},
+      {"pinned_min_rotation_px", num(&fe.pinned_min_rotation_px, "sensor-pinned: while the rotation alone moved a point this far, px")},
+      {"pinned_mask_frames", num(&fe.pinned_mask_frames, "no detections near a pinned pixel for this many frames")},
       {"ransac_threshold_px", num(&fe.ransac_threshold_px, "epipolar RANSAC threshold, px")},
   };
   s["estimator"] = {
