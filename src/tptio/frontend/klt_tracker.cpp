@@ -110,9 +110,10 @@ TPTIO_AVX2_FN inline void transpose8x4(const __m128 q[8], __m256* c0, __m256* c1
   *c2 = _mm256_castpd_ps(_mm256_unpacklo_pd(t1, t3));
   *c3 = _mm256_castpd_ps(_mm256_unpackhi_pd(t1, t3));
 }
-/// (p[0], p[1], p[stride], p[stride + 1]): the 2x2 pixels of a bilinear sample.
+/// (p[0], p[1], p[stride], p[stride + 1]): the 2x2 pixels of a bilinear sample. 64-bit loads
+/// through _mm_loadl_epi64 (an unaligned type; _mm_load_sd on a float* is a misaligned double load).
 TPTIO_AVX2_FN inline __m128 loadQuad(const float* p, int stride) {
-  return _mm_loadh_pi(_mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(p))),
+  return _mm_loadh_pi(_mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p))),
                       reinterpret_cast<const __m64*>(p + stride));
 }
 /// Lanes of (x, y) inside [lo, xmax] x [lo, ymax] (false for NaN).
@@ -175,7 +176,7 @@ TPTIO_AVX2_FN bool sampleTemplateAvx2(const float* data, int stride, float xmax,
       const float* p = data + idx[j];
       q0[j] = _mm_loadu_ps(p - 1);
       q1[j] = _mm_loadu_ps(p + stride - 1);
-      qv[j] = _mm_loadh_pi(_mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(p - stride))),
+      qv[j] = _mm_loadh_pi(_mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p - stride))),
                            reinterpret_cast<const __m64*>(p + 2 * stride));
     }
     __m256 l0, c00, c01, r0, l1, c10, c11, r1, t0, t1, d0, d1;
