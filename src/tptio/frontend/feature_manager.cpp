@@ -67,7 +67,6 @@ std::vector<int> FeatureManager::addDetections(const std::vector<Keypoint>& keyp
     t.id = next_id_++;
     t.uv = {kp.x, kp.y};
     t.uv_birth = t.uv;
-    t.uv_rotated = t.uv;
     t.length = 1;
     added.push_back(static_cast<int>(tracks_.size()));
     tracks_.push_back(t);

@@ -26,10 +26,10 @@ struct Track {
   float angle = 0;           ///< last in-plane rotation estimate (rad), informational
   Eigen::Vector2d xy{0, 0};  ///< undistorted normalized coordinates of uv (set by the frontend)
   Eigen::Vector2f uv_birth{0, 0};  ///< pixel where the track was detected
-  /// How far the gyro rotation alone has carried the birth pixel since then (px; large once the
-  /// rotation took it out of the image): what a scene point at infinity would have moved.
-  float rotation_flow = 0;
-  Eigen::Vector2f uv_rotated{0, 0};  ///< the birth pixel carried by the rotation (while in the image)
+  /// Sum of the per-frame gyro predictions (predicted minus previous pixel) since detection: how
+  /// far a point at infinity at this pixel would have moved. For a track that stays at its birth
+  /// pixel (the only case it is used for) this is the rotation flow of that pixel.
+  Eigen::Vector2f rotation_shift{0, 0};
 };
 
 class FeatureManager {

@@ -123,29 +123,38 @@ TPTIO_AVX2_FN inline bool allInside(__m256 x, __m256 y, __m256 lo, __m256 xmax, 
   return _mm256_movemask_ps(in) == 0xFF;
 }
 
+/// Bilinear samples of the 8 pattern points (px[0..7], py[0..7]) under the SE(2) warp
+/// x = R(c, s) o + t; false when one leaves [0, xmax] x [0, ymax].
+TPTIO_AVX2_FN inline bool sampleWarped8(const float* data, int stride, __m256 vxmax, __m256 vymax, const float* px,
+                                        const float* py, __m256 vc, __m256 vs, __m256 vtx, __m256 vty, __m256* v) {
+  const __m256 ox = _mm256_loadu_ps(px), oy = _mm256_loadu_ps(py);
+  const __m256 x = _mm256_add_ps(_mm256_sub_ps(_mm256_mul_ps(vc, ox), _mm256_mul_ps(vs, oy)), vtx);
+  const __m256 y = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(vs, ox), _mm256_mul_ps(vc, oy)), vty);
+  if (!allInside(x, y, _mm256_setzero_ps(), vxmax, vymax)) return false;
+  const __m256i ix = _mm256_cvttps_epi32(x), iy = _mm256_cvttps_epi32(y);  // x, y >= 0: truncation = floor
+  const __m256 fx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(ix)), fy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(iy));
+  // Per lane two 64-bit loads of the 2x2 pixels, then a transpose: faster than AVX2 gathers
+  // (measured on Zen 4: 4 gathers of 8 ~2x slower, 64-bit pair gathers ~1.4x).
+  alignas(32) std::int32_t idx[8];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(idx),
+                     _mm256_add_epi32(_mm256_mullo_epi32(iy, _mm256_set1_epi32(stride)), ix));
+  __m128 q[8];
+  for (int j = 0; j < 8; ++j) q[j] = loadQuad(data + idx[j], stride);
+  __m256 p00, p01, p10, p11;
+  transpose8x4(q, &p00, &p01, &p10, &p11);
+  *v = bilerp(p00, p01, p10, p11, fx, fy);
+  return true;
+}
+
 TPTIO_AVX2_FN bool sampleWarpedAvx2(const float* data, int stride, float xmax, float ymax, const float* px,
                                     const float* py, int n, int padded, float c, float s, float tx, float ty, float* a,
                                     float* sum) {
   const __m256 vc = _mm256_set1_ps(c), vs = _mm256_set1_ps(s), vtx = _mm256_set1_ps(tx), vty = _mm256_set1_ps(ty);
-  const __m256 lo = _mm256_setzero_ps(), vxmax = _mm256_set1_ps(xmax), vymax = _mm256_set1_ps(ymax);
-  const __m256i vstride = _mm256_set1_epi32(stride);
+  const __m256 vxmax = _mm256_set1_ps(xmax), vymax = _mm256_set1_ps(ymax);
   __m256 acc = _mm256_setzero_ps();
   for (int k = 0; k < padded; k += 8) {
-    const __m256 ox = _mm256_loadu_ps(px + k), oy = _mm256_loadu_ps(py + k);
-    const __m256 x = _mm256_add_ps(_mm256_sub_ps(_mm256_mul_ps(vc, ox), _mm256_mul_ps(vs, oy)), vtx);
-    const __m256 y = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(vs, ox), _mm256_mul_ps(vc, oy)), vty);
-    if (!allInside(x, y, lo, vxmax, vymax)) return false;
-    const __m256i ix = _mm256_cvttps_epi32(x), iy = _mm256_cvttps_epi32(y);  // x, y >= 0: truncation = floor
-    const __m256 fx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(ix)), fy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(iy));
-    // Per lane two 64-bit loads of the 2x2 pixels, then a transpose: faster than AVX2 gathers
-    // (measured on Zen 4: 4 gathers of 8 ~2x slower, 64-bit pair gathers ~1.4x).
-    alignas(32) std::int32_t idx[8];
-    _mm256_store_si256(reinterpret_cast<__m256i*>(idx), _mm256_add_epi32(_mm256_mullo_epi32(iy, vstride), ix));
-    __m128 q[8];
-    for (int j = 0; j < 8; ++j) q[j] = loadQuad(data + idx[j], stride);
-    __m256 p00, p01, p10, p11;
-    transpose8x4(q, &p00, &p01, &p10, &p11);
-    const __m256 v = bilerp(p00, p01, p10, p11, fx, fy);
+    __m256 v;
+    if (!sampleWarped8(data, stride, vxmax, vymax, px + k, py + k, vc, vs, vtx, vty, &v)) return false;
     _mm256_storeu_ps(a + k, v);
     acc = _mm256_add_ps(acc, k + 8 <= n ? v : _mm256_and_ps(v, laneMask(k, n)));
   }
@@ -202,25 +211,13 @@ TPTIO_AVX2_FN bool sampleAccumulateAvx2(const float* data, int stride, float xma
                                         const float* py, int n, int padded, float c, float s, float tx, float ty,
                                         const float* J, float* ref_out, float* s1, float* s2, float P[3]) {
   const __m256 vc = _mm256_set1_ps(c), vs = _mm256_set1_ps(s), vtx = _mm256_set1_ps(tx), vty = _mm256_set1_ps(ty);
-  const __m256 lo = _mm256_setzero_ps(), vxmax = _mm256_set1_ps(xmax), vymax = _mm256_set1_ps(ymax);
-  const __m256i vstride = _mm256_set1_epi32(stride);
+  const __m256 vxmax = _mm256_set1_ps(xmax), vymax = _mm256_set1_ps(ymax);
   __m256 acc1 = _mm256_setzero_ps(), acc2 = _mm256_setzero_ps();
   __m256 p0 = _mm256_setzero_ps(), p1 = _mm256_setzero_ps(), p2 = _mm256_setzero_ps();
   __m256 vref = _mm256_setzero_ps();
   for (int k = 0; k < padded; k += 8) {
-    const __m256 ox = _mm256_loadu_ps(px + k), oy = _mm256_loadu_ps(py + k);
-    const __m256 x = _mm256_add_ps(_mm256_sub_ps(_mm256_mul_ps(vc, ox), _mm256_mul_ps(vs, oy)), vtx);
-    const __m256 y = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(vs, ox), _mm256_mul_ps(vc, oy)), vty);
-    if (!allInside(x, y, lo, vxmax, vymax)) return false;
-    const __m256i ix = _mm256_cvttps_epi32(x), iy = _mm256_cvttps_epi32(y);
-    const __m256 fx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(ix)), fy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(iy));
-    alignas(32) std::int32_t idx[8];
-    _mm256_store_si256(reinterpret_cast<__m256i*>(idx), _mm256_add_epi32(_mm256_mullo_epi32(iy, vstride), ix));
-    __m128 q[8];
-    for (int j = 0; j < 8; ++j) q[j] = loadQuad(data + idx[j], stride);
-    __m256 p00, p01, p10, p11;
-    transpose8x4(q, &p00, &p01, &p10, &p11);
-    const __m256 v = bilerp(p00, p01, p10, p11, fx, fy);
+    __m256 v;
+    if (!sampleWarped8(data, stride, vxmax, vymax, px + k, py + k, vc, vs, vtx, vty, &v)) return false;
     if (k == 0) vref = _mm256_permutevar8x32_ps(v, _mm256_setzero_si256());  // broadcast lane 0
     __m256 d = _mm256_sub_ps(v, vref);
     p0 = _mm256_fmadd_ps(_mm256_loadu_ps(J + k), d, p0);  // J = 0 in the padding

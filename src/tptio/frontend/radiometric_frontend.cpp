@@ -140,16 +140,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       const auto p = use_prior ? predictWithRotation(camera_, R_c1_c0, uv0, &a) : std::optional<Vec2>(uv0);
       pred_uv_[i] = p ? *p : uv0;
       pred_angle_[i] = p ? a : 0.0;
-      if (use_prior && tracks[i].rotation_flow < 1e3f) {
-        // Where the rotation alone carries the birth pixel (a point at infinity would be there).
-        const auto q = predictWithRotation(camera_, R_c1_c0, tracks[i].uv_rotated.cast<double>());
-        if (q) {
-          tracks[i].uv_rotated = q->cast<float>();
-          tracks[i].rotation_flow = (tracks[i].uv_rotated - tracks[i].uv_birth).norm();
-        } else {
-          tracks[i].rotation_flow = 1e3f;  // turned out of the image
-        }
-      }
+      tracks[i].rotation_shift += (pred_uv_[i] - uv0).cast<float>();
     }
     std::size_t kept_pinned = 0;
     for (auto& sp : pinned_)
@@ -305,7 +296,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     // A fixed-pattern-noise corner: it stayed where it was detected although the rotation alone
     // would have carried a scene point at infinity away (FrontendConfig::reject_pinned).
     const auto pinnedAt = [&](const Track& tr, const Eigen::Vector2f& uv) {
-      return config_.reject_pinned && use_prior && tr.rotation_flow > config_.pinned_min_rotation_px &&
+      return config_.reject_pinned && use_prior && tr.rotation_shift.norm() > config_.pinned_min_rotation_px &&
              (uv - tr.uv_birth).norm() <= config_.pinned_max_motion_px;
     };
     const auto losePinned = [&](std::size_t i, const Eigen::Vector2f& uv) {
