@@ -107,6 +107,65 @@ TEST(ShiTomasi, FindsCornersOf16BitBlocksWithSpacing) {
   for (const auto& k : det.detect(img, mask, o)) EXPECT_GE(k.x, 160.f);
 }
 
+/// A nearly isothermal 16-bit view: 12 squares 12 counts (0.3 K) above the background, column
+/// FPN (std 1.6 counts) and temporal noise (std 2 counts), as in low_contrast_hall.
+cv::Mat lowContrastSquares(bool with_squares, std::uint64_t seed) {
+  cv::RNG rng(seed);
+  cv::Mat f(240, 320, CV_32F, cv::Scalar(7500));
+  if (with_squares)
+    for (int y = 40; y < 200; y += 60)
+      for (int x = 40; x < 280; x += 60) f(cv::Rect(x, y, 20, 20)) += 12.0;
+  for (int x = 0; x < f.cols; ++x) f.col(x) += rng.gaussian(1.6);
+  cv::Mat noise(f.size(), CV_32F);
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, 2.0);
+  f += noise;
+  cv::Mat img;
+  f.convertTo(img, CV_16U);
+  return img;
+}
+
+/// Share of keypoints within 3 px of a square corner, and the number of corners found.
+std::pair<double, int> cornerHits(const std::vector<Keypoint>& kps) {
+  int on = 0;
+  std::set<int> found;
+  for (const auto& k : kps) {
+    int best = -1;
+    for (int c = 0; c < 48; ++c) {
+      const int sq = c / 4, sx = 40 + 60 * (sq % 4), sy = 40 + 60 * (sq / 4);
+      const float cx = sx + ((c & 1) ? 19.5f : -0.5f), cy = sy + ((c & 2) ? 19.5f : -0.5f);
+      if (std::abs(k.x - cx) <= 3.f && std::abs(k.y - cy) <= 3.f) best = c;
+    }
+    if (best >= 0) {
+      ++on;
+      found.insert(best);
+    }
+  }
+  return {kps.empty() ? 0.0 : double(on) / kps.size(), static_cast<int>(found.size())};
+}
+
+TEST(ShiTomasi, NoiseFloorFindsLowContrastCornersUnderColumnFpnAndNothingInFlatNoise) {
+  DetectorOptions o;
+  o.max_keypoints = 160;
+  ShiTomasiConfig aware_cfg;
+  aware_cfg.noise_aware = true;  // presmoothed, noise compensated, noise floor
+  aware_cfg.block_size = 7;
+  ShiTomasiDetector aware(aware_cfg);
+  ShiTomasiDetector plain;  // the default: plain min eigenvalue
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    const cv::Mat img = lowContrastSquares(true, seed);
+    const auto [aware_share, aware_found] = cornerHits(aware.detect(img, cv::Mat(), o));
+    const auto [plain_share, plain_found] = cornerHits(plain.detect(img, cv::Mat(), o));
+    // The noise-aware detector spends its budget on the corners; plain min-eigenvalue fills it
+    // with noise and edge points (the reason for the noise floor).
+    EXPECT_GE(aware_found, 40) << "seed " << seed;
+    EXPECT_GE(aware_share, 0.8) << "seed " << seed;
+    EXPECT_LT(plain_share, 0.5) << "seed " << seed;
+    EXPECT_GT(aware.noiseEnergy(), 0.0);
+    // Pure noise and column FPN: (nearly) nothing passes the noise floor.
+    EXPECT_LE(aware.detect(lowContrastSquares(false, seed), cv::Mat(), o).size(), 3u) << "seed " << seed;
+  }
+}
+
 TEST(DetectorFactory, KnowsShiTomasiAndRejectsUnknownNames) {
   auto d = makeDetector("shi-tomasi");
   ASSERT_TRUE(d);

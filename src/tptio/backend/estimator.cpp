@@ -198,7 +198,12 @@ FrameResult Estimator::processFrame(const FrameFeatures& frame, double td) {
     }
     int cnt = 0;
     const double par = features_.parallax(n - 3, n - 2, &cnt) * kParallaxFocal;
-    const bool keyframe = continued < cfg_.keyframe_min_tracks || cnt == 0 || par >= cfg_.keyframe_parallax_px;
+    int previous = 0;  // features of the second-newest frame
+    for (const auto& [id, tr] : features_.tracks())
+      if (tr.at(n - 2)) ++previous;
+    const bool few_continued = continued < cfg_.keyframe_min_tracks &&
+                               continued < cfg_.keyframe_min_track_ratio * previous;
+    const bool keyframe = few_continued || cnt == 0 || par >= cfg_.keyframe_parallax_px;
     margin = keyframe ? Margin::Old : Margin::SecondNew;
   }
   r.keyframe = margin == Margin::Old;

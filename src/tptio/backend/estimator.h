@@ -34,7 +34,12 @@ struct EstimatorConfig {
   // Parallax thresholds are in pixels at a 460 px focal length (VINS-Mono's convention), i.e.
   // angles: threshold / 460 rad, independent of the camera's resolution.
   double keyframe_parallax_px = 10.0;  ///< mean parallax making the second-newest a keyframe
-  int keyframe_min_tracks = 20;        ///< fewer continued tracks than this: keyframe
+  int keyframe_min_tracks = 20;        ///< fewer continued tracks than this: keyframe ...
+  /// ... and fewer than this fraction of the previous frame's features. Alone, the absolute count
+  /// makes every frame a keyframe in a scene with fewer features than it (a nearly isothermal
+  /// hall: ~20-40), so the window shrinks to 10 frames (0.33 s), too short for the IMU to hold
+  /// the velocity; the ratio keeps the rule's intent (tracking collapsed: keep the newest).
+  double keyframe_min_track_ratio = 0.5;
   // --- measurements
   ImuNoise imu_noise;                  ///< continuous-time (Kalibr) IMU noise
   double gravity = 9.81;               ///< m/s^2

@@ -24,7 +24,7 @@ std::vector<std::string> detectorNames() {
 }
 
 std::unique_ptr<Detector> makeDetector(const std::string& name, const DetectorFactoryOptions& options) {
-  if (name == "shi-tomasi" || name == "shitomasi" || name == "gftt") return std::make_unique<ShiTomasiDetector>();
+  if (name == "shi-tomasi" || name == "shitomasi" || name == "gftt") return std::make_unique<ShiTomasiDetector>(options.shi_tomasi);
 #ifdef TPTIO_HAVE_THERMALPOINT
   if (name == "thermalpoint") return makeThermalPointDetector(options);
 #endif

@@ -5,12 +5,14 @@
 #include <vector>
 
 #include "tptio/frontend/detector.h"
+#include "tptio/frontend/shi_tomasi.h"
 
 namespace tptio {
 
 /// Options for detectors that need files (the ThermalPoint ONNX model). Empty: defaults.
 struct DetectorFactoryOptions {
   std::string model_path;  ///< ThermalPoint .onnx (empty: the detector's default location)
+  ShiTomasiConfig shi_tomasi;  ///< the Shi-Tomasi detector's parameters
 };
 
 /// "shi-tomasi" (default) and, once the ThermalPoint module provides it, "thermalpoint".

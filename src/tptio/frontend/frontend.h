@@ -16,6 +16,7 @@
 #include "tptio/frontend/defect_pixels.h"
 #include "tptio/frontend/feature_manager.h"
 #include "tptio/frontend/frozen_frame.h"
+#include "tptio/frontend/shi_tomasi.h"
 #include "tptio/frontend/klt_tracker.h"
 #include "tptio/frontend/outlier_rejection.h"
 
@@ -45,6 +46,13 @@ struct FrontendConfig {
   std::string detector = "shi-tomasi";
   std::string detector_model;       ///< ThermalPoint model path (empty: its default)
   float detector_threshold = 0.f;   ///< DetectorOptions::threshold
+  ShiTomasiConfig shi_tomasi;       ///< parameters of the shi-tomasi detector (noise floor etc.)
+  /// New detections spread over a grid of cells (radiometric frontend): first up to an equal
+  /// share of max_features per cell, counting the tracks already there, then the remaining
+  /// capacity by score. Without it, a few high-contrast objects (a hot screen, a person) take the
+  /// whole budget, and the pose is constrained from one part of the view. 0: by score only.
+  int detection_grid_cols = 8;
+  int detection_grid_rows = 6;
   // Radiometric tracker.
   KltConfig klt;
   bool use_imu_prior = true;        ///< gyro rotation as the coarsest-level guess

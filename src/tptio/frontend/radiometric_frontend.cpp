@@ -1,5 +1,6 @@
 #include "tptio/frontend/radiometric_frontend.h"
 
+#include <algorithm>
 #include <chrono>
 
 #include "tptio/core/log.h"
@@ -30,6 +31,7 @@ RadiometricFrontend::RadiometricFrontend(std::string name, const CameraModel& ca
       frozen_(config.frozen) {
   DetectorFactoryOptions dopts;
   dopts.model_path = config.detector_model;
+  dopts.shi_tomasi = config.shi_tomasi;
   detector_ = makeDetector(config.detector, dopts);
   TPTIO_LOG(Debug) << "frontend " << name_ << ": warp " << toString(config.klt.warp) << ", photometric "
                    << toString(config.klt.photometric) << ", pattern " << toString(config.klt.pattern) << " ("
@@ -58,7 +60,10 @@ void RadiometricFrontend::detectNew(const cv::Mat& image) {
       }
     mask = &mask_cooldown_;
   }
-  const auto kps = detector_->detect(image, *mask, opts);
+  const bool grid = config_.detection_grid_cols > 0 && config_.detection_grid_rows > 0;
+  if (grid) opts.max_keypoints = 0;  // all candidates: the grid chooses
+  auto kps = detector_->detect(image, *mask, opts);
+  if (grid) kps = spreadOverGrid(kps, capacity, image.cols, image.rows);
   const auto added = manager_.addDetections(kps, image.cols, image.rows);
   if (added.empty()) return;
   auto& tracks = manager_.tracks();
@@ -79,6 +84,35 @@ void RadiometricFrontend::detectNew(const cv::Mat& image) {
     ++last_.detected;
   }
   manager_.keepOnly(keep_);
+}
+
+std::vector<Keypoint> RadiometricFrontend::spreadOverGrid(const std::vector<Keypoint>& candidates,
+                                                          int capacity, int width, int height) {
+  const int cols = config_.detection_grid_cols, rows = config_.detection_grid_rows;
+  const auto cellOf = [&](float x, float y) {
+    const int cx = std::clamp(static_cast<int>(x * cols / width), 0, cols - 1);
+    const int cy = std::clamp(static_cast<int>(y * rows / height), 0, rows - 1);
+    return cy * cols + cx;
+  };
+  cell_count_.assign(static_cast<size_t>(cols * rows), 0);
+  for (const auto& tr : manager_.tracks()) ++cell_count_[static_cast<size_t>(cellOf(tr.uv.x(), tr.uv.y()))];
+  const int share = std::max(1, (config_.max_features + cols * rows - 1) / (cols * rows));
+  std::vector<Keypoint> chosen;
+  std::vector<char> taken(candidates.size(), 0);
+  chosen.reserve(static_cast<size_t>(capacity));
+  // Pass 1: best candidates of each cell up to its share; pass 2: the rest by score.
+  for (size_t k = 0; k < candidates.size() && static_cast<int>(chosen.size()) < capacity; ++k) {
+    int& n = cell_count_[static_cast<size_t>(cellOf(candidates[k].x, candidates[k].y))];
+    if (n >= share) continue;
+    ++n;
+    taken[k] = 1;
+    chosen.push_back(candidates[k]);
+  }
+  for (size_t k = 0; k < candidates.size() && static_cast<int>(chosen.size()) < capacity; ++k)
+    if (!taken[k]) chosen.push_back(candidates[k]);
+  std::stable_sort(chosen.begin(), chosen.end(),
+                   [](const Keypoint& a, const Keypoint& b) { return a.score > b.score; });
+  return chosen;
 }
 
 FrameFeatures RadiometricFrontend::output(Timestamp t) const {

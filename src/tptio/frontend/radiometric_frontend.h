@@ -24,6 +24,9 @@ class RadiometricFrontend : public Frontend {
 
  private:
   void detectNew(const cv::Mat& image);
+  /// The detections to add (best first), spread over the detection grid (see FrontendConfig).
+  std::vector<Keypoint> spreadOverGrid(const std::vector<Keypoint>& candidates, int capacity, int width,
+                                       int height);
   FrameFeatures output(Timestamp t) const;
 
   std::string name_;
@@ -49,6 +52,7 @@ class RadiometricFrontend : public Frontend {
   std::vector<CooldownSpot> cooldown_;  ///< where fresh detections just failed: no detections there for a while
   std::vector<CooldownSpot> pinned_;    ///< sensor pixels of fixed-pattern-noise corners (not moved)
   cv::Mat mask_cooldown_;
+  std::vector<int> cell_count_;  ///< features per detection-grid cell (scratch)
   std::vector<double> pred_angle_;
   std::vector<std::uint8_t> keep_;
   std::vector<Vec3> f0_, f1_;

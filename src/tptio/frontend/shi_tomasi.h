@@ -2,27 +2,57 @@
 // Shi-Tomasi ("good features to track") on the float image: minimum eigenvalue of the
 // structure tensor, computed on the raw 16-bit counts (no 8-bit view), then the shared
 // nmsTopK. The default detector until ThermalPoint is selected.
+//
+// Optionally noise-aware (noise_aware), for nearly isothermal scenes, where plain min-eigenvalue
+// ranks noise above structure: temporal noise and column FPN give every window gradient energy,
+// and along an edge that energy alone makes the smaller eigenvalue large (the edge fills the
+// other), so edges and noise outrank the few real corners and take the feature budget. Then:
+//  1. the image is smoothed (presmooth_sigma) before the gradients: pixel noise falls, scene
+//     corners (a few px across after the optics) keep their response;
+//  2. the expected noise energy per window, a low percentile of the window sums of Ix^2 and
+//     Iy^2 over the image (flat regions exist in every view), is subtracted from the tensor's
+//     diagonal, per axis (column FPN inflates Ix^2 only);
+//  3. a candidate needs min eigenvalue > min_snr x that noise energy: below it a "corner" is
+//     as likely a noise pattern, which tracks nowhere.
+// Measured (tptio run, 20 s, 640x512, with the detection grid): low_contrast_hall 32 -> 17 % of
+// the path (tracks 2x longer, median error 0.62 -> 0.32 px), but fpn_heavy 0.035 -> 0.073 m and
+// nuc_storm 0.029 -> 0.043 m (in fpn_heavy the features crowd onto the hot objects, where the
+// fixed pattern is strongest): off by default.
 #include "tptio/frontend/detector.h"
 
 namespace tptio {
 
 struct ShiTomasiConfig {
-  int block_size = 5;            ///< structure tensor window (pixels)
+  int block_size = 5;            ///< structure tensor window (pixels; 7 measured with noise_aware)
   int sobel_size = 3;            ///< derivative aperture
   double quality_level = 0.001;  ///< candidates need at least this fraction of the best response
+  /// false: plain OpenCV cornerMinEigenVal, none of 1.-3.
+  bool noise_aware = false;
+  /// Gaussian sigma (px) applied before the gradients (noise_aware; 0: none).
+  double presmooth_sigma = 1.5;
+  /// Percentile (of all windows) of the per-axis gradient energy taken as the noise energy.
+  double noise_percentile = 25;
+  /// Minimum (noise-compensated min eigenvalue) / (noise energy); <= 0: no noise floor.
+  double min_snr = 5.0;
 };
 
 class ShiTomasiDetector : public Detector {
  public:
   explicit ShiTomasiDetector(const ShiTomasiConfig& config = {}) : config_(config) {}
   std::string name() const override { return "shi-tomasi"; }
-  /// image: CV_16UC1, CV_8UC1 or CV_32FC1. Score = min eigenvalue (counts^2), local 3x3 maxima only.
+  /// image: CV_16UC1, CV_8UC1 or CV_32FC1. Score = min eigenvalue (counts^2, noise compensated
+  /// when noise_aware), local 3x3 maxima only.
   std::vector<Keypoint> detect(const cv::Mat& image, const cv::Mat& mask,
                                const DetectorOptions& opts) override;
+  /// Noise energy per window (mean of the two axes) of the last detect(); 0 in plain mode.
+  double noiseEnergy() const { return noise_energy_; }
 
  private:
+  void noiseAwareResponse();
   ShiTomasiConfig config_;
-  cv::Mat f_, response_, dilated_;
+  cv::Mat f_, smooth_, ix_, iy_, ixx_, ixy_, iyy_, response_, dilated_;
+  std::vector<float> sample_;
+  double noise_energy_ = 0;
 };
 
 }  // namespace tptio
