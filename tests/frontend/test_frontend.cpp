@@ -143,13 +143,8 @@ TEST(Frontend, ImuPriorRecoversALargeRotationWhereTrackingWithoutItFails) {
   const auto imu = RotatingRig::gyro(R0, R1, 0, kDt);
   const Mat3 R_c1_c0 = R1.transpose() * R0;
   // Features still visible after the turn: those whose truth stays inside.
-  // Detections by score only: the detection grid would move features towards the image border,
-  // where SE(2) models the perspective change of this 11 deg turn worst, and the thresholds
-  // below are about the tracker.
-  FrontendConfig cfg;
-  cfg.detection_grid_cols = 0;
   for (const std::string name : {"radiometric", "radiometric-noimu"}) {
-    auto fe = makeFrontend(name, rig.camera(), SE3(), cfg);
+    auto fe = makeFrontend(name, rig.camera(), SE3());
     const auto f0 = fe->process(0, img0, {});
     ASSERT_GE(f0.features.size(), 150u);
     const auto f1 = fe->process(kDt, img1, imu);
@@ -384,7 +379,8 @@ TEST(Frontend, NoRedetectionWhereFreshTracksJustFailed) {
   auto run = [&](int cooldown, bool grid = false) {
     FrontendConfig cfg;
     cfg.cooldown_frames = cooldown;
-    if (!grid) cfg.detection_grid_cols = 0;  // the grid alone also caps the region's share
+    cfg.detection_grid_cols = grid ? 8 : 0;  // the grid alone also caps the region's share
+    cfg.detection_grid_rows = 6;
     auto fe = makeFrontend("radiometric", rig.camera(), SE3(), cfg);
     Result res;
     std::map<std::int64_t, Vec2> prev;
@@ -412,7 +408,7 @@ TEST(Frontend, NoRedetectionWhereFreshTracksJustFailed) {
   EXPECT_GE(on.outside_continued, 0.98 * on.outside_before);
   // Without it the region's strong corners take the whole budget and starve the rest of the image.
   EXPECT_GT(on.outside_before, 2 * off.outside_before);
-  // The detection grid (the default) caps the region's cells at their share of the budget, so
+  // The detection grid (an option) caps the region's cells at their share of the budget, so
   // the rest of the image is not starved even without the cool-down.
   const Result grid = run(0, true);
   EXPECT_GT(grid.outside_before, 2 * off.outside_before) << grid.outside_before << " vs " << off.outside_before;

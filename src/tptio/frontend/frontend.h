@@ -51,7 +51,10 @@ struct FrontendConfig {
   /// share of max_features per cell, counting the tracks already there, then the remaining
   /// capacity by score. Without it, a few high-contrast objects (a hot screen, a person) take the
   /// whole budget, and the pose is constrained from one part of the view. 0: by score only.
-  int detection_grid_cols = 8;
+  /// Off: tptio run, 20 s, 640x512, 8x6 against off: low_contrast_hall 38 -> 32 % of the path,
+  /// demo 0.037 -> 0.035 m, nuc_storm 0.031 -> 0.029, drone_aggressive 0.134 -> 0.120, but
+  /// fast_rotation 0.51 -> 2.4 m (4x3: 1.7 m): border cells get features that fast pans lose.
+  int detection_grid_cols = 0;
   int detection_grid_rows = 6;
   // Radiometric tracker.
   KltConfig klt;
