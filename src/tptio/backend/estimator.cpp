@@ -106,9 +106,19 @@ void Estimator::insertFrame(const FrameFeatures& frame, double td) {
     f.Bg = bg_hint_;
   }
   const Timestamp t_prev = frames_.empty() ? frame.t : frames_.back().t;
+  // Image velocities at the state time from the gyro (last_imu_ is the sample at frame.t): the
+  // backward difference of the tracked positions is the velocity of half a frame earlier, which
+  // under fast changing rotation biases the time-offset correction and its estimate.
+  FrameMotion motion;
+  if (cfg_.gyro_feature_velocity) {
+    const Quat q_i_c = extrinsic().q;
+    motion.omega_c = q_i_c.conjugate() * (last_imu_.gyro - f.Bg);
+    if (f.pre) motion.R_c_cprev = (q_i_c.conjugate() * f.pre->gamma().conjugate() * q_i_c).toRotationMatrix();
+  }
   frames_.push_back(std::move(f));
   pending_ = std::make_unique<Preintegration>(last_imu_, frames_.back().Ba, frames_.back().Bg, cfg_.imu_noise);
-  features_.addFrame(static_cast<int>(frames_.size()) - 1, frame.t, t_prev, frame);
+  features_.addFrame(static_cast<int>(frames_.size()) - 1, frame.t, t_prev, frame,
+                     cfg_.gyro_feature_velocity ? &motion : nullptr);
 }
 
 FrameResult Estimator::addFrame(const FrameFeatures& input) {
@@ -722,6 +732,13 @@ void Estimator::marginalizeAndSlide(Margin m, FrameResult* r) {
   }
   if (any) {
     if (info->marginalize()) {
+      // The time offset may drift (a bolometer's effective lag depends on the motion): without
+      // this the prior's td information grows without bound and locks the estimate of the
+      // first seconds in place.
+      if (m == Margin::Old && n > 1 && cfg_.estimate_time_offset && cfg_.time_offset_random_walk > 0.0) {
+        const double dt = std::max(0.0, toSeconds(frames_[1].t - frames_[0].t));
+        info->addRandomWalk(td_.data(), cfg_.time_offset_random_walk * cfg_.time_offset_random_walk * dt);
+      }
       info->remap(shift);
       prior_ = info;
     } else {

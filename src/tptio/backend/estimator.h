@@ -80,6 +80,15 @@ struct EstimatorConfig {
   /// ATE 3.2x nominal) but measured better for the few ms of a bolometer's lag (demo, moving
   /// start, drone: ATE 8-26 % lower than with the states moved). 0: always move the states.
   double offset_state_threshold_s = 0.010;
+  /// Image velocity of each observation (the x - td v correction): the gyro's rotational flow at
+  /// the state time plus the translational flow from the tracks (FeatureTable::addFrame with a
+  /// FrameMotion). false: the backward difference of the tracked positions (VINS-Fusion), the
+  /// velocity of half a frame earlier.
+  bool gyro_feature_velocity = false;
+  /// Random walk of the time offset, s/sqrt(s): each marginalization of the oldest keyframe
+  /// lets the prior's td variance grow by this^2 times the time it covers, so the estimate
+  /// follows the data instead of freezing at its first value. 0: a constant offset.
+  double time_offset_random_walk = 0.0;
   // --- re-integration of a preintegration when its bias moved further than this
   double reintegrate_accel_bias = 0.05;  ///< m/s^2
   double reintegrate_gyro_bias = 0.005;  ///< rad/s

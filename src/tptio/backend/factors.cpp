@@ -347,6 +347,39 @@ bool MarginalizationInfo::marginalize() {
   return true;
 }
 
+bool MarginalizationInfo::addRandomWalk(const double* block, double variance) {
+  if (!(variance > 0.0)) return false;
+  int idx = 0, at = -1;
+  for (size_t k = 0; k < kept_.size(); ++k) {
+    if (kept_[k] == block && kept_tangent_[k] == 1) at = idx;
+    idx += kept_tangent_[k];
+  }
+  if (at < 0 || J0_.cols() != idx) return false;
+  // Prior cost ||r0 + J0 dx||^2 = dx^T H dx + 2 b^T dx + const. Augment with the step factor
+  // w (x_new - x_old)^2 and eliminate x_old (its column `at`); x_new takes its place.
+  Eigen::MatrixXd H = J0_.transpose() * J0_;
+  Eigen::VectorXd b = J0_.transpose() * r0_;
+  const double w = 1.0 / variance;
+  const double D = H(at, at) + w;
+  const Eigen::VectorXd h = H.col(at);  // couplings of x_old (h(at) = H_bb)
+  const double bt = b(at);
+  Eigen::MatrixXd Hn = H - h * h.transpose() / D;
+  Eigen::VectorXd bn = b - h * (bt / D);
+  // x_new's row: coupled to the others through x_old only.
+  Hn.col(at) = h * (w / D);
+  Hn.row(at) = Hn.col(at).transpose();
+  Hn(at, at) = w - w * w / D;
+  bn(at) = w * bt / D;
+  Hn = 0.5 * (Hn + Hn.transpose());
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hn);
+  const double eps = 1e-8;
+  const Eigen::ArrayXd s = (es.eigenvalues().array() > eps).select(es.eigenvalues().array(), 0.0);
+  const Eigen::ArrayXd s_inv = (es.eigenvalues().array() > eps).select(es.eigenvalues().array().inverse(), 0.0);
+  J0_ = s.sqrt().matrix().asDiagonal() * es.eigenvectors().transpose();
+  r0_ = s_inv.sqrt().matrix().asDiagonal() * es.eigenvectors().transpose() * bn;
+  return true;
+}
+
 void MarginalizationInfo::remap(const std::unordered_map<double*, double*>& shift) {
   for (double*& a : kept_) {
     auto it = shift.find(a);

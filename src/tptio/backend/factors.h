@@ -139,6 +139,12 @@ class MarginalizationInfo {
   Eigen::MatrixXd information() const { return J0_.transpose() * J0_; }
   /// Re-addresses kept blocks (after the window slides); blocks not in the map keep theirs.
   void remap(const std::unordered_map<double*, double*>& shift);
+  /// Lets the kept 1-dimensional block `block` drift: adds a random-walk step of `variance`
+  /// (x_new = x_old + n, n ~ N(0, variance)) and marginalizes x_old, so the prior's variance of
+  /// that block grows by `variance` and its correlations with the others shrink accordingly
+  /// (H' = H - h h^T / (H_bb + w) on the others, with w = 1 / variance). Returns false when the
+  /// block is not a kept 1-d block.
+  bool addRandomWalk(const double* block, double variance);
 
  private:
   std::vector<ResidualBlockInfo> blocks_;

@@ -2,13 +2,21 @@
 
 namespace tptio::backend {
 
-int FeatureTable::addFrame(int slot, Timestamp t, Timestamp t_prev, const FrameFeatures& frame) {
+Vec2 rotationalImageVelocity(const Vec2& xy, const Vec3& omega_c) {
+  const Vec3 m(xy.x(), xy.y(), 1.0);
+  const Vec3 u = -omega_c.cross(m);
+  return Vec2(u.x() - xy.x() * u.z(), u.y() - xy.y() * u.z());
+}
+
+int FeatureTable::addFrame(int slot, Timestamp t, Timestamp t_prev, const FrameFeatures& frame,
+                           const FrameMotion* motion) {
   int continued = 0;
   const double dt = toSeconds(t - t_prev);
   for (const auto& f : frame.features) {
     WindowObservation o;
     o.slot = slot;
     o.xy = f.xy;
+    if (motion) o.vel = rotationalImageVelocity(o.xy, motion->omega_c);
     auto it = tracks_.find(f.id);
     if (it == tracks_.end()) {
       FeatureTrack tr;
@@ -20,8 +28,18 @@ int FeatureTable::addFrame(int slot, Timestamp t, Timestamp t_prev, const FrameF
     auto& tr = it->second;
     if (tr.lastSlot() >= slot) continue;  // duplicate id in one frame: keep the first
     if (tr.lastSlot() == slot - 1 && dt > 0.0) {
-      o.vel = (o.xy - tr.obs.back().xy) / dt;
-      if (tr.obs.size() == 1) tr.obs.back().vel = o.vel;
+      if (motion) {
+        const Vec2& xp = tr.obs.back().xy;
+        const Vec3 m = motion->R_c_cprev * Vec3(xp.x(), xp.y(), 1.0);
+        if (m.z() > 1e-6) {
+          const Vec2 translational = (o.xy - m.head<2>() / m.z()) / dt;
+          o.vel += translational;
+          if (tr.obs.size() == 1) tr.obs.back().vel += translational;
+        }
+      } else {
+        o.vel = (o.xy - tr.obs.back().xy) / dt;
+        if (tr.obs.size() == 1) tr.obs.back().vel = o.vel;
+      }
     }
     tr.obs.push_back(o);
     ++continued;

@@ -15,6 +15,19 @@ struct WindowObservation {
   Vec2 vel = Vec2::Zero();    ///< image-plane velocity, normalized units per second
 };
 
+/// Camera motion at a frame from the IMU, for the observations' image velocities (the
+/// time-offset correction x - td v of the reprojection factor needs the velocity AT the frame
+/// time; see FeatureTable::addFrame).
+struct FrameMotion {
+  Mat3 R_c_cprev = Mat3::Identity();  ///< previous frame's camera axes into this frame's (gyro)
+  Vec3 omega_c = Vec3::Zero();        ///< camera angular rate at the frame time, camera frame, rad/s
+};
+
+/// Image-plane velocity (normalized units per second) of the static point seen at normalized
+/// coordinates xy from a camera rotating with angular rate omega_c (camera frame): the
+/// depth-independent rotational part of the optical flow, u = -omega x m, v = u_xy - xy u_z.
+Vec2 rotationalImageVelocity(const Vec2& xy, const Vec3& omega_c);
+
 struct FeatureTrack {
   std::int64_t id = -1;
   std::vector<WindowObservation> obs;  ///< increasing slots; obs.front() is the anchor
@@ -39,7 +52,14 @@ class FeatureTable {
  public:
   /// Adds the observations of the frame in `slot` (= the newest). Returns the number of its
   /// features that continue a track already in the table.
-  int addFrame(int slot, Timestamp t, Timestamp t_prev, const FrameFeatures& frame);
+  /// Velocity of an observation: without `motion`, the backward difference to the previous slot
+  /// (the mean velocity over the last frame interval, i.e. that of half a frame earlier: biased
+  /// under changing rotation). With `motion`: the rotational flow at the frame time from the
+  /// gyro rate, plus the translational flow (slowly varying) as the backward difference of the
+  /// rotation-compensated position; a new track gets the rotational part until its second
+  /// observation adds the translational part to both.
+  int addFrame(int slot, Timestamp t, Timestamp t_prev, const FrameFeatures& frame,
+               const FrameMotion* motion = nullptr);
   /// Mean parallax (normalized units) between slots a and b over tracks seen in both; sets
   /// *count to their number.
   double parallax(int a, int b, int* count) const;

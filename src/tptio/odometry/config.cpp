@@ -109,6 +109,8 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"estimate_extrinsic", num(&e.estimate_extrinsic, "online camera-IMU extrinsic calibration")},
       {"estimate_time_offset", num(&e.estimate_time_offset, "online camera-IMU time offset")},
       {"offset_state_threshold_s", num(&e.offset_state_threshold_s, "|time offset| above which states move to image time + offset")},
+      {"time_offset_random_walk", num(&e.time_offset_random_walk, "time offset random walk, s/sqrt(s) (0: constant)")},
+      {"gyro_feature_velocity", num(&e.gyro_feature_velocity, "feature image velocity (time-offset correction) from the gyro rate at the frame time, not the backward difference")},
       {"static_window_s", num(&e.static_window_s, "IMU span tested for a static start")},
       {"static_max_accel_std", num(&e.static_max_accel_std, "m/s^2, static start threshold")},
       {"static_max_gyro_std", num(&e.static_max_gyro_std, "rad/s, static start threshold")},
