@@ -27,14 +27,16 @@ struct AnalyticTrajectory {
   /// Head-bob amplitude (m) of a walking gait at `bob_hz` (0: smooth motion only).
   double bob = 0.0;
   double bob_hz = 1.8;
+  /// Constant velocity added to the motion (m/s): walking down a hall at a steady pace.
+  Vec3 cruise = Vec3::Zero();
   Vec3 P(double u) const {
     const double w = 2 * M_PI * bob_hz;
-    return p0 + speed * Vec3(2.0 * std::sin(0.5 * u), 1.5 * (1.0 - std::cos(0.4 * u)), 0.3 * std::sin(0.9 * u)) +
+    return p0 + cruise * u + speed * Vec3(2.0 * std::sin(0.5 * u), 1.5 * (1.0 - std::cos(0.4 * u)), 0.3 * std::sin(0.9 * u)) +
            bob * Vec3(0.3 * std::sin(0.5 * w * u), 0.5 * std::sin(0.5 * w * u + 1.0), std::sin(w * u));
   }
   Vec3 dP(double u) const {
     const double w = 2 * M_PI * bob_hz;
-    return speed * Vec3(1.0 * std::cos(0.5 * u), 0.6 * std::sin(0.4 * u), 0.27 * std::cos(0.9 * u)) +
+    return cruise + speed * Vec3(1.0 * std::cos(0.5 * u), 0.6 * std::sin(0.4 * u), 0.27 * std::cos(0.9 * u)) +
            bob * Vec3(0.15 * w * std::cos(0.5 * w * u), 0.25 * w * std::cos(0.5 * w * u + 1.0), w * std::cos(w * u));
   }
   Vec3 ddP(double u) const {

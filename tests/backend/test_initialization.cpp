@@ -95,3 +95,46 @@ TEST(Initialization, StationaryDetection) {
   EXPECT_LT(((q_w_b * Vec3::UnitZ()) - (removeYaw(tr.q(0.0)) * Vec3::UnitZ())).norm(), 0.01);
   EXPECT_FALSE(detectStationary(q, fromSeconds(3.9), 1.0, 0.1, 0.02, 9.81).stationary);
 }
+
+// The alignment's scale uncertainty tells a well excited window (smooth motion with
+// accelerations of ~0.5 m/s^2 plus a head bob) from a steady walk at constant speed, where the
+// scale rests on a sub-centimetre bob against noisy visual positions.
+TEST(Initialization, AlignmentScaleStdSeparatesExcitedFromSteadyMotion) {
+  SyntheticCamera cam;
+  const SE3 T_i_c = cam.T_c_i.inverse();
+  auto align = [&](const AnalyticTrajectory& tr, double* rel_err, double* rel_std) {
+    const int n = 11;
+    Window w = makeWindow(tr, cam, 1.0, n, 0.2, 0.3, Vec3::Zero());
+    std::vector<Mat3> R_b0_bk(n, Mat3::Identity());
+    for (int k = 1; k < n; ++k) R_b0_bk[k] = R_b0_bk[k - 1] * w.pre[k]->gamma().toRotationMatrix();
+    SfmOptions opt;
+    opt.min_parallax = 20.0 / 460.0;
+    SfmResult sfm;
+    std::string why;
+    ASSERT_TRUE(solveSfm(w.features, n, R_b0_bk, T_i_c, opt, &sfm, &why)) << why;
+    const SE3 T_w_cl = SE3(tr.q(w.t[sfm.l]), tr.pos(w.t[sfm.l])) * T_i_c;
+    const SE3 T_l_cn = T_w_cl.inverse() * (SE3(tr.q(w.t[n - 1]), tr.pos(w.t[n - 1])) * T_i_c);
+    const double s_true = T_l_cn.t.norm() / sfm.p_l_c[n - 1].norm();
+    std::vector<const Preintegration*> pres(n, nullptr);
+    for (int k = 1; k < n; ++k) pres[k] = w.pre[k].get();
+    AlignmentResult al;
+    ASSERT_TRUE(alignVisualInertial(pres, sfm, T_i_c, 9.81, Vec3::Zero(), &al, &why)) << why;
+    *rel_err = std::abs(al.scale / s_true - 1.0);
+    *rel_std = al.scale_rel_std;
+  };
+  AnalyticTrajectory excited;
+  excited.bob = 0.03;
+  double err_excited = 0, std_excited = 0;
+  align(excited, &err_excited, &std_excited);
+  AnalyticTrajectory steady;
+  steady.cruise = Vec3(1.6, 0.0, 0.0);
+  steady.speed = 0.02;
+  steady.rot = 0.1;
+  steady.bob = 0.004;
+  double err_steady = 0, std_steady = 0;
+  align(steady, &err_steady, &std_steady);
+  EXPECT_LT(std_excited, 0.08);
+  EXPECT_LT(err_excited, 3.0 * std_excited + 0.01);
+  EXPECT_GT(std_steady, 3.0 * std_excited);
+  EXPECT_GT(std_steady, 0.1);
+}

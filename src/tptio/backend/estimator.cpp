@@ -331,6 +331,19 @@ bool Estimator::tryDynamicInit(std::string* why) {
   if (!solveSfm(features_, n, R_b0_bk, T_i_c_, opt, &sfm, why)) return false;
   AlignmentResult al;
   if (!alignVisualInertial(pres, sfm, T_i_c_, cfg_.gravity, bg_hint_, &al, why)) return false;
+  if (cfg_.init_max_scale_rel_std > 0.0 && !(al.scale_rel_std <= cfg_.init_max_scale_rel_std)) {
+    *why = "scale not determined by the window's accelerations (relative std " + std::to_string(al.scale_rel_std) + ")";
+    return false;
+  }
+  // What the attempt changes, restored when the refinement refuses (no stale state).
+  struct Saved {
+    Vec3 P, V, Ba, Bg;
+    Quat Q;
+  };
+  std::vector<Saved> saved;
+  for (const Frame& f : frames_) saved.push_back({f.P, f.V, f.Ba, f.Bg, f.Q});
+  const FeatureTable saved_features = features_;
+  const double saved_td = td_[0];
   for (int k = 0; k < n; ++k) {
     Frame& f = frames_[k];
     f.Q = al.q_w_b[k];
@@ -345,11 +358,72 @@ bool Estimator::tryDynamicInit(std::string* why) {
     tr.inv_depth = -1.0;
     tr.outlier = false;
   }
+  double scale = al.scale;
+  if (cfg_.init_refine_iterations > 0) {
+    auto pathLength = [&] {
+      double len = 0.0;
+      for (int k = 1; k < n; ++k) len += (frames_[k].P - frames_[k - 1].P).norm();
+      return len;
+    };
+    const double len_aligned = pathLength();
+    if (!refineDynamicInit(why)) {
+      for (int k = 0; k < n; ++k) {
+        Frame& f = frames_[k];
+        f.P = saved[k].P;
+        f.V = saved[k].V;
+        f.Ba = saved[k].Ba;
+        f.Bg = saved[k].Bg;
+        f.Q = saved[k].Q;
+        if (f.pre) f.pre->repropagate(f.Ba, f.Bg);
+      }
+      pending_->repropagate(frames_.back().Ba, frames_.back().Bg);
+      features_ = saved_features;
+      td_[0] = saved_td;
+      prior_.reset();
+      return false;
+    }
+    if (len_aligned > 0.0) scale *= pathLength() / len_aligned;
+    TPTIO_LOG(Debug) << "estimator: dynamic initialization refined the alignment's scale by "
+                     << (len_aligned > 0.0 ? pathLength() / len_aligned : 1.0);
+  }
   reanchorAfterReset();
   setInitialPrior(cfg_.dynamic_init_prior);
   TPTIO_LOG(Info) << "estimator: dynamic initialization at t=" << toSeconds(frames_.back().t)
-                  << " s (scale " << al.scale << ", gyro bias " << al.bg.transpose() << ", "
+                  << " s (scale " << scale << ", relative std " << al.scale_rel_std << ", gyro bias "
+                  << frames_.back().Bg.transpose() << ", "
                   << sfm.points_l.size() << " points)";
+  return true;
+}
+
+bool Estimator::refineDynamicInit(std::string* why) {
+  // Gauge (position, yaw of frame 0) and the bias prior; tilt and velocity are left to the data.
+  StatePriorSigmas sig = cfg_.dynamic_init_prior;
+  sig.tilt = 1.0;
+  sig.velocity = 100.0;
+  setInitialPrior(sig);
+  refine_iterations_ = cfg_.init_refine_iterations;
+  for (int pass = 0; pass < 3; ++pass) {
+    triangulateTracks();
+    FrameResult r;
+    optimize(&r);
+    if (solver_failed_) break;
+    if (removeOutliers() < cfg_.min_outliers_to_resolve) break;
+  }
+  refine_iterations_ = 0;
+  if (solver_failed_) {
+    *why = "refinement: solver failed";
+    return false;
+  }
+  for (const Frame& f : frames_) {
+    if (!f.P.allFinite() || !f.V.allFinite() || !f.Q.coeffs().allFinite() || !f.Ba.allFinite() || !f.Bg.allFinite()) {
+      *why = "refinement: non-finite state";
+      return false;
+    }
+    if (f.Ba.norm() > cfg_.max_accel_bias || f.Bg.norm() > cfg_.max_gyro_bias || f.V.norm() > cfg_.max_speed) {
+      *why = "refinement: implausible bias or speed";
+      return false;
+    }
+  }
   return true;
 }
 
@@ -520,9 +594,13 @@ void Estimator::optimize(FrameResult* r) {
 
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_SCHUR;
-  so.trust_region_strategy_type = ceres::DOGLEG;
-  so.max_num_iterations = cfg_.max_iterations;
-  so.function_tolerance = cfg_.function_tolerance;
+  // The initialization's refinement (refine_iterations_ > 0) solves a window far from its
+  // optimum along the scale (a curved valley with inverse depths, where DOGLEG crawls):
+  // Levenberg-Marquardt to convergence.
+  const bool refining = refine_iterations_ > 0;
+  so.trust_region_strategy_type = refining ? ceres::LEVENBERG_MARQUARDT : ceres::DOGLEG;
+  so.max_num_iterations = refining ? refine_iterations_ : cfg_.max_iterations;
+  so.function_tolerance = refining ? 1e-6 : cfg_.function_tolerance;
   so.parameter_tolerance = cfg_.parameter_tolerance;
   if (cfg_.max_solver_time_s > 0.0) so.max_solver_time_in_seconds = cfg_.max_solver_time_s;
   so.num_threads = cfg_.num_threads;

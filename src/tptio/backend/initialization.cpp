@@ -395,9 +395,11 @@ bool alignVisualInertial(const std::vector<const Preintegration*>& pre_in, const
   // Linear alignment: x = [v^b_0 .. v^b_{n-1}, g_l (3), 100 * s].
   std::vector<Vec3> pc(n);
   for (int k = 0; k < n; ++k) pc[k] = sfm.p_l_c[k];
+  double scale_rel_std = 0.0;  // of the last solve
   auto solve = [&](bool refine, const Vec3& g0, Eigen::VectorXd* x) {
     const int ng = refine ? 2 : 3;
     const int dim = 3 * n + ng + 1;
+    double bb = 0.0;
     Eigen::Matrix<double, 3, 2> B;
     if (refine) tangentBasis(g0, &B);
     Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dim, dim);
@@ -433,8 +435,19 @@ bool alignVisualInertial(const std::vector<const Preintegration*>& pre_in, const
       H.block(3 * n, 3 * i, ng + 1, 6) += Hl.bottomLeftCorner(ng + 1, 6);
       g.segment(3 * i, 6) += gl.head(6);
       g.tail(ng + 1) += gl.tail(ng + 1);
+      bb += bij.squaredNorm();
     }
-    *x = (H * 1000.0).ldlt().solve(g * 1000.0);
+    const auto ldlt = (H * 1000.0).ldlt();
+    *x = ldlt.solve(g * 1000.0);
+    // Scale uncertainty: residual variance (6 equations per pair) times (H^-1)_ss.
+    const int dof = 6 * (n - 1) - dim;
+    if (dof > 0 && x->allFinite()) {
+      const double sigma2 = std::max(0.0, bb - x->dot(g)) / dof;
+      Eigen::VectorXd e = Eigen::VectorXd::Zero(dim);
+      e[dim - 1] = 1000.0;
+      const double var_s = sigma2 * ldlt.solve(e)[dim - 1];
+      scale_rel_std = std::sqrt(std::max(0.0, var_s)) / std::max(1e-12, std::abs((*x)[dim - 1]));
+    }
     return x->allFinite();
   };
   Eigen::VectorXd x;
@@ -460,6 +473,7 @@ bool alignVisualInertial(const std::vector<const Preintegration*>& pre_in, const
     g = (g + B * x.segment<2>(3 * n)).normalized() * G;
   }
   s = x[3 * n + 2] / 100.0;
+  out->scale_rel_std = scale_rel_std;
   if (!(s > 0.0)) {
     *why = "non-positive scale after gravity refinement";
     return false;

@@ -62,6 +62,10 @@ struct AlignmentResult {
   std::vector<Vec3> p_w_b;  ///< frame 0 at the origin
   std::vector<Vec3> v_w;
   Vec3 gravity_error = Vec3::Zero();  ///< of the unconstrained solve, for logging
+  /// Relative standard deviation of the scale from the linear system (gravity refined): residual
+  /// variance times the scale's entry of the inverse normal matrix. Large when the window's
+  /// accelerations barely constrain the scale (steady walking, constant speed).
+  double scale_rel_std = 0.0;
 };
 
 /// pre[k] integrates frame k-1 -> k (pre[0] unused). Works on copies of the preintegrations.

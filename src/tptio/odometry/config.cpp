@@ -117,6 +117,8 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"init_min_parallax_px", num(&e.init_min_parallax_px, "dynamic initialization parallax, px at 460 px")},
       {"init_min_tracks", num(&e.init_min_tracks, "dynamic initialization correspondences")},
       {"max_accel_bias", num(&e.max_accel_bias, "failure: accelerometer bias above, m/s^2")},
+      {"init_max_scale_rel_std", num(&e.init_max_scale_rel_std, "dynamic initialization waits while the alignment's scale has a larger relative std (0: any)")},
+      {"init_refine_iterations", num(&e.init_refine_iterations, "dynamic initialization: LM iterations of the window's visual-inertial BA after the linear alignment (0: off)")},
       {"max_gyro_bias", num(&e.max_gyro_bias, "failure: gyroscope bias above, rad/s")},
       {"max_position_jump_m", num(&e.max_position_jump_m, "failure: jump between frames, m")},
       {"max_rotation_jump_deg", num(&e.max_rotation_jump_deg, "failure: rotation jump between frames, deg")},
