@@ -101,6 +101,18 @@ struct EstimatorConfig {
   double static_max_flow_px = 2.0;   ///< mean feature motion over the window while static (px @460)
   double init_min_parallax_px = 20.0;  ///< SfM base pair parallax, rotation compensated (px @460)
   int init_min_tracks = 25;            ///< SfM base pair correspondences
+  /// Dynamic initialization: Levenberg-Marquardt iterations (per pass, up to 3 passes with outlier
+  /// removal) of the visual-inertial bundle adjustment of the whole window that refines the linear
+  /// alignment, with only a bias prior (dynamic_init_prior's bias sigmas) and a gauge on the first
+  /// state. The linear alignment takes the visual-only SfM trajectory as exact; when its scale
+  /// rests on small accelerations (walking at constant speed: a 1-2 cm head bob against SfM
+  /// positions good to ~7 mm) it is off by up to 2x (lab_loop_moving_start: 0.52x the truth), and
+  /// the sliding window never recovers: a coherent rescale of poses and inverse depths is a curved
+  /// valley the per-frame solve crawls along, and the marginalization prior holds it. 0: off.
+  int init_refine_iterations = 0;
+  /// Dynamic initialization waits (tries the next window) while the linear alignment's scale has a
+  /// larger relative standard deviation than this (AlignmentResult::scale_rel_std). 0: any.
+  double init_max_scale_rel_std = 0.0;
   // --- prior on the first state at initialization (see StatePriorFactor)
   StatePriorSigmas static_init_prior{1e-3, 0.005, 1e-3, 0.01, 0.1, 0.005};
   StatePriorSigmas dynamic_init_prior{1e-3, 0.05, 1e-3, 0.3, 0.1, 0.01};
@@ -171,6 +183,9 @@ class Estimator {
   bool tryInitialize(std::string* why);
   bool tryStaticInit(std::string* why);
   bool tryDynamicInit(std::string* why);
+  /// Visual-inertial BA of the aligned window (see init_refine_iterations); false (state
+  /// untouched by the caller's restore) when it fails or ends implausible.
+  bool refineDynamicInit(std::string* why);
   void triangulateTracks();
   void optimize(FrameResult* r);
   int removeOutliers();
@@ -223,6 +238,7 @@ class Estimator {
   Timestamp last_visual_t_ = 0;
   Timestamp last_input_t_ = INT64_MIN;  ///< image stamp of the last frame accepted by addFrame
   bool solver_failed_ = false;
+  int refine_iterations_ = 0;  ///< > 0 while the dynamic initialization refines (optimize: LM)
 };
 
 const char* toString(EstimatorStatus s);
