@@ -76,7 +76,12 @@ struct FrontendConfig {
   /// pinned_max_motion_px of its birth pixel while the gyro rotation alone would have carried a
   /// point at infinity more than pinned_min_rotation_px is dropped, and no detection is made near
   /// that pixel for pinned_mask_frames (the pattern stays where it is). Needs the IMU prior.
-  bool reject_pinned = true;
+  /// Off since the time-offset random walk (5524b63): tptio run, 20 s, 640x512, on -> off:
+  /// fpn_heavy 0.035 -> 0.032 m, demo 0.024 -> 0.023, corridor_smoke_heavy 0.183 -> 0.118,
+  /// corridor_smoke_light 0.160 -> 0.132, fast_rotation 0.092 -> 0.098 (before it, fpn_heavy
+  /// needed it: 0.048 -> 0.033). Distant points that stay put while the camera turns (walking a
+  /// corridor) are taken for the pattern.
+  bool reject_pinned = false;
   float pinned_max_motion_px = 0.5f;
   float pinned_min_rotation_px = 3.0f;
   int pinned_mask_frames = 300;
