@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include "synthetic.h"
 #include "tptio/backend/estimator.h"
 
@@ -10,7 +12,8 @@ using namespace tptio::testing;
 namespace {
 
 struct RunResult {
-  int frames = 0, valid = 0, resets = 0;
+  int frames = 0, valid = 0, resets = 0, keyframes = 0;
+  double mean_features = 0.0;
   double first_valid_t = -1.0;
   double rms = 0.0, max_err = 0.0, path = 0.0;
   Vec3 final_bg = Vec3::Zero();
@@ -23,6 +26,7 @@ struct RunOptions {
   double freeze_from = -1.0, freeze_to = -1.0;  // frames in [from, to) are frozen
   Vec3 bg = Vec3(0.004, -0.003, 0.002);
   Vec3 ba = Vec3(0.03, -0.02, 0.04);
+  int scene_points = 1500;
 };
 
 // Runs the estimator on the analytic trajectory and compares each valid state with the ground
@@ -35,7 +39,7 @@ AnalyticTrajectory walk() {
 
 RunResult run(const AnalyticTrajectory& tr, const RunOptions& opt, EstimatorConfig cfg = {}) {
   SyntheticCamera cam;
-  SyntheticScene scene(1500, 11);
+  SyntheticScene scene(opt.scene_points, 11);
   ImuNoise noise;
   cfg.imu_noise = noise;
   CameraModel model(cam.width, cam.height, cam.focal, cam.focal, cam.width / 2.0, cam.height / 2.0,
@@ -60,8 +64,10 @@ RunResult run(const AnalyticTrajectory& tr, const RunOptions& opt, EstimatorConf
       f.frozen = true;
       f.features.clear();
     }
+    res.mean_features += static_cast<double>(f.features.size());
     const FrameResult r = est.addFrame(f);
     ++res.frames;
+    res.keyframes += r.keyframe;
     res.path += (tr.pos(t) - last_p).norm();
     last_p = tr.pos(t);
     if (r.reset) ++res.resets;
@@ -83,6 +89,7 @@ RunResult run(const AnalyticTrajectory& tr, const RunOptions& opt, EstimatorConf
     res.final_bg = r.state.bias_gyro;
   }
   res.rms = res.valid ? std::sqrt(sq / res.valid) : 1e9;
+  res.mean_features /= std::max(1, res.frames);
   return res;
 }
 
@@ -100,6 +107,30 @@ TEST(Estimator, MovingStartInitializesAndTracks) {
   EXPECT_LT(r.rms, 0.35) << "path " << r.path;
   EXPECT_LT(r.max_err, 0.7);
   EXPECT_LT((r.final_bg - RunOptions{}.bg).norm(), 5e-3);
+}
+
+// A scene with fewer features than keyframe_min_tracks (a nearly isothermal hall): the old rule
+// (fewer than 20 continued tracks: keyframe) made every frame a keyframe, so the window covered
+// only 10 frames; with the ratio rule frames are keyframes by parallax and the window spans
+// seconds.
+TEST(Estimator, SparseSceneDoesNotMakeEveryFrameAKeyframe) {
+  AnalyticTrajectory tr = walk();
+  tr.static_until = 2.0;
+  RunOptions opt;
+  opt.scene_points = 110;
+  EstimatorConfig old_rule;
+  old_rule.keyframe_min_track_ratio = 1e9;
+  const RunResult r = run(tr, opt), o = run(tr, opt, old_rule);
+  ASSERT_LT(r.mean_features, 20.0);
+  ASSERT_GT(r.mean_features, 8.0);
+  EXPECT_GT(o.keyframes, 0.8 * o.frames) << "old rule";
+  EXPECT_LT(r.keyframes, 0.5 * r.frames) << r.keyframes << " of " << r.frames << ", " << r.mean_features
+                                         << " features per frame";
+  EXPECT_EQ(r.resets, 0);
+  EXPECT_GT(r.valid, r.frames * 3 / 4);
+  EXPECT_LT(r.rms, 0.35) << "path " << r.path << ", old rule " << o.rms;
+  std::printf("sparse scene: %.1f features per frame; keyframes %d (ratio rule) vs %d (old rule) of %d; rms %.3f vs %.3f m\n",
+              r.mean_features, r.keyframes, o.keyframes, r.frames, r.rms, o.rms);
 }
 
 TEST(Estimator, StaticStartInitializesFromImu) {
