@@ -7,9 +7,31 @@
 #include <vector>
 
 #include "tptio/backend/imu_noise.h"
+#include "tptio/camera/camera.h"
 #include "tptio/core/types.h"
 
 namespace tptio::testing {
+
+/// R = Rz(yaw) Ry(pitch) Rx(roll) of ZYX Euler angles e = (roll, pitch, yaw).
+inline Quat quatFromEulerZYX(const Vec3& e) {
+  return Quat(Eigen::AngleAxisd(e.z(), Vec3::UnitZ()) * Eigen::AngleAxisd(e.y(), Vec3::UnitY()) *
+              Eigen::AngleAxisd(e.x(), Vec3::UnitX()));
+}
+/// Body angular rate of R = Rz(yaw) Ry(pitch) Rx(roll) for Euler angles e and their rates d.
+inline Vec3 bodyRateZYX(const Vec3& e, const Vec3& d) {
+  const double r = e.x(), p = e.y();
+  return Vec3(d.x() - d.z() * std::sin(p), d.y() * std::cos(r) + d.z() * std::sin(r) * std::cos(p),
+              -d.y() * std::sin(r) + d.z() * std::cos(r) * std::cos(p));
+}
+/// Exact IMU reading at t of a body with orientation q_w_b, body rate omega and world
+/// acceleration a_w (world z up, gravity magnitude g).
+inline ImuSample imuSample(double t, const Quat& q_w_b, const Vec3& omega, const Vec3& a_w, double g) {
+  ImuSample s;
+  s.t = fromSeconds(t);
+  s.gyro = omega;
+  s.accel = q_w_b.conjugate() * (a_w + Vec3(0, 0, g));
+  return s;
+}
 
 /// p(t) and ZYX Euler angles as sums of sinusoids; world z up, gravity (0, 0, -g).
 struct AnalyticTrajectory {
@@ -67,25 +89,9 @@ struct AnalyticTrajectory {
   Vec3 euler(double t) const { double a, b, c; warp(t, &a, &b, &c); return E(a); }
   Vec3 eulerRate(double t) const { double a, b, c; warp(t, &a, &b, &c); return dE(a) * b; }
 
-  Quat q(double t) const {
-    const Vec3 e = euler(t);
-    return Quat(Eigen::AngleAxisd(e.z(), Vec3::UnitZ()) * Eigen::AngleAxisd(e.y(), Vec3::UnitY()) *
-                Eigen::AngleAxisd(e.x(), Vec3::UnitX()));
-  }
-  /// Body angular rate for R = Rz(yaw) Ry(pitch) Rx(roll).
-  Vec3 omega(double t) const {
-    const Vec3 e = euler(t), d = eulerRate(t);
-    const double r = e.x(), p = e.y();
-    return Vec3(d.x() - d.z() * std::sin(p), d.y() * std::cos(r) + d.z() * std::sin(r) * std::cos(p),
-                -d.y() * std::sin(r) + d.z() * std::cos(r) * std::cos(p));
-  }
-  ImuSample imu(double t) const {
-    ImuSample s;
-    s.t = fromSeconds(t);
-    s.gyro = omega(t);
-    s.accel = q(t).conjugate() * (acc(t) + Vec3(0, 0, g));
-    return s;
-  }
+  Quat q(double t) const { return quatFromEulerZYX(euler(t)); }
+  Vec3 omega(double t) const { return bodyRateZYX(euler(t), eulerRate(t)); }
+  ImuSample imu(double t) const { return imuSample(t, q(t), omega(t), acc(t), g); }
   NavState state(double t) const {
     NavState n;
     n.t = fromSeconds(t);
@@ -139,6 +145,10 @@ struct SyntheticCamera {
     Mat3 R_i_c;
     R_i_c << 0, 0, 1, -1, 0, 0, 0, -1, 0;
     T_c_i = SE3(R_i_c, Vec3(0.05, 0.02, -0.01)).inverse();
+  }
+  /// Pinhole model, principal point at the image centre, no distortion.
+  CameraModel model() const {
+    return CameraModel(width, height, focal, focal, width / 2.0, height / 2.0, Distortion::None, {});
   }
 };
 

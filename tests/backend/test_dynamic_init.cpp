@@ -34,9 +34,7 @@ InitRun runInit(const AnalyticTrajectory& tr, double duration, double pixel_nois
   SyntheticScene scene(2500, 5);
   ImuNoise noise;
   cfg.imu_noise = noise;
-  CameraModel model(cam.width, cam.height, cam.focal, cam.focal, cam.width / 2.0, cam.height / 2.0,
-                    Distortion::None, {});
-  Estimator est(cfg, model, cam.T_c_i);
+  Estimator est(cfg, cam.model(), cam.T_c_i);
   std::mt19937 rng(3);
   const auto imu = makeImu(tr, 0.0, duration + 0.1, 200.0, &noise, &rng, Vec3(0.02, -0.03, 0.03),
                            Vec3(0.002, -0.001, 0.0015));

@@ -42,9 +42,7 @@ RunResult run(const AnalyticTrajectory& tr, const RunOptions& opt, EstimatorConf
   SyntheticScene scene(opt.scene_points, 11);
   ImuNoise noise;
   cfg.imu_noise = noise;
-  CameraModel model(cam.width, cam.height, cam.focal, cam.focal, cam.width / 2.0, cam.height / 2.0,
-                    Distortion::None, {});
-  Estimator est(cfg, model, cam.T_c_i);
+  Estimator est(cfg, cam.model(), cam.T_c_i);
   std::mt19937 rng(99);
   const double rate = 200.0;
   const auto imu = makeImu(tr, 0.0, opt.duration + 0.1, rate, opt.imu_noise ? &noise : nullptr,

@@ -38,6 +38,22 @@ Window makeWindow(const AnalyticTrajectory& tr, const SyntheticCamera& cam, doub
   }
   return w;
 }
+
+/// Visual SfM of the window's n frames with the gyro rotations (as the estimator runs it).
+bool sfmOfWindow(const Window& w, int n, const SE3& T_i_c, SfmResult* sfm, std::string* why) {
+  std::vector<Mat3> R_b0_bk(n, Mat3::Identity());
+  for (int k = 1; k < n; ++k) R_b0_bk[k] = R_b0_bk[k - 1] * w.pre[k]->gamma().toRotationMatrix();
+  SfmOptions opt;
+  opt.min_parallax = 20.0 / 460.0;
+  return solveSfm(w.features, n, R_b0_bk, T_i_c, opt, sfm, why);
+}
+
+/// pre[k] integrates frame k-1 -> k (pre[0] unused), as alignVisualInertial takes them.
+std::vector<const Preintegration*> preintegrations(const Window& w) {
+  std::vector<const Preintegration*> pres(w.pre.size(), nullptr);
+  for (size_t k = 1; k < w.pre.size(); ++k) pres[k] = w.pre[k].get();
+  return pres;
+}
 }  // namespace
 
 TEST(Initialization, SfmRecoversCameraMotionUpToScale) {
@@ -46,14 +62,10 @@ TEST(Initialization, SfmRecoversCameraMotionUpToScale) {
   SyntheticCamera cam;
   const int n = 11;
   Window w = makeWindow(tr, cam, 1.0, n, 0.2, 0.3, Vec3::Zero());
-  std::vector<Mat3> R_b0_bk(n, Mat3::Identity());
-  for (int k = 1; k < n; ++k) R_b0_bk[k] = R_b0_bk[k - 1] * w.pre[k]->gamma().toRotationMatrix();
-  SfmOptions opt;
-  opt.min_parallax = 20.0 / 460.0;
   SfmResult sfm;
   std::string why;
   const SE3 T_i_c = cam.T_c_i.inverse();
-  ASSERT_TRUE(solveSfm(w.features, n, R_b0_bk, T_i_c, opt, &sfm, &why)) << why;
+  ASSERT_TRUE(sfmOfWindow(w, n, T_i_c, &sfm, &why)) << why;
   // Truth: camera poses relative to frame l.
   const SE3 T_w_cl = SE3(tr.q(w.t[sfm.l]), tr.pos(w.t[sfm.l])) * T_i_c;
   std::vector<Vec3> p_true(n);
@@ -65,8 +77,7 @@ TEST(Initialization, SfmRecoversCameraMotionUpToScale) {
   const double s = p_true[n - 1].norm() / sfm.p_l_c[n - 1].norm();
   for (int k = 0; k < n; ++k) EXPECT_LT((s * sfm.p_l_c[k] - p_true[k]).norm(), 0.02) << k;
 
-  std::vector<const Preintegration*> pres(n, nullptr);
-  for (int k = 1; k < n; ++k) pres[k] = w.pre[k].get();
+  const auto pres = preintegrations(w);
   AlignmentResult al;
   ASSERT_TRUE(alignVisualInertial(pres, sfm, T_i_c, 9.81, Vec3::Zero(), &al, &why)) << why;
   EXPECT_NEAR(al.scale, s, 0.1 * s);
@@ -105,18 +116,13 @@ TEST(Initialization, AlignmentScaleStdSeparatesExcitedFromSteadyMotion) {
   auto align = [&](const AnalyticTrajectory& tr, double* rel_err, double* rel_std) {
     const int n = 11;
     Window w = makeWindow(tr, cam, 1.0, n, 0.2, 0.3, Vec3::Zero());
-    std::vector<Mat3> R_b0_bk(n, Mat3::Identity());
-    for (int k = 1; k < n; ++k) R_b0_bk[k] = R_b0_bk[k - 1] * w.pre[k]->gamma().toRotationMatrix();
-    SfmOptions opt;
-    opt.min_parallax = 20.0 / 460.0;
     SfmResult sfm;
     std::string why;
-    ASSERT_TRUE(solveSfm(w.features, n, R_b0_bk, T_i_c, opt, &sfm, &why)) << why;
+    ASSERT_TRUE(sfmOfWindow(w, n, T_i_c, &sfm, &why)) << why;
     const SE3 T_w_cl = SE3(tr.q(w.t[sfm.l]), tr.pos(w.t[sfm.l])) * T_i_c;
     const SE3 T_l_cn = T_w_cl.inverse() * (SE3(tr.q(w.t[n - 1]), tr.pos(w.t[n - 1])) * T_i_c);
     const double s_true = T_l_cn.t.norm() / sfm.p_l_c[n - 1].norm();
-    std::vector<const Preintegration*> pres(n, nullptr);
-    for (int k = 1; k < n; ++k) pres[k] = w.pre[k].get();
+    const auto pres = preintegrations(w);
     AlignmentResult al;
     ASSERT_TRUE(alignVisualInertial(pres, sfm, T_i_c, 9.81, Vec3::Zero(), &al, &why)) << why;
     *rel_err = std::abs(al.scale / s_true - 1.0);

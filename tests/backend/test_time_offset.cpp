@@ -40,24 +40,9 @@ struct FastRotation {
     const Vec3 s(std::sin(w.x() * u(t)), std::sin(w.y() * u(t)), std::sin(w.z() * u(t)));
     return amp.cwiseProduct(w).cwiseProduct(s);
   }
-  Quat q(double t) const {
-    const Vec3 e = euler(t);
-    return Quat(Eigen::AngleAxisd(e.z(), Vec3::UnitZ()) * Eigen::AngleAxisd(e.y(), Vec3::UnitY()) *
-                Eigen::AngleAxisd(e.x(), Vec3::UnitX()));
-  }
-  Vec3 omega(double t) const {  // body rate of R = Rz(yaw) Ry(pitch) Rx(roll)
-    const Vec3 e = euler(t), d = eulerRate(t);
-    const double r = e.x(), p = e.y();
-    return Vec3(d.x() - d.z() * std::sin(p), d.y() * std::cos(r) + d.z() * std::sin(r) * std::cos(p),
-                -d.y() * std::sin(r) + d.z() * std::cos(r) * std::cos(p));
-  }
-  ImuSample imu(double t) const {
-    ImuSample s;
-    s.t = fromSeconds(t);
-    s.gyro = omega(t);
-    s.accel = q(t).conjugate() * (acc(t) + Vec3(0, 0, g));
-    return s;
-  }
+  Quat q(double t) const { return quatFromEulerZYX(euler(t)); }
+  Vec3 omega(double t) const { return bodyRateZYX(euler(t), eulerRate(t)); }
+  ImuSample imu(double t) const { return imuSample(t, q(t), omega(t), acc(t), g); }
 };
 
 struct OffsetRun {
@@ -73,9 +58,7 @@ OffsetRun runWithOffset(double td_true, EstimatorConfig cfg, double duration = 8
   ImuNoise noise;
   cfg.imu_noise = noise;
   cfg.estimate_time_offset = true;
-  CameraModel model(cam.width, cam.height, cam.focal, cam.focal, cam.width / 2.0, cam.height / 2.0,
-                    Distortion::None, {});
-  Estimator est(cfg, model, cam.T_c_i);
+  Estimator est(cfg, cam.model(), cam.T_c_i);
   std::mt19937 rng(7);
   std::normal_distribution<double> N(0.0, 1.0);
   const double rate = 200.0;

@@ -208,11 +208,13 @@ FrameResult Estimator::processFrame(const FrameFeatures& frame, double td) {
     }
     int cnt = 0;
     const double par = features_.parallax(n - 3, n - 2, &cnt) * kParallaxFocal;
-    int previous = 0;  // features of the second-newest frame
-    for (const auto& [id, tr] : features_.tracks())
-      if (tr.at(n - 2)) ++previous;
-    const bool few_continued = continued < cfg_.keyframe_min_tracks &&
-                               continued < cfg_.keyframe_min_track_ratio * previous;
+    bool few_continued = continued < cfg_.keyframe_min_tracks;
+    if (few_continued) {  // ... and also few against the second-newest frame's features
+      int previous = 0;
+      for (const auto& [id, tr] : features_.tracks())
+        if (tr.at(n - 2)) ++previous;
+      few_continued = continued < cfg_.keyframe_min_track_ratio * previous;
+    }
     const bool keyframe = few_continued || cnt == 0 || par >= cfg_.keyframe_parallax_px;
     margin = keyframe ? Margin::Old : Margin::SecondNew;
   }
@@ -340,10 +342,16 @@ bool Estimator::tryDynamicInit(std::string* why) {
     Vec3 P, V, Ba, Bg;
     Quat Q;
   };
+  // Only the refinement can refuse after the frames are overwritten: save only then (a moving
+  // start tries this every frame until it initializes).
+  const bool refine = cfg_.init_refine_iterations > 0;
   std::vector<Saved> saved;
-  for (const Frame& f : frames_) saved.push_back({f.P, f.V, f.Ba, f.Bg, f.Q});
-  const FeatureTable saved_features = features_;
+  FeatureTable saved_features;
   const double saved_td = td_[0];
+  if (refine) {
+    for (const Frame& f : frames_) saved.push_back({f.P, f.V, f.Ba, f.Bg, f.Q});
+    saved_features = features_;
+  }
   for (int k = 0; k < n; ++k) {
     Frame& f = frames_[k];
     f.Q = al.q_w_b[k];
@@ -359,7 +367,7 @@ bool Estimator::tryDynamicInit(std::string* why) {
     tr.outlier = false;
   }
   double scale = al.scale;
-  if (cfg_.init_refine_iterations > 0) {
+  if (refine) {
     auto pathLength = [&] {
       double len = 0.0;
       for (int k = 1; k < n; ++k) len += (frames_[k].P - frames_[k - 1].P).norm();

@@ -326,13 +326,7 @@ bool MarginalizationInfo::marginalize() {
     A = H;
     bb = b;
   }
-  A = 0.5 * (A + A.transpose());
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(A);
-  const double eps = 1e-8;
-  const Eigen::ArrayXd s = (es.eigenvalues().array() > eps).select(es.eigenvalues().array(), 0.0);
-  const Eigen::ArrayXd s_inv = (es.eigenvalues().array() > eps).select(es.eigenvalues().array().inverse(), 0.0);
-  J0_ = s.sqrt().matrix().asDiagonal() * es.eigenvectors().transpose();
-  r0_ = s_inv.sqrt().matrix().asDiagonal() * es.eigenvectors().transpose() * bb;
+  setLinearPrior(A, bb);
 
   kept_ = kept;
   kept_size_.clear();
@@ -370,14 +364,18 @@ bool MarginalizationInfo::addRandomWalk(const double* block, double variance) {
   Hn.row(at) = Hn.col(at).transpose();
   Hn(at, at) = w - w * w / D;
   bn(at) = w * bt / D;
-  Hn = 0.5 * (Hn + Hn.transpose());
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hn);
+  setLinearPrior(Hn, bn);
+  return true;
+}
+
+void MarginalizationInfo::setLinearPrior(Eigen::MatrixXd H, const Eigen::VectorXd& b) {
+  H = 0.5 * (H + H.transpose());
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H);
   const double eps = 1e-8;
   const Eigen::ArrayXd s = (es.eigenvalues().array() > eps).select(es.eigenvalues().array(), 0.0);
   const Eigen::ArrayXd s_inv = (es.eigenvalues().array() > eps).select(es.eigenvalues().array().inverse(), 0.0);
   J0_ = s.sqrt().matrix().asDiagonal() * es.eigenvectors().transpose();
-  r0_ = s_inv.sqrt().matrix().asDiagonal() * es.eigenvectors().transpose() * bn;
-  return true;
+  r0_ = s_inv.sqrt().matrix().asDiagonal() * es.eigenvectors().transpose() * b;
 }
 
 void MarginalizationInfo::remap(const std::unordered_map<double*, double*>& shift) {

@@ -16,9 +16,9 @@
 #include "tptio/frontend/defect_pixels.h"
 #include "tptio/frontend/feature_manager.h"
 #include "tptio/frontend/frozen_frame.h"
-#include "tptio/frontend/shi_tomasi.h"
 #include "tptio/frontend/klt_tracker.h"
 #include "tptio/frontend/outlier_rejection.h"
+#include "tptio/frontend/shi_tomasi.h"
 
 namespace tptio {
 
@@ -68,9 +68,6 @@ struct FrontendConfig {
   float retry_radius_px = 80.0f;       ///< neighbours: converged tracks predicted within this distance
   float retry_min_offset_px = 4.0f;    ///< retry only when their median residual is at least this (0.5: outliers rise)
   bool retry_only_after_freeze = true; ///< only on the first frame after a NUC freeze (elsewhere outliers rise)
-  /// No detections for this many frames where a young track failed (0: off). 30 doubles the track
-  /// length and lowers the outlier rate in bench tracking (demo, nuc_storm), but the one demo
-  /// odometry run measured with it was worse (ATE 0.049 m vs 0.043 m): off until checked on more runs.
   /// Sensor-pinned tracks: a corner of the fixed-pattern noise is fixed on the sensor, so it
   /// "tracks" perfectly with zero flow while the camera moves. A track that stayed within
   /// pinned_max_motion_px of its birth pixel while the gyro rotation alone would have carried a
@@ -79,12 +76,15 @@ struct FrontendConfig {
   /// Off since the time-offset random walk (5524b63): tptio run, 20 s, 640x512, on -> off:
   /// fpn_heavy 0.035 -> 0.032 m, demo 0.024 -> 0.023, corridor_smoke_heavy 0.183 -> 0.118,
   /// corridor_smoke_light 0.160 -> 0.132, fast_rotation 0.092 -> 0.098 (before it, fpn_heavy
-  /// needed it: 0.048 -> 0.033). Distant points that stay put while the camera turns (walking a
-  /// corridor) are taken for the pattern.
+  /// needed it: 0.048 -> 0.033). Why it hurts the corridor runs is not established (testing only
+  /// the last 30 frames of a track, against the residual gyro bias, was worse: 0.158 m).
   bool reject_pinned = false;
   float pinned_max_motion_px = 0.5f;
   float pinned_min_rotation_px = 3.0f;
   int pinned_mask_frames = 300;
+  /// No detections for this many frames where a young track failed (0: off). 30 doubles the track
+  /// length and lowers the outlier rate in bench tracking (demo, nuc_storm), but the one demo
+  /// odometry run measured with it was worse (ATE 0.049 m vs 0.043 m): off until checked on more runs.
   int cooldown_frames = 0;
   int cooldown_max_age = 2;            ///< "young": seen in at most this many frames
   FrozenFrameConfig frozen;
