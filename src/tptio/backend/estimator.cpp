@@ -612,6 +612,20 @@ void Estimator::optimize(FrameResult* r) {
   so.parameter_tolerance = cfg_.parameter_tolerance;
   if (cfg_.max_solver_time_s > 0.0) so.max_solver_time_in_seconds = cfg_.max_solver_time_s;
   so.num_threads = cfg_.num_threads;
+  if (cfg_.eliminate_depths_only && !para_depth_.empty()) {
+    // Eliminate exactly the inverse depths. Ceres' own choice (a maximal independent set) also
+    // takes some speed-bias blocks, which mixes 2- and 15-row blocks and forces its fully
+    // dynamic Schur eliminator; with depths only it uses the 2-row specialization.
+    auto* ordering = new ceres::ParameterBlockOrdering;
+    for (auto& [id, d] : para_depth_) ordering->AddElementToGroup(&d, 0);
+    for (int k = 0; k < n; ++k) {
+      ordering->AddElementToGroup(para_pose_[k].data(), 1);
+      ordering->AddElementToGroup(para_sb_[k].data(), 1);
+    }
+    ordering->AddElementToGroup(para_ex_.data(), 1);
+    ordering->AddElementToGroup(td_.data(), 1);
+    so.linear_solver_ordering.reset(ordering);
+  }
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   r->solver_iterations += static_cast<int>(summary.iterations.size());

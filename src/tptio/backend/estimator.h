@@ -66,6 +66,10 @@ struct EstimatorConfig {
   double parameter_tolerance = 1e-8;  ///< Ceres: stop when the step is relatively smaller
   double max_solver_time_s = 0.0;  ///< wall-clock limit per solve; 0: none (deterministic replay)
   int num_threads = 1;
+  /// Schur elimination order: true, the inverse depths only (Ceres then uses its 2-row
+  /// specialized eliminator); false, Ceres' own choice (a maximal independent set, which also
+  /// takes speed-bias blocks and falls back to the fully dynamic eliminator).
+  bool eliminate_depths_only = true;
   // --- outliers: chi-square gate on the whitened 2-dof reprojection residual
   double outlier_chi2 = 5.991;         ///< 95% of chi2(2)
   bool resolve_after_outliers = true;  ///< re-solve once when outliers were removed

@@ -310,21 +310,61 @@ bool MarginalizationInfo::marginalize() {
     }
   }
 
+  // Eliminate the dropped blocks. The inverse depths (1-d blocks coupled to poses only, so
+  // their block of H is diagonal) go first, one scalar pivot each; then the rest (the oldest
+  // frame's pose and speed-bias) through an eigen-decomposed pseudo-inverse. Same result as
+  // the pseudo-inverse of the whole dropped block when it is positive definite, at a fraction
+  // of the cost: that block has ~15 + (tracks anchored in the oldest frame) dimensions.
+  std::vector<int> scalar, rest;  // dims of the dropped blocks
+  for (double* a : dropped) {
+    const int i = index[a], s = tangentSize(size_of[a]);
+    if (s == 1)
+      scalar.push_back(i);
+    else
+      for (int k = 0; k < s; ++k) rest.push_back(i + k);
+  }
+  bool diagonal = true;
+  for (size_t p = 0; p < scalar.size() && diagonal; ++p)
+    for (size_t q = p + 1; q < scalar.size(); ++q)
+      if (H(scalar[p], scalar[q]) != 0.0) {
+        diagonal = false;
+        break;
+      }
+  if (!diagonal) {
+    for (int i : scalar) rest.push_back(i);
+    scalar.clear();
+  }
+  const double eps = 1e-8;
+  std::vector<int> others = rest;  // the dims that stay after the scalar pivots
+  for (int k = m; k < m + n; ++k) others.push_back(k);
+  Eigen::MatrixXd Ho = H(others, others);
+  Eigen::VectorXd bo = b(others);
+  if (!scalar.empty()) {
+    const Eigen::MatrixXd U = H(others, scalar);
+    Eigen::VectorXd d_inv(static_cast<Eigen::Index>(scalar.size()));
+    for (size_t k = 0; k < scalar.size(); ++k) {
+      const double d = H(scalar[k], scalar[k]);
+      d_inv(static_cast<Eigen::Index>(k)) = d > eps ? 1.0 / d : 0.0;
+    }
+    const Eigen::MatrixXd UD = U * d_inv.asDiagonal();
+    Ho.noalias() -= UD * U.transpose();
+    bo.noalias() -= UD * b(scalar);
+  }
+  const int nr = static_cast<int>(rest.size());
   Eigen::MatrixXd A;
   Eigen::VectorXd bb;
-  if (m > 0) {
-    const Eigen::MatrixXd Amm = 0.5 * (H.topLeftCorner(m, m) + H.topLeftCorner(m, m).transpose());
+  if (nr > 0) {
+    const Eigen::MatrixXd Amm = 0.5 * (Ho.topLeftCorner(nr, nr) + Ho.topLeftCorner(nr, nr).transpose());
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Amm);
-    const double eps = 1e-8;
     const Eigen::VectorXd inv =
         (es.eigenvalues().array() > eps).select(es.eigenvalues().array().inverse(), 0.0);
     const Eigen::MatrixXd Amm_inv = es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
-    const Eigen::MatrixXd Arm = H.block(m, 0, n, m);
-    A = H.bottomRightCorner(n, n) - Arm * Amm_inv * H.block(0, m, m, n);
-    bb = b.tail(n) - Arm * Amm_inv * b.head(m);
+    const Eigen::MatrixXd Arm_inv = Ho.block(nr, 0, n, nr) * Amm_inv;
+    A = Ho.bottomRightCorner(n, n) - Arm_inv * Ho.block(0, nr, nr, n);
+    bb = bo.tail(n) - Arm_inv * bo.head(nr);
   } else {
-    A = H;
-    bb = b;
+    A = Ho.bottomRightCorner(n, n);
+    bb = bo.tail(n);
   }
   setLinearPrior(A, bb);
 

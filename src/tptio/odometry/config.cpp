@@ -105,6 +105,7 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"min_outliers_to_resolve", num(&e.min_outliers_to_resolve, "outliers removed that trigger the second solve")},
       {"max_solver_time_s", num(&e.max_solver_time_s, "solver wall-time limit (0: none, deterministic)")},
       {"num_threads", num(&e.num_threads, "Ceres threads")},
+      {"eliminate_depths_only", num(&e.eliminate_depths_only, "Schur-eliminate the inverse depths only (else Ceres' ordering)")},
       {"outlier_chi2", num(&e.outlier_chi2, "chi-square gate (2 dof) on reprojection residuals")},
       {"estimate_extrinsic", num(&e.estimate_extrinsic, "online camera-IMU extrinsic calibration")},
       {"estimate_time_offset", num(&e.estimate_time_offset, "online camera-IMU time offset")},
