@@ -87,6 +87,14 @@ struct FrontendConfig {
   /// odometry run measured with it was worse (ATE 0.049 m vs 0.043 m): off until checked on more runs.
   int cooldown_frames = 0;
   int cooldown_max_age = 2;            ///< "young": seen in at most this many frames
+  /// Detection gate (radiometric frontends): a new detection is kept only if the tracker can
+  /// localize its patch to this std (px) under the frame's pixel noise (noise sigma x
+  /// PatchTemplates::positionStdPerNoise of its level-0 template). Weak corners on smooth
+  /// thermal gradients pass the detector's relative quality floor but the fixed pattern and the
+  /// noise pull their alignment: in corridor_smoke_heavy (20 s, frame pairs) the corners with a
+  /// predicted std under 0.03 px are off by > 1 px in 1 % of the pairs, those above in 40-50 %.
+  /// 0: off.
+  float max_detection_std_px = 0.f;
   FrozenFrameConfig frozen;
   DefectPixelConfig defect_pixels;  ///< radiometric frontends: replace dead/stuck pixels first
   // OpenCV LK baseline (VINS-Mono defaults).
@@ -153,6 +161,7 @@ struct FrontendStats {
   int tracked = 0;       ///< features continued from the previous frame
   int detected = 0;      ///< new features
   int retried_ok = 0;    ///< tracks saved by the second attempt from the neighbours' flow
+  int untrackable = 0;   ///< detections refused by the gate (FrontendConfig::max_detection_std_px)
   bool frozen = false;
   double frame_difference = 0;  ///< mean |I_k - I_k-1| (frozen check)
   double noise_sigma = 0;       ///< noise estimate (frozen check)

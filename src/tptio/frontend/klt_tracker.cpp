@@ -14,7 +14,7 @@
 namespace tptio {
 
 namespace {
-constexpr int kMaxPoints = 128;
+constexpr int kMaxPoints = 232;  // Square15 (225) padded to a multiple of 8
 
 // ---- Kernels: scalar (the reference) and AVX2+FMA (x86-64 with GCC/Clang, selected at run time) ----
 //
@@ -249,7 +249,7 @@ TPTIO_AVX2_FN inline double hsumd(__m256d v) {
 /// False for a flat patch.
 TPTIO_AVX2_FN bool normalizeTemplateAvx2(const float* a, const float* G0, const float* G1, const float* G2, int n,
                                          int padded, bool affine, float* v, float* J0, float* J1, float* J2,
-                                         double h[6]) {
+                                         double h[6], double* norm) {
   __m256d sum_d = _mm256_setzero_pd();
   __m256 g0 = _mm256_setzero_ps(), g1 = _mm256_setzero_ps(), g2 = _mm256_setzero_ps();
   for (int k = 0; k < padded; k += 8) {
@@ -272,6 +272,7 @@ TPTIO_AVX2_FN bool normalizeTemplateAvx2(const float* a, const float* G0, const 
     }
     const double var = hsumd(var_d);
     if (var < 1e-6 * n) return false;  // flat patch (counts are >= 1 apart when textured)
+    *norm = std::sqrt(var);
     const __m256 inv_norm = _mm256_set1_ps(static_cast<float>(1.0 / std::sqrt(var)));
     __m256 tg0 = _mm256_setzero_ps(), tg1 = _mm256_setzero_ps(), tg2 = _mm256_setzero_ps();
     for (int k = 0; k < padded; k += 8) {
@@ -292,6 +293,7 @@ TPTIO_AVX2_FN bool normalizeTemplateAvx2(const float* a, const float* G0, const 
     }
   } else {
     if (!(mean > 1e-6f)) return false;
+    *norm = mean;
     const __m256 inv_mean = _mm256_set1_ps(1.0f / mean);
     // t_i = a_i / m:  d t_i = dG_i / m - t_i dGbar / m.
     for (int k = 0; k < padded; k += 8) {
@@ -339,13 +341,17 @@ PatchPatternType parsePatchPattern(const std::string& name) {
   if (name == "disc52") return PatchPatternType::Disc52;
   if (name == "square9") return PatchPatternType::Square9;
   if (name == "square11") return PatchPatternType::Square11;
-  throw std::invalid_argument("unknown patch pattern '" + name + "' (disc52, square9, square11)");
+  if (name == "square13") return PatchPatternType::Square13;
+  if (name == "square15") return PatchPatternType::Square15;
+  throw std::invalid_argument("unknown patch pattern '" + name + "' (disc52, square9, square11, square13, square15)");
 }
 std::string toString(PatchPatternType p) {
   switch (p) {
     case PatchPatternType::Disc52: return "disc52";
     case PatchPatternType::Square9: return "square9";
     case PatchPatternType::Square11: return "square11";
+    case PatchPatternType::Square13: return "square13";
+    case PatchPatternType::Square15: return "square15";
   }
   return "?";
 }
@@ -374,7 +380,10 @@ std::vector<Eigen::Vector2f> makePatchPattern(PatchPatternType type, float spaci
         p.emplace_back(x * spacing, y * spacing);
       }
   } else {
-    const int h = type == PatchPatternType::Square9 ? 4 : 5;
+    const int h = type == PatchPatternType::Square9    ? 4
+                  : type == PatchPatternType::Square11 ? 5
+                  : type == PatchPatternType::Square13 ? 6
+                                                       : 7;
     for (int y = -h; y <= h; ++y)
       for (int x = -h; x <= h; ++x) p.emplace_back(x * spacing, y * spacing);
   }
@@ -391,13 +400,17 @@ void PatchTemplates::reset(int slots, int levels, int points) {
   if (jac_.size() < n * padded_ * 3) jac_.resize(n * padded_ * 3);
   if (sums_.size() < n * 6) sums_.resize(n * 6);
   if (hinv_.size() < n * 9) hinv_.resize(n * 9);
+  if (hinv_prior_.size() < n * 9) hinv_prior_.resize(n * 9);
+  if (angle_prior_.size() < n) angle_prior_.resize(n);
+  if (position_std_.size() < n) position_std_.resize(n);
   if (valid_.size() < n) valid_.resize(n);
   std::fill(valid_.begin(), valid_.begin() + n, 0);
 }
 
 PatchTracker::PatchTracker(const KltConfig& config) : config_(config) {
   pattern_ = makePatchPattern(config.pattern, config.pattern_spacing);
-  if (static_cast<int>(pattern_.size()) > kMaxPoints) throw std::invalid_argument("pattern too large");
+  if (PatchTemplates::padPoints(static_cast<int>(pattern_.size())) > kMaxPoints)
+    throw std::invalid_argument("pattern too large");
   for (const auto& o : pattern_) radius_ = std::max(radius_, o.norm());
   if (config_.levels < 1) config_.levels = 1;
   padded_ = PatchTemplates::padPoints(numPoints());
@@ -445,11 +458,12 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
     float* J1 = J0 + np;
     float* J2 = J1 + np;
     double h00 = 0, h01 = 0, h02 = 0, h11 = 0, h12 = 0, h22 = 0;
+    double norm = 1;  // what the raw samples are divided by: ||a - mean|| (affine) or mean
 #ifdef TPTIO_KLT_AVX2
     if (simd_) {
       double h[6];
       if (!normalizeTemplateAvx2(a.data(), G0, G1, G2, n, np, config_.photometric == PhotometricModel::Affine, v, J0,
-                                 J1, J2, h))
+                                 J1, J2, h, &norm))
         continue;
       h00 = h[0], h01 = h[1], h02 = h[2], h11 = h[3], h12 = h[4], h22 = h[5];
     } else
@@ -469,6 +483,7 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
         double var = 0;
         for (int i = 0; i < n; ++i) var += double(a[i] - mean) * double(a[i] - mean);
         if (var < 1e-6 * n) continue;  // flat patch (counts are >= 1 apart when textured)
+        norm = std::sqrt(var);
         const float inv_norm = static_cast<float>(1.0 / std::sqrt(var));
         float tg[3] = {0, 0, 0};
         for (int i = 0; i < n; ++i) {
@@ -485,6 +500,7 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
         }
       } else {
         if (!(mean > 1e-6f)) continue;
+        norm = mean;
         const float inv_mean = 1.0f / mean;
         // t_i = a_i / m:  d t_i = dG_i / m - t_i dGbar / m.
         for (int i = 0; i < n; ++i) {
@@ -521,6 +537,16 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
     float* hi = out.hessianInverse(slot, l);
     Eigen::Map<Eigen::Matrix<float, 3, 3, Eigen::RowMajor>> Hi(hi);
     Hi.setZero();
+    Eigen::Map<Eigen::Matrix<float, 3, 3, Eigen::RowMajor>> Hp(out.hessianInversePrior(slot, l));
+    Hp.setZero();
+    out.setAnglePrior(slot, l, 0.f);
+    {
+      // Translation std per unit of pixel noise: noise sigma on a raw sample is sigma / norm on
+      // the normalized one, so cov(t) = (sigma / norm)^2 H_tt^-1 (the angle given, as the gyro gives it).
+      const double lmin = 0.5 * (h00 + h11) - std::sqrt(0.25 * (h00 - h11) * (h00 - h11) + h01 * h01);
+      out.setPositionStdPerNoise(slot, l, lmin > 0 ? static_cast<float>(1.0 / (norm * std::sqrt(lmin)))
+                                                   : std::numeric_limits<float>::infinity());
+    }
     if (se2) {
       // Scale the rotation column by the pattern radius so that the conditioning test compares
       // like units (pixels of motion at the patch rim).
@@ -535,6 +561,14 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
       const auto ev = es.eigenvalues();
       if (!(ev(0) > 1e-4 * ev(2)) || !(ev(2) > 0)) continue;
       Hi = H.inverse().cast<float>();
+      if (config_.angle_prior_weight > 0) {
+        // The guess angle as a prior, weighted relative to the patch's own rotation information.
+        const double lambda = config_.angle_prior_weight * h22;
+        Eigen::Matrix3d Hprior = H;
+        Hprior(2, 2) += lambda;
+        Hp = Hprior.inverse().cast<float>();
+        out.setAnglePrior(slot, l, static_cast<float>(lambda));
+      }
     } else {
       const Eigen::Matrix2d H2 = H.topLeftCorner<2, 2>();
       Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es;
@@ -553,12 +587,13 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
 
 TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates& templates, int slot,
                                 const Eigen::Vector2f& guess_uv, float guess_angle,
-                                int coarsest_level) const {
+                                int coarsest_level, bool angle_prior) const {
   TrackResult res;
   const int n = numPoints();
   const int np = padded_;
   const bool se2 = config_.warp == WarpModel::SE2;
   const bool affine = config_.photometric == PhotometricModel::Affine;
+  const bool prior = angle_prior && se2 && config_.angle_prior_weight > 0;
   const int top = std::max(0, std::min({coarsest_level, target.levels() - 1, templates.levels() - 1}));
   if (!templates.valid(slot, 0)) return res;  // BadTemplate
 
@@ -587,7 +622,8 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
     const float xmax = img.cols - 1.001f, ymax = img.rows - 1.001f;
     const float* tv = templates.values(slot, l);
     const float* J = templates.jacobian(slot, l);
-    const float* Hi = templates.hessianInverse(slot, l);
+    const float* Hi = prior ? templates.hessianInversePrior(slot, l) : templates.hessianInverse(slot, l);
+    const float lambda = prior ? templates.anglePrior(slot, l) : 0.f;
     last_step = std::numeric_limits<float>::infinity();
     const float tol = l == 0 ? config_.step_tolerance : config_.coarse_step_tolerance;
     for (int it = 0; it < config_.max_iterations; ++it) {
@@ -646,7 +682,7 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
         break;  // a coarse level that does not fit: refine at the finer levels
       }
       if (degenerate) break;
-      const float b0 = b[0], b1 = b[1], b2 = b[2];
+      const float b0 = b[0], b1 = b[1], b2 = b[2] + lambda * (angle - guess_angle);
       // inc = -H^-1 b ; T <- T * exp(inc)
       const float vx = -(Hi[0] * b0 + Hi[1] * b1 + Hi[2] * b2);
       const float vy = -(Hi[3] * b0 + Hi[4] * b1 + Hi[5] * b2);

@@ -29,11 +29,13 @@ enum class PatchPatternType {
   Disc52,    ///< 8x8 grid at half-pixel offsets minus 3 points per corner (52 samples, Basalt-like)
   Square9,   ///< dense 9x9 (81 samples)
   Square11,  ///< dense 11x11 (121 samples)
+  Square13,  ///< dense 13x13 (169 samples)
+  Square15,  ///< dense 15x15 (225 samples)
 };
 enum class WarpModel { Translation, SE2 };
 enum class PhotometricModel { MeanNormalized, Affine };
 
-PatchPatternType parsePatchPattern(const std::string& name);  ///< "disc52", "square9", "square11"
+PatchPatternType parsePatchPattern(const std::string& name);  ///< "disc52", "square9", "square11", "square13", "square15"
 std::string toString(PatchPatternType p);
 std::string toString(WarpModel w);
 std::string toString(PhotometricModel m);
@@ -49,6 +51,11 @@ struct KltConfig {
   float coarse_step_tolerance = 0.05f;  ///< the same for coarser levels (level px); finer levels refine
   float max_final_step = 0.2f;   ///< last step at level 0 larger than this: not converged (px)
   float min_zncc = 0.4f;         ///< final ZNCC at level 0 (low: noisy low-contrast patches; the FB check guards)
+  /// SE2 with the guess angle as a prior (track(..., angle_prior = true): the gyro's in-plane
+  /// rotation): its weight relative to the patch's own rotation information (the Hessian's angle
+  /// entry). 0: the angle is free. The template is re-anchored every frame, so the angle is one
+  /// frame's rotation, which the gyro predicts far better than a small noisy patch measures it.
+  float angle_prior_weight = 0.f;
   /// AVX2+FMA kernels for sampling and accumulation when the CPU has them (checked at run time;
   /// the build stays baseline x86-64). Same arithmetic as the scalar path up to summation order
   /// and fused multiply-adds, so results agree to float rounding, not bit for bit.
@@ -83,6 +90,17 @@ class PatchTemplates {
   const float* sums(int slot, int level) const { return &sums_[index(slot, level) * 6]; }
   float* hessianInverse(int slot, int level) { return &hinv_[index(slot, level) * 9]; }
   const float* hessianInverse(int slot, int level) const { return &hinv_[index(slot, level) * 9]; }
+  /// Inverse of the Hessian plus the angle prior (KltConfig::angle_prior_weight; zero when off).
+  float* hessianInversePrior(int slot, int level) { return &hinv_prior_[index(slot, level) * 9]; }
+  const float* hessianInversePrior(int slot, int level) const { return &hinv_prior_[index(slot, level) * 9]; }
+  /// The angle prior's weight in the normalized residual's units (0 when off).
+  float anglePrior(int slot, int level) const { return angle_prior_[index(slot, level)]; }
+  void setAnglePrior(int slot, int level, float lambda) { angle_prior_[index(slot, level)] = lambda; }
+  /// Translation std (px of the level) of the alignment per count of white pixel noise on the
+  /// raw image, from the Gauss-Newton Hessian (angle given): multiply by the noise sigma.
+  /// Infinite for a degenerate patch.
+  float positionStdPerNoise(int slot, int level) const { return position_std_[index(slot, level)]; }
+  void setPositionStdPerNoise(int slot, int level, float s) { position_std_[index(slot, level)] = s; }
   bool valid(int slot, int level) const { return valid_[index(slot, level)] != 0; }
   void setValid(int slot, int level, bool v) { valid_[index(slot, level)] = v ? 1 : 0; }
 
@@ -91,7 +109,7 @@ class PatchTemplates {
     return static_cast<std::size_t>(slot) * levels_ + level;
   }
   int slots_ = 0, levels_ = 0, points_ = 0, padded_ = 0;
-  std::vector<float> values_, jac_, sums_, hinv_;
+  std::vector<float> values_, jac_, sums_, hinv_, hinv_prior_, angle_prior_, position_std_;
   std::vector<std::uint8_t> valid_;
 };
 
@@ -129,8 +147,11 @@ class PatchTracker {
 
   /// Aligns the template in `slot` to `target`, starting from the level-0 guess (uv, angle) at
   /// level `coarsest_level` (clamped to the pyramid) and refining down to level 0.
+  /// angle_prior: the guess angle is a measurement (the gyro's), held with
+  /// KltConfig::angle_prior_weight (SE2 only; no effect when the weight is 0).
   TrackResult track(const ImagePyramid& target, const PatchTemplates& templates, int slot,
-                    const Eigen::Vector2f& guess_uv, float guess_angle, int coarsest_level) const;
+                    const Eigen::Vector2f& guess_uv, float guess_angle, int coarsest_level,
+                    bool angle_prior = false) const;
 
  private:
   KltConfig config_;

@@ -61,8 +61,15 @@ void RadiometricFrontend::detectNew(const cv::Mat& image) {
     mask = &mask_cooldown_;
   }
   const bool grid = config_.detection_grid_cols > 0 && config_.detection_grid_rows > 0;
+  const bool gate = config_.max_detection_std_px > 0;
   if (grid) opts.max_keypoints = 0;  // all candidates: the grid chooses
+  else if (gate) opts.max_keypoints = 4 * capacity;  // room for the ones the gate refuses
   auto kps = detector_->detect(image, *mask, opts);
+  if (gate) {
+    // The frozen check's estimate; the first frame has none yet.
+    const double sigma = last_.noise_sigma > 0 ? last_.noise_sigma : estimateNoiseSigma(image, 8);
+    kps = trackableOnly(kps, sigma);
+  }
   if (grid) kps = spreadOverGrid(kps, capacity, image.cols, image.rows);
   const auto added = manager_.addDetections(kps, image.cols, image.rows);
   if (added.empty()) return;
@@ -84,6 +91,23 @@ void RadiometricFrontend::detectNew(const cv::Mat& image) {
     ++last_.detected;
   }
   manager_.keepOnly(keep_);
+}
+
+std::vector<Keypoint> RadiometricFrontend::trackableOnly(const std::vector<Keypoint>& candidates,
+                                                         double noise_sigma) {
+  tmpl_gate_.reset(1, 1, tracker_.numPoints());
+  std::vector<Keypoint> out;
+  out.reserve(candidates.size());
+  const double limit = config_.max_detection_std_px;
+  for (const auto& kp : candidates) {
+    if (!tracker_.makeTemplate(pyr_cur_, Eigen::Vector2f(kp.x, kp.y), tmpl_gate_, 0)) continue;
+    if (noise_sigma * tmpl_gate_.positionStdPerNoise(0, 0) > limit) {
+      ++last_.untrackable;
+      continue;
+    }
+    out.push_back(kp);
+  }
+  return out;
 }
 
 std::vector<Keypoint> RadiometricFrontend::spreadOverGrid(const std::vector<Keypoint>& candidates,
@@ -230,7 +254,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       Attempt at;
       Track& tr = tracks[i];
       at.r = tracker_.track(pyr_cur_, tmpl_prev_, tr.slot, (pred_uv_[i] + offset).cast<float>(),
-                            static_cast<float>(pred_angle_[i]), top);
+                            static_cast<float>(pred_angle_[i]), top, use_prior);
       const TrackResult& r = at.r;
       if (r.status != TrackStatus::Ok) {
         switch (r.status) {
@@ -258,7 +282,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
         const auto g = use_prior ? predictWithRotation(camera_, R_c0_c1, uv1, &a) : std::optional<Vec2>(uv1);
         const Vec2 guess = (g ? *g : uv1) - offset;
         const TrackResult bw =
-            tracker_.track(pyr_prev_, tmpl_cur_, next_slot_, guess.cast<float>(), static_cast<float>(a), fb_top);
+            tracker_.track(pyr_prev_, tmpl_cur_, next_slot_, guess.cast<float>(), static_cast<float>(a), fb_top, use_prior);
         if (bw.status != TrackStatus::Ok || (bw.uv - tr.uv).norm() > config_.fb_threshold_px) {
           at.why = LossReason::ForwardBackward;
           return at;

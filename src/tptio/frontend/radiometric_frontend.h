@@ -27,6 +27,9 @@ class RadiometricFrontend : public Frontend {
   /// The detections to add (best first), spread over the detection grid (see FrontendConfig).
   std::vector<Keypoint> spreadOverGrid(const std::vector<Keypoint>& candidates, int capacity, int width,
                                        int height);
+  /// The candidates (order kept) whose level-0 template localizes to FrontendConfig::max_detection_std_px
+  /// under the image noise `noise_sigma` (counts).
+  std::vector<Keypoint> trackableOnly(const std::vector<Keypoint>& candidates, double noise_sigma);
   FrameFeatures output(Timestamp t) const;
 
   std::string name_;
@@ -37,6 +40,7 @@ class RadiometricFrontend : public Frontend {
   ImagePyramid pyr_prev_, pyr_cur_;
   cv::Mat corrected_, median_scratch_;
   PatchTemplates tmpl_prev_, tmpl_cur_;
+  PatchTemplates tmpl_gate_;  ///< one level-0 template: the detection gate's scratch
   bool have_prev_ = false;
   bool after_freeze_ = false;  ///< frozen frames were skipped since the previous tracked frame
   Timestamp t_prev_ = 0;

@@ -57,6 +57,21 @@ Field str(std::string* p, const std::string& doc) {
   return f;
 }
 
+Field patchPattern(PatchPatternType* p, const std::string& doc) {
+  Field f;
+  f.parse = [p](const YAML::Node& n, const std::string& where) {
+    if (!n.IsScalar()) throw InputError(where + ": expected a string");
+    try {
+      *p = parsePatchPattern(n.Scalar());
+    } catch (const std::invalid_argument& e) {
+      throw InputError(where + ": " + e.what());
+    }
+  };
+  f.value = [p] { return "\"" + toString(*p) + "\""; };
+  f.doc = doc;
+  return f;
+}
+
 std::map<std::string, Section> schema(OdometryConfig& c) {
   auto& fe = c.frontend;
   auto& e = c.estimator;
@@ -83,12 +98,18 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"pinned_min_rotation_px", num(&fe.pinned_min_rotation_px, "sensor-pinned: while the rotation alone moved a point this far, px")},
       {"pinned_mask_frames", num(&fe.pinned_mask_frames, "no detections near a pinned pixel for this many frames")},
       {"ransac_threshold_px", num(&fe.ransac_threshold_px, "epipolar RANSAC threshold, px")},
+      {"klt_pattern", patchPattern(&fe.klt.pattern, "KLT patch pattern: disc52 | square9 | square11 | square13 | square15")},
+      {"klt_pattern_spacing", num(&fe.klt.pattern_spacing, "KLT sample spacing, px of each pyramid level")},
+      {"klt_angle_prior_weight", num(&fe.klt.angle_prior_weight, "SE2 KLT: weight of the gyro's in-plane rotation as a prior, relative to the patch's own (0: free angle)")},
+      {"max_detection_std_px", num(&fe.max_detection_std_px, "new detections need a predicted localization std under the frame's noise below this, px (0: off)")},
   };
   s["estimator"] = {
       {"window_size", num(&e.window_size, "keyframes in the sliding window")},
       {"keyframe_parallax_px", num(&e.keyframe_parallax_px, "keyframe parallax, px at a 460 px focal length")},
       {"keyframe_min_tracks", num(&e.keyframe_min_tracks, "fewer continued tracks: keyframe")},
       {"keyframe_min_track_ratio", num(&e.keyframe_min_track_ratio, "... and fewer than this fraction of the previous frame's features")},
+      {"keyframe_min_covisible_ratio", num(&e.keyframe_min_covisible_ratio, "keyframe when fewer than this fraction of the candidate's tracks were seen in the last keyframe (0: off)")},
+      {"drop_non_keyframes_while_filling", num(&e.drop_non_keyframes_while_filling, "marginalize non-keyframes also while the window fills after initialization")},
       {"gravity", num(&e.gravity, "m/s^2")},
       {"pixel_sigma", num(&e.pixel_sigma, "reprojection noise std, px")},
       {"motion_sigma_s", num(&e.motion_sigma_s, "reprojection noise growing with image speed (lag smear), s; 0: off")},
@@ -115,10 +136,15 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"static_window_s", num(&e.static_window_s, "IMU span tested for a static start")},
       {"static_max_accel_std", num(&e.static_max_accel_std, "m/s^2, static start threshold")},
       {"static_max_gyro_std", num(&e.static_max_gyro_std, "rad/s, static start threshold")},
+      {"static_gyro_bias_from_window", num(&e.static_gyro_bias_from_window, "static start: gyro bias prior sigma = standard error of the mean gyro over the window")},
+      {"static_gyro_bias_sigma_min", num(&e.static_gyro_bias_sigma_min, "... at least this, rad/s")},
       {"init_min_parallax_px", num(&e.init_min_parallax_px, "dynamic initialization parallax, px at 460 px")},
       {"init_min_tracks", num(&e.init_min_tracks, "dynamic initialization correspondences")},
       {"init_max_scale_rel_std", num(&e.init_max_scale_rel_std, "dynamic initialization waits while the alignment's scale has a larger relative std (0: any)")},
       {"init_refine_iterations", num(&e.init_refine_iterations, "dynamic initialization: LM iterations of the window's visual-inertial BA after the linear alignment (0: off)")},
+      {"post_init_prior_weight", num(&e.post_init_prior_weight, "after a dynamic initialization: information weight of each new marginalization prior")},
+      {"post_init_relax_s", num(&e.post_init_relax_s, "... during this many seconds (0: off)")},
+      {"post_init_velocity_random_walk", num(&e.post_init_velocity_random_walk, "... and a random walk on the prior's velocities, m/s/sqrt(s)")},
       {"max_accel_bias", num(&e.max_accel_bias, "failure: accelerometer bias above, m/s^2")},
       {"max_gyro_bias", num(&e.max_gyro_bias, "failure: gyroscope bias above, rad/s")},
       {"max_position_jump_m", num(&e.max_position_jump_m, "failure: jump between frames, m")},

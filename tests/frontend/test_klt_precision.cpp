@@ -1,0 +1,192 @@
+// KLT precision: larger patterns on the SIMD path, the template's predicted localization std
+// against the measured scatter, the gyro-angle prior, and the frontend's detection gate.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numeric>
+
+#include "synthetic_images.h"
+#include "tptio/frontend/image_pyramid.h"
+#include "tptio/frontend/klt_tracker.h"
+#include "tptio/frontend/radiometric_frontend.h"
+#include "tptio/frontend/shi_tomasi.h"
+
+namespace tptio {
+namespace {
+
+std::vector<Eigen::Vector2f> corners(const cv::Mat& img, int n, int border) {
+  ShiTomasiDetector det;
+  DetectorOptions opts;
+  opts.max_keypoints = n;
+  opts.border = border;
+  std::vector<Eigen::Vector2f> out;
+  for (const auto& kp : det.detect(img, cv::Mat(), opts)) out.emplace_back(kp.x, kp.y);
+  return out;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 1e9;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+TEST(PatchPattern, LargeSquares) {
+  EXPECT_EQ(makePatchPattern(PatchPatternType::Square13, 1.f).size(), 169u);
+  EXPECT_EQ(makePatchPattern(PatchPatternType::Square15, 1.f).size(), 225u);
+  EXPECT_EQ(parsePatchPattern("square15"), PatchPatternType::Square15);
+  EXPECT_EQ(toString(PatchPatternType::Square13), "square13");
+  EXPECT_THROW(parsePatchPattern("square17"), std::invalid_argument);
+  KltConfig c;
+  c.pattern = PatchPatternType::Square15;
+  c.pattern_spacing = 1.5f;
+  const PatchTracker t(c);
+  EXPECT_EQ(t.numPoints(), 225);
+  EXPECT_NEAR(t.patternRadius(), 7 * 1.5f * std::sqrt(2.f), 1e-4f);
+}
+
+TEST(Tracker, Square15SimdAgreesWithTheScalarReference) {
+  // 225 samples: the SIMD kernels run 29 blocks of 8 with 7 padding lanes in the last one.
+  if (!kltSimdAvailable()) GTEST_SKIP() << "no AVX2/FMA on this CPU";
+  const cv::Mat tex = test::makeTexture(640, 512, 31);
+  const cv::Matx23d A = test::rotationAbout(320, 256, 2.0 * M_PI / 180.0, -3.1, 2.4);
+  const cv::Mat img0 = test::to16(tex, 10.0, 1), img1 = test::to16(test::warp(tex, A) * 0.9 + 200.0, 10.0, 2);
+  for (const auto model : {PhotometricModel::Affine, PhotometricModel::MeanNormalized}) {
+    KltConfig cs;
+    cs.pattern = PatchPatternType::Square15;
+    cs.photometric = model;
+    cs.angle_prior_weight = 5.f;
+    cs.simd = false;
+    KltConfig cv = cs;
+    cv.simd = true;
+    ImagePyramid p0, p1;
+    p0.build(img0, cs.levels);
+    p1.build(img1, cs.levels);
+    const auto kps = corners(img0, 120, 12);
+    PatchTracker ts(cs), tv(cv);
+    ASSERT_TRUE(tv.usesSimd());
+    PatchTemplates tpl_s, tpl_v;
+    tpl_s.reset(static_cast<int>(kps.size()), p0.levels(), ts.numPoints());
+    tpl_v.reset(static_cast<int>(kps.size()), p0.levels(), tv.numPoints());
+    ASSERT_EQ(tpl_v.paddedPoints(), 232);
+    int same = 0, compared = 0;
+    for (std::size_t i = 0; i < kps.size(); ++i) {
+      const int slot = static_cast<int>(i);
+      const bool ok_s = ts.makeTemplate(p0, kps[i], tpl_s, slot), ok_v = tv.makeTemplate(p0, kps[i], tpl_v, slot);
+      ASSERT_EQ(ok_s, ok_v);
+      if (!ok_s) continue;
+      for (int k = 0; k < tpl_v.paddedPoints(); ++k) {
+        ASSERT_NEAR(tpl_s.values(slot, 0)[k], tpl_v.values(slot, 0)[k], 1e-4f) << k;
+        ASSERT_NEAR(tpl_s.jacobian(slot, 0)[k], tpl_v.jacobian(slot, 0)[k], 1e-4f) << k;
+      }
+      for (int k = ts.numPoints(); k < tpl_v.paddedPoints(); ++k) ASSERT_EQ(tpl_v.values(slot, 0)[k], 0.f);
+      EXPECT_NEAR(tpl_s.positionStdPerNoise(slot, 0), tpl_v.positionStdPerNoise(slot, 0),
+                  1e-3f * tpl_s.positionStdPerNoise(slot, 0));
+      const Eigen::Vector2f guess = kps[i] + Eigen::Vector2f(-3.f, 2.f);
+      const float angle = static_cast<float>(2.0 * M_PI / 180.0);
+      const auto rs = ts.track(p1, tpl_s, slot, guess, angle, 3, true), rv = tv.track(p1, tpl_v, slot, guess, angle, 3, true);
+      ++compared;
+      same += rs.status == rv.status && (rs.uv - rv.uv).norm() < 1e-3f && std::abs(rs.zncc - rv.zncc) < 1e-4f;
+    }
+    ASSERT_GT(compared, 80);
+    EXPECT_GE(same, compared - 2) << toString(model);
+  }
+}
+
+TEST(Tracker, PredictedPositionStdMatchesTheScatterUnderNoise) {
+  // A noise-free template, a target shifted by a known whole-pixel amount with white noise of
+  // sigma counts, many noise draws: the scatter of the estimate is what the template's
+  // Gauss-Newton Hessian predicts (sigma x positionStdPerNoise). Spacing 1 and a whole-pixel
+  // shift put the samples on pixels: bilinear interpolation between pixels would average the
+  // noise down (to 0.5-0.7 of the prediction at fractional positions).
+  const double sigma = 6.0;
+  const cv::Mat tex = test::makeTexture(320, 256, 41, 60.0, 1.5);  // low contrast: std 60 counts
+  const cv::Matx23d A(1, 0, 3, 0, 1, -2);
+  const cv::Mat img0 = test::to16(tex);
+  const cv::Mat warped = test::warp(tex, A);
+  KltConfig cfg;
+  cfg.warp = WarpModel::Translation;
+  cfg.pattern_spacing = 1.0f;
+  ImagePyramid p0;
+  p0.build(img0, cfg.levels);
+  const auto kps = corners(img0, 12, 30);
+  ASSERT_GE(kps.size(), 10u);
+  PatchTracker tracker(cfg);
+  PatchTemplates tpl;
+  tpl.reset(static_cast<int>(kps.size()), p0.levels(), tracker.numPoints());
+  for (std::size_t i = 0; i < kps.size(); ++i) ASSERT_TRUE(tracker.makeTemplate(p0, kps[i], tpl, static_cast<int>(i)));
+  const int draws = 40;
+  std::vector<std::vector<double>> dx(kps.size()), dy(kps.size());
+  for (int d = 0; d < draws; ++d) {
+    ImagePyramid p1;
+    p1.build(test::to16(warped, sigma, 100 + d), cfg.levels);
+    for (std::size_t i = 0; i < kps.size(); ++i) {
+      const Eigen::Vector2f truth(kps[i].x() + 3.f, kps[i].y() - 2.f);
+      const auto r = tracker.track(p1, tpl, static_cast<int>(i), truth + Eigen::Vector2f(0.4f, 0.3f), 0.f, 0);
+      if (r.status != TrackStatus::Ok) continue;
+      dx[i].push_back(r.uv.x() - truth.x());
+      dy[i].push_back(r.uv.y() - truth.y());
+    }
+  }
+  std::vector<double> ratios;
+  for (std::size_t i = 0; i < kps.size(); ++i) {
+    if (dx[i].size() < draws / 2) continue;
+    auto var = [](const std::vector<double>& v) {
+      const double m = std::accumulate(v.begin(), v.end(), 0.0) / v.size();
+      double s = 0;
+      for (double x : v) s += (x - m) * (x - m);
+      return s / (v.size() - 1);
+    };
+    // The predicted std is along the weakest direction; the larger of the two axis variances is
+    // at most that and (for a roughly isotropic corner) close to it.
+    const double measured = std::sqrt(std::max(var(dx[i]), var(dy[i])));
+    ratios.push_back(measured / (sigma * tpl.positionStdPerNoise(static_cast<int>(i), 0)));
+  }
+  ASSERT_GE(ratios.size(), 8u);
+  const double med = median(ratios);
+  std::printf("measured / predicted std: median %.2f over %zu patches\n", med, ratios.size());
+  EXPECT_GT(med, 0.75) << "predicted std above the scatter";
+  EXPECT_LT(med, 1.25) << "predicted std below the scatter";
+}
+
+TEST(Tracker, GyroAnglePriorIsMoreAccurateOnLowContrastBlurredNoise) {
+  // Weak, blurred 16-bit texture with noise in both frames, a 1.5 deg in-plane rotation plus a
+  // shift, and the true angle as the guess (what the gyro provides): estimating the angle freely
+  // from the small noisy patch costs translation accuracy; holding it with the prior does not.
+  const cv::Mat tex = test::makeTexture(640, 512, 51, 50.0, 2.5);
+  const double angle = 1.5 * M_PI / 180.0;
+  const cv::Matx23d A = test::rotationAbout(320, 256, angle, 1.35, -0.65);
+  const double noise = 8.0;
+  const cv::Mat img0 = test::to16(tex, noise, 1), img1 = test::to16(test::warp(tex, A), noise, 2);
+  KltConfig free_cfg;
+  free_cfg.angle_prior_weight = 0.f;
+  KltConfig prior_cfg = free_cfg;
+  prior_cfg.angle_prior_weight = 10.f;
+  ImagePyramid p0, p1;
+  p0.build(img0, free_cfg.levels);
+  p1.build(img1, free_cfg.levels);
+  const auto kps = corners(img0, 150, 40);
+  std::vector<double> err_free, err_prior;
+  for (const auto* cfg : {&free_cfg, &prior_cfg}) {
+    PatchTracker tracker(*cfg);
+    PatchTemplates tpl;
+    tpl.reset(static_cast<int>(kps.size()), p0.levels(), tracker.numPoints());
+    for (std::size_t i = 0; i < kps.size(); ++i) {
+      const int slot = static_cast<int>(i);
+      if (!tracker.makeTemplate(p0, kps[i], tpl, slot)) continue;
+      const Eigen::Vector2f truth(static_cast<float>(A(0, 0) * kps[i].x() + A(0, 1) * kps[i].y() + A(0, 2)),
+                                  static_cast<float>(A(1, 0) * kps[i].x() + A(1, 1) * kps[i].y() + A(1, 2)));
+      const auto r = tracker.track(p1, tpl, slot, kps[i] + Eigen::Vector2f(1.f, -1.f), static_cast<float>(angle), 3, true);
+      if (r.status != TrackStatus::Ok) continue;
+      (cfg == &free_cfg ? err_free : err_prior).push_back((r.uv - truth).norm());
+    }
+  }
+  ASSERT_GE(err_free.size(), 100u);
+  ASSERT_GE(err_prior.size(), 100u);
+  // Measured: 0.085 vs 0.094 px median (with noise 5 / 12 / 16 counts: 0.058/0.064, 0.13/0.14, 0.20/0.21).
+  EXPECT_LT(median(err_prior), 0.95 * median(err_free)) << median(err_prior) << " vs " << median(err_free);
+}
+
+}  // namespace
+}  // namespace tptio
