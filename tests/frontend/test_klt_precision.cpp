@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <numeric>
 
 #include "synthetic_images.h"
@@ -186,6 +187,69 @@ TEST(Tracker, GyroAnglePriorIsMoreAccurateOnLowContrastBlurredNoise) {
   ASSERT_GE(err_prior.size(), 100u);
   // Measured: 0.085 vs 0.094 px median (with noise 5 / 12 / 16 counts: 0.058/0.064, 0.13/0.14, 0.20/0.21).
   EXPECT_LT(median(err_prior), 0.95 * median(err_free)) << median(err_prior) << " vs " << median(err_free);
+}
+
+}  // namespace
+}  // namespace tptio
+
+namespace tptio {
+namespace {
+
+struct GateOutcome {
+  int strong_side = 0, weak_side = 0;  ///< features detected on the strong square / elsewhere
+  std::vector<double> strong_err, weak_err;  ///< errors of the continued tracks (px)
+};
+
+/// Two frames of a view with a weak texture near the noise and a 120x120 px square of strong
+/// texture, shifted by a known amount; the radiometric frontend with the detection gate at
+/// `gate_px` (0: off) detects in the first and tracks into the second.
+GateOutcome runGate(float gate_px) {
+  const int w = 640, h = 512;
+  cv::Mat view = test::makeTexture(w, h, 62, 20.0, 2.0);
+  const cv::Mat strong = test::makeTexture(w, h, 61, 400.0, 2.0);
+  const cv::Rect strong_part(60, 60, 120, 120);
+  strong(strong_part).copyTo(view(strong_part));
+  const cv::Matx23d A(1, 0, 2.3, 0, 1, -1.4);
+  const cv::Mat f0 = test::to16(view, 6.0, 1), f1 = test::to16(test::warp(view, A), 6.0, 2);
+  const CameraModel cam(w, h, 400, 400, w / 2.0 - 0.5, h / 2.0 - 0.5, Distortion::None, {});
+  FrontendConfig cfg;
+  cfg.geometric_check = GeometricCheck::None;  // a pure image shift: no epipolar geometry to test
+  cfg.max_detection_std_px = gate_px;
+  auto fe = makeFrontend("radiometric", cam, SE3{}, cfg);
+  const FrameFeatures a = fe->process(0, f0, {});
+  const FrameFeatures b = fe->process(33'333'333, f1, {});
+  GateOutcome o;
+  const cv::Rect near_square(50, 50, 140, 140);
+  auto strongSide = [&](const Vec2& uv) {
+    return near_square.contains(cv::Point(static_cast<int>(uv.x()), static_cast<int>(uv.y())));
+  };
+  std::map<std::int64_t, Vec2> start;
+  for (const auto& f : a.features) {
+    start[f.id] = f.uv;
+    (strongSide(f.uv) ? o.strong_side : o.weak_side) += 1;
+  }
+  for (const auto& f : b.features) {
+    auto it = start.find(f.id);
+    if (it == start.end()) continue;
+    const double e = (f.uv - (it->second + Vec2(2.3, -1.4))).norm();
+    (strongSide(it->second) ? o.strong_err : o.weak_err).push_back(e);
+  }
+  return o;
+}
+
+TEST(Frontend, DetectionGateRefusesPatchesTheNoiseDoesNotLetTheTrackerLocalize) {
+  // Weak texture: std 20 counts under 6 counts of noise; the tracker localizes its patches
+  // several times worse than those of the strong square, and the gate (0.03 px) keeps only the latter.
+  const GateOutcome off = runGate(0.f), on = runGate(0.03f);
+  ASSERT_GE(off.weak_side, 30);  // without the gate the detector fills its budget with weak corners
+  ASSERT_GE(off.weak_err.size(), 20u);
+  ASSERT_GE(off.strong_err.size(), 50u);
+  EXPECT_GT(median(off.weak_err), 2.0 * median(off.strong_err))
+      << median(off.weak_err) << " vs " << median(off.strong_err);
+  std::printf("weak %d (median %.3f px), strong %d (median %.3f px); gate on: weak %d, strong %d\n", off.weak_side, median(off.weak_err), off.strong_side, median(off.strong_err), on.weak_side, on.strong_side);
+  EXPECT_EQ(on.weak_side, 0);
+  EXPECT_GE(on.strong_side, off.strong_side - 2);
+  EXPECT_LT(median(on.strong_err), 0.1);
 }
 
 }  // namespace
