@@ -334,3 +334,87 @@ TEST(Marginalization, PriorInformationEqualsSchurComplementOnPoses) {
   poseToArray(arrayPosition(p1b.data()), qn, p1b.data());
   checkJacobians(mf, {p1b, s1, ex, td}, 1e-5);
 }
+
+namespace {
+// Information matrix of a linear least-squares problem in the given column layout.
+Eigen::MatrixXd jointInformation(const std::vector<std::pair<std::vector<int>, std::vector<Eigen::MatrixXd>>>& fs,
+                                 const std::vector<int>& offset, int dim) {
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dim, dim);
+  for (const auto& [blocks, A] : fs)
+    for (size_t i = 0; i < blocks.size(); ++i)
+      for (size_t j = 0; j < blocks.size(); ++j)
+        H.block(offset[blocks[i]], offset[blocks[j]], A[i].cols(), A[j].cols()) += A[i].transpose() * A[j];
+  return H;
+}
+}  // namespace
+
+TEST(Marginalization, ScalarDepthPivotsEqualTheFullSchurComplement) {
+  // Dropped: x0 (3, a frame) and 1-d "depths" z0..z3 coupled to x0 and the kept x1 (2), x2 (4)
+  // but not to each other (marginalize() pivots them as scalars), plus z4, z5 coupled to each
+  // other (the general path). The prior's information must equal the Schur complement of the
+  // joint information, and scaleCoordinates(d) must give D H D.
+  std::mt19937 rng(11);
+  std::normal_distribution<double> N(0, 1);
+  auto randM = [&](int r, int c) {
+    Eigen::MatrixXd m(r, c);
+    for (int i = 0; i < r; ++i)
+      for (int j = 0; j < c; ++j) m(i, j) = N(rng);
+    return m;
+  };
+  // block ids: 0 x0 (3), 1..6 z0..z5 (1), 7 x1 (2), 8 x2 (4)
+  const std::vector<int> dims = {3, 1, 1, 1, 1, 1, 1, 2, 4};
+  std::vector<std::pair<std::vector<int>, std::vector<Eigen::MatrixXd>>> fs;
+  auto addF = [&](std::vector<int> blocks, int rows) {
+    std::vector<Eigen::MatrixXd> A;
+    for (int b : blocks) A.push_back(randM(rows, dims[b]));
+    fs.emplace_back(blocks, A);
+  };
+  addF({0}, 3);
+  addF({0, 7}, 4);
+  for (int z = 1; z <= 4; ++z) addF({0, z, z % 2 ? 7 : 8}, 2);
+  addF({5, 6, 8}, 3);
+  addF({0, 5}, 2);
+  addF({7, 8}, 6);
+  std::vector<std::vector<double>> x;
+  for (int d : dims) x.emplace_back(d, 0.5);
+  MarginalizationInfo info;
+  std::vector<std::shared_ptr<ceres::CostFunction>> keep;
+  for (const auto& [blocks, A] : fs) {
+    bool touches_dropped = false;
+    for (int b : blocks) touches_dropped = touches_dropped || b <= 6;
+    if (!touches_dropped) continue;
+    ResidualBlockInfo rb;
+    rb.cost = std::make_shared<LinearFactor>(A, randM(A[0].rows(), 1).col(0));
+    for (size_t k = 0; k < blocks.size(); ++k) {
+      rb.blocks.push_back(x[blocks[k]].data());
+      if (blocks[k] <= 6) rb.drop.push_back(static_cast<int>(k));
+    }
+    info.add(rb);
+  }
+  ASSERT_TRUE(info.marginalize());
+  ASSERT_EQ(info.keptBlocks().size(), 2u);
+  // Expected: Schur complement over the factors that touch a dropped block, in the kept order.
+  std::vector<std::pair<std::vector<int>, std::vector<Eigen::MatrixXd>>> touching;
+  for (const auto& f : fs) {
+    bool t = false;
+    for (int b : f.first) t = t || b <= 6;
+    if (t) touching.push_back(f);
+  }
+  std::vector<int> offset(dims.size());
+  int o = 0;
+  for (size_t b = 0; b < dims.size(); ++b) {
+    offset[b] = o;
+    o += dims[b];
+  }
+  const Eigen::MatrixXd H = jointInformation(touching, offset, o);
+  const int m = 9, n = 6;
+  Eigen::MatrixXd S = H.bottomRightCorner(n, n) - H.block(m, 0, n, m) * H.topLeftCorner(m, m).inverse() * H.block(0, m, m, n);
+  // kept order in the prior: first seen (x1 then x2)
+  ASSERT_EQ(info.keptBlocks()[0], x[7].data());
+  EXPECT_LT((info.information() - S).norm(), 1e-8 * S.norm());
+  Eigen::VectorXd d(n);
+  d << 0.5, 1.0, 0.3, 1.0, 1.0, 2.0;
+  ASSERT_TRUE(info.scaleCoordinates(d));
+  EXPECT_LT((info.information() - d.asDiagonal() * S * d.asDiagonal()).norm(), 1e-8 * S.norm());
+  EXPECT_FALSE(info.scaleCoordinates(Eigen::VectorXd::Ones(n + 1)));
+}

@@ -396,6 +396,7 @@ bool Estimator::tryDynamicInit(std::string* why) {
   }
   reanchorAfterReset();
   setInitialPrior(cfg_.dynamic_init_prior);
+  dynamic_init_t_ = frames_.back().t;
   TPTIO_LOG(Info) << "estimator: dynamic initialization at t=" << toSeconds(frames_.back().t)
                   << " s (scale " << scale << ", relative std " << al.scale_rel_std << ", gyro bias "
                   << frames_.back().Bg.transpose() << ", "
@@ -477,6 +478,7 @@ void Estimator::reset(const std::string& why) {
   pending_.reset();
   para_depth_.clear();
   initialized_ = false;
+  dynamic_init_t_ = -1;
   reanchor_ = have_last_output_;
 }
 
@@ -838,6 +840,24 @@ void Estimator::marginalizeAndSlide(Margin m, FrameResult* r) {
       if (m == Margin::Old && n > 1 && cfg_.estimate_time_offset && cfg_.time_offset_random_walk > 0.0) {
         const double dt = std::max(0.0, toSeconds(frames_[1].t - frames_[0].t));
         info->addRandomWalk(td_.data(), cfg_.time_offset_random_walk * cfg_.time_offset_random_walk * dt);
+      }
+      if (dynamic_init_t_ >= 0 && toSeconds(frames_.back().t - dynamic_init_t_) < cfg_.post_init_relax_s) {
+        if (cfg_.post_init_prior_weight < 1.0 && cfg_.post_init_prior_weight > 0.0) {
+          // positions and velocities; rotations, biases, extrinsic and time offset keep theirs
+          const double w = std::sqrt(cfg_.post_init_prior_weight);
+          std::vector<double> d;
+          const auto& kb = info->keptBlocks();
+          const auto& kt = info->keptTangentSizes();
+          for (size_t b = 0; b < kb.size(); ++b) {
+            bool pose = false, sb = false;
+            for (int k = 0; k < n; ++k) {
+              pose = pose || kb[b] == para_pose_[k].data();
+              sb = sb || kb[b] == para_sb_[k].data();
+            }
+            for (int i = 0; i < kt[b]; ++i) d.push_back((pose || sb) && i < 3 ? w : 1.0);
+          }
+          info->scaleCoordinates(Eigen::Map<const Eigen::VectorXd>(d.data(), static_cast<Eigen::Index>(d.size())));
+        }
       }
       info->remap(shift);
       prior_ = info;

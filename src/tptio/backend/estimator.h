@@ -120,6 +120,17 @@ struct EstimatorConfig {
   // --- prior on the first state at initialization (see StatePriorFactor)
   StatePriorSigmas static_init_prior{1e-3, 0.005, 1e-3, 0.01, 0.1, 0.005};
   StatePriorSigmas dynamic_init_prior{1e-3, 0.05, 1e-3, 0.3, 0.1, 0.01};
+  /// After a dynamic initialization, each marginalization prior formed during the next
+  /// post_init_relax_s seconds has the information of its positions and velocities multiplied by
+  /// post_init_prior_weight (their std inflated, correlations kept; rotations and biases as they
+  /// are). The alignment's scale from a moving start is biased low (noisy visual displacements
+  /// shrink a least-squares scale: 0.46x the truth on lab_loop_moving_start) and the full prior
+  /// holds the window's speed near it for many seconds (0.73 -> 0.86x over 17 s). Off: measured
+  /// (`tptio bench backend`, 20 s) weight 0.3 for 10 s gives lab_loop_moving_start 4.4 -> 1.3 %
+  /// but demo_moving_start 0.46 -> 1.09 % (there the alignment's scale was 0.03 and the window
+  /// recovered it under the full prior).
+  double post_init_prior_weight = 1.0;
+  double post_init_relax_s = 0.0;
   // --- failure detection (a failure resets and re-initializes)
   double max_accel_bias = 1.5;       ///< m/s^2
   double max_gyro_bias = 0.5;        ///< rad/s
@@ -225,6 +236,7 @@ class Estimator {
   std::vector<Frame> frames_;
   FeatureTable features_;
   bool initialized_ = false;
+  Timestamp dynamic_init_t_ = -1;  ///< time of the last dynamic initialization (-1: none since the last reset)
   int reset_count_ = 0;
   int init_count_ = 0;
   Vec3 bg_hint_ = Vec3::Zero();  ///< gyro bias carried over a reset

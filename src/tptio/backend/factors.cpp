@@ -323,17 +323,14 @@ bool MarginalizationInfo::marginalize() {
     else
       for (int k = 0; k < s; ++k) rest.push_back(i + k);
   }
-  bool diagonal = true;
-  for (size_t p = 0; p < scalar.size() && diagonal; ++p)
+  // A 1-d block coupled to another 1-d dropped block goes to the general path.
+  std::vector<char> coupled(scalar.size(), 0);
+  for (size_t p = 0; p < scalar.size(); ++p)
     for (size_t q = p + 1; q < scalar.size(); ++q)
-      if (H(scalar[p], scalar[q]) != 0.0) {
-        diagonal = false;
-        break;
-      }
-  if (!diagonal) {
-    for (int i : scalar) rest.push_back(i);
-    scalar.clear();
-  }
+      if (H(scalar[p], scalar[q]) != 0.0) coupled[p] = coupled[q] = 1;
+  std::vector<int> pivots;
+  for (size_t p = 0; p < scalar.size(); ++p) (coupled[p] ? rest : pivots).push_back(scalar[p]);
+  scalar.swap(pivots);
   const double eps = 1e-8;
   std::vector<int> others = rest;  // the dims that stay after the scalar pivots
   for (int k = m; k < m + n; ++k) others.push_back(k);
@@ -405,6 +402,12 @@ bool MarginalizationInfo::addRandomWalk(const double* block, double variance) {
   Hn(at, at) = w - w * w / D;
   bn(at) = w * bt / D;
   setLinearPrior(Hn, bn);
+  return true;
+}
+
+bool MarginalizationInfo::scaleCoordinates(const Eigen::VectorXd& d) {
+  if (d.size() != J0_.cols()) return false;
+  J0_ = J0_ * d.asDiagonal();  // (J0 D)^T (J0 D) = D H D, (J0 D)^T r0 = D b
   return true;
 }
 

@@ -145,6 +145,11 @@ class MarginalizationInfo {
   /// (H' = H - h h^T / (H_bb + w) on the others, with w = 1 / variance). Returns false when the
   /// block is not a kept 1-d block.
   bool addRandomWalk(const double* block, double variance);
+  /// Scales the prior's tangent coordinates: H <- D H D, b <- D b with D = diag(d) (d has the
+  /// kept tangent size). d_i < 1 inflates coordinate i's std by 1/d_i and keeps its
+  /// correlations: a forgetting factor on part of the state, for a prior known to be
+  /// overconfident (see EstimatorConfig::post_init_prior_weight). False on a size mismatch.
+  bool scaleCoordinates(const Eigen::VectorXd& d);
 
  private:
   /// J0_, r0_ of the quadratic prior dx^T H dx + 2 b^T dx (symmetrized, eigenvalues <= 1e-8
