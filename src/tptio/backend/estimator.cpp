@@ -208,14 +208,16 @@ FrameResult Estimator::processFrame(const FrameFeatures& frame, double td) {
     }
     int cnt = 0;
     const double par = features_.parallax(n - 3, n - 2, &cnt) * kParallaxFocal;
-    bool few_continued = continued < cfg_.keyframe_min_tracks;
-    if (few_continued) {  // ... and also few against the second-newest frame's features
-      int previous = 0;
-      for (const auto& [id, tr] : features_.tracks())
-        if (tr.at(n - 2)) ++previous;
-      few_continued = continued < cfg_.keyframe_min_track_ratio * previous;
-    }
-    const bool keyframe = few_continued || cnt == 0 || par >= cfg_.keyframe_parallax_px;
+    int candidate = 0;  // the second-newest frame's tracks (outliers left out, as in parallax())
+    for (const auto& [id, tr] : features_.tracks())
+      if (!tr.outlier && tr.at(n - 2)) ++candidate;
+    // ... few continued, and also few against the second-newest frame's features
+    const bool few_continued =
+        continued < cfg_.keyframe_min_tracks && continued < cfg_.keyframe_min_track_ratio * candidate;
+    // cnt of them were also seen in the last keyframe (slot n - 3)
+    const bool view_changed = cfg_.keyframe_min_covisible_ratio > 0.0 && candidate > 0 &&
+                              cnt < cfg_.keyframe_min_covisible_ratio * candidate;
+    const bool keyframe = few_continued || view_changed || cnt == 0 || par >= cfg_.keyframe_parallax_px;
     margin = keyframe ? Margin::Old : Margin::SecondNew;
   }
   r.keyframe = margin == Margin::Old;
@@ -235,6 +237,7 @@ FrameResult Estimator::processFrame(const FrameFeatures& frame, double td) {
   const bool full = static_cast<int>(frames_.size()) == cfg_.window_size + 1;
 
   reintegrateIfBiasMoved();
+  rejectPinnedTracks();
   triangulateTracks();
   optimize(&r);
   const int outliers = removeOutliers();
@@ -260,7 +263,8 @@ FrameResult Estimator::processFrame(const FrameFeatures& frame, double td) {
   last_output_ = r.state;
   have_last_output_ = true;
   last_visual_t_ = frame.t;
-  if (full) {
+  // (frames_ may have shrunk: a static initialization at this frame keeps only the newest)
+  if (full || (frames_.size() >= 3 && margin == Margin::SecondNew && cfg_.drop_non_keyframes_while_filling)) {
     const auto t0 = std::chrono::steady_clock::now();
     marginalizeAndSlide(margin, &r);
     r.marginalization_ms = msSince(t0);
@@ -310,9 +314,14 @@ bool Estimator::tryStaticInit(std::string* why) {
   for (auto& [id, tr] : features_.tracks()) tr.inv_depth = -1.0;
   pending_->repropagate(f.Ba, f.Bg);
   reanchorAfterReset();
-  setInitialPrior(cfg_.static_init_prior);
+  StatePriorSigmas prior = cfg_.static_init_prior;
+  if (cfg_.static_gyro_bias_from_window && st.samples > 1)
+    prior.gyro_bias = std::clamp(st.gyro_std / std::sqrt(static_cast<double>(st.samples)),
+                                 std::min(cfg_.static_gyro_bias_sigma_min, prior.gyro_bias), prior.gyro_bias);
+  setInitialPrior(prior);
   TPTIO_LOG(Info) << "estimator: static initialization at t=" << toSeconds(f.t) << " s (accel std "
-                  << st.accel_std << " m/s^2, gyro bias " << f.Bg.transpose() << " rad/s)";
+                  << st.accel_std << " m/s^2, gyro bias " << f.Bg.transpose() << " rad/s, sigma "
+                  << prior.gyro_bias << ")";
   return true;
 }
 
@@ -512,6 +521,32 @@ void Estimator::triangulateTracks() {
     const double z = (cam.R_w_c[a].transpose() * (X - cam.p_w_c[a])).z();
     if (z >= cfg_.min_depth && z <= cfg_.max_depth) tr.inv_depth = 1.0 / z;
   }
+}
+
+int Estimator::rejectPinnedTracks() {
+  if (!(cfg_.pinned_max_motion_px > 0.0) || !(cfg_.pinned_min_rotation_px > 0.0)) return 0;
+  const CameraPoses cam = cameraPoses();
+  const double still = cfg_.pinned_max_motion_px / focal_;
+  const double turn = cfg_.pinned_min_rotation_px / focal_;
+  int rejected = 0;
+  for (auto& [id, tr] : features_.tracks()) {
+    if (tr.outlier || tr.obs.size() < 2) continue;
+    const auto& a = tr.obs.front();
+    const Vec3 bearing_w = cam.R_w_c[a.slot] * Vec3(a.xy.x(), a.xy.y(), 1.0);
+    bool moved = false;
+    double rotation_flow = 0.0;  // largest displacement of a point at infinity, normalized units
+    for (size_t j = 1; j < tr.obs.size() && !moved; ++j) {
+      const auto& o = tr.obs[j];
+      moved = (o.xy - a.xy).norm() > still;
+      const Vec3 m = cam.R_w_c[o.slot].transpose() * bearing_w;
+      if (m.z() > 1e-6) rotation_flow = std::max(rotation_flow, (m.head<2>() / m.z() - a.xy).norm());
+    }
+    if (moved || rotation_flow <= turn) continue;
+    tr.outlier = true;
+    tr.inv_depth = -1.0;
+    ++rejected;
+  }
+  return rejected;
 }
 
 void Estimator::reintegrateIfBiasMoved() {

@@ -40,6 +40,21 @@ struct EstimatorConfig {
   /// hall: ~20-40), so the window shrinks to 10 frames (0.33 s), too short for the IMU to hold
   /// the velocity; the ratio keeps the rule's intent (tracking collapsed: keep the newest).
   double keyframe_min_track_ratio = 0.5;
+  /// Keyframe also when fewer than this fraction of the second-newest frame's tracks were seen in
+  /// the last keyframe: the view has changed even if the tracks common to both show little
+  /// parallax. Those survivors are the tracks with the least image motion: fixed-pattern-noise
+  /// corners that stay on the sensor, points near the focus of expansion. In a nearly isothermal
+  /// hall, walking straight, real tracks live ~8 frames while the pinned ones live for seconds, so
+  /// the parallax rule alone made one keyframe per 1.5-2 s and the window held pinned tracks only.
+  /// 0: off (the default until a ratio is found that does not cost fast_rotation and the corridor
+  /// runs: 0.5 took them from 0.87 to 2.6 % and 0.51 to 0.84 % of the path, 20 s, 640x512).
+  double keyframe_min_covisible_ratio = 0.0;
+  /// After initialization, a second-newest frame that is no keyframe is marginalized also while
+  /// the window is still filling (else the static initialization fills the window with frames
+  /// of the standing camera, which stay there for seconds and whose tracks hold no parallax).
+  /// Off by default: low_contrast_hall 5.9 -> 3.0 % of the path with it, but mine_tunnel 1.0 -> 1.7 %
+  /// (20 s, 640x512, with the other defaults of this commit).
+  bool drop_non_keyframes_while_filling = false;
   // --- measurements
   ImuNoise imu_noise;                  ///< continuous-time (Kalibr) IMU noise
   double gravity = 9.81;               ///< m/s^2
@@ -56,6 +71,15 @@ struct EstimatorConfig {
   double min_depth = 0.1;              ///< m, features nearer are rejected
   double max_depth = 200.0;            ///< m, features farther are rejected
   double min_triangulation_angle_deg = 0.5;  ///< parallax needed to triangulate a track
+  /// Sensor-pinned tracks (fixed-pattern-noise corners: they "track" with zero flow): a track
+  /// whose observations all stay within pinned_max_motion_px of its anchor's position while the
+  /// window's rotation alone would have moved a point at infinity more than
+  /// pinned_min_rotation_px is an outlier. No static point does that (a translation that
+  /// cancels the rotational flow at every observation of the window is a coincidence). The
+  /// frontend's reject_pinned tests the same against the gyro since the track's birth; here the
+  /// window's rotation is the estimate's, and the test runs on every solve. 0: off.
+  double pinned_max_motion_px = 0.5;
+  double pinned_min_rotation_px = 2.0;
   // --- solver
   int max_iterations = 8;
   /// Ceres: stop when the cost changes relatively less. 1e-3, not Ceres' 1e-6: the window is
@@ -120,6 +144,14 @@ struct EstimatorConfig {
   // --- prior on the first state at initialization (see StatePriorFactor)
   StatePriorSigmas static_init_prior{1e-3, 0.005, 1e-3, 0.01, 0.1, 0.005};
   StatePriorSigmas dynamic_init_prior{1e-3, 0.05, 1e-3, 0.3, 0.1, 0.01};
+  /// Static initialization: the gyro bias prior's sigma is the standard error of the mean gyro
+  /// reading over the static window (sample std / sqrt(samples): ~1e-4 rad/s for a tactical IMU
+  /// over 1 s), at least static_gyro_bias_sigma_min (for what the std misses: a slow steady turn)
+  /// and at most static_init_prior.gyro_bias. The fixed 5e-3 rad/s let wrong visual rotations
+  /// (tracks pinned on the fixed-pattern noise, which say "no rotation") pull the bias by 2-5e-3
+  /// rad/s; the tilt then drifts and with it the velocity (low_contrast_hall). false: the fixed sigma.
+  bool static_gyro_bias_from_window = true;
+  double static_gyro_bias_sigma_min = 3e-4;  ///< rad/s
   /// After a dynamic initialization, each marginalization prior formed during the next
   /// post_init_relax_s seconds has the information of its positions and velocities multiplied by
   /// post_init_prior_weight (their std inflated, correlations kept; rotations and biases as they
@@ -202,6 +234,8 @@ class Estimator {
   /// untouched by the caller's restore) when it fails or ends implausible.
   bool refineDynamicInit(std::string* why);
   void triangulateTracks();
+  /// Marks sensor-pinned tracks as outliers (see pinned_max_motion_px); returns how many.
+  int rejectPinnedTracks();
   void optimize(FrameResult* r);
   int removeOutliers();
   /// Std of the normalized reprojection residual of an observation pair (see motion_sigma_s).

@@ -51,6 +51,7 @@ double FeatureTable::parallax(int a, int b, int* count) const {
   double sum = 0.0;
   int n = 0;
   for (const auto& [id, tr] : tracks_) {
+    if (tr.outlier) continue;
     const auto* oa = tr.at(a);
     const auto* ob = tr.at(b);
     if (!oa || !ob) continue;

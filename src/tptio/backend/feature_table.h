@@ -60,8 +60,9 @@ class FeatureTable {
   /// observation adds the translational part to both.
   int addFrame(int slot, Timestamp t, Timestamp t_prev, const FrameFeatures& frame,
                const FrameMotion* motion = nullptr);
-  /// Mean parallax (normalized units) between slots a and b over tracks seen in both; sets
-  /// *count to their number.
+  /// Mean parallax (normalized units) between slots a and b over tracks seen in both, outliers
+  /// left out (a sensor-pinned track's zero parallax would hold off keyframes); sets *count to
+  /// their number.
   double parallax(int a, int b, int* count) const;
   /// Removes the frame in `slot`; tracks anchored there get a new anchor (depth moved using
   /// `poses` when known), slots above `slot` shift down by one.

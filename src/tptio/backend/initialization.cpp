@@ -37,6 +37,7 @@ StationarityResult detectStationary(const std::deque<ImuSample>& imu, Timestamp 
   r.mean_gyro = mg;
   r.accel_std = std::sqrt(va.maxCoeff());
   r.gyro_std = std::sqrt(vg.maxCoeff());
+  r.samples = static_cast<int>(s.size());
   r.stationary = r.accel_std < max_accel_std && r.gyro_std < max_gyro_std &&
                  std::abs(ma.norm() - gravity) < 0.1 * gravity;
   return r;

@@ -22,6 +22,7 @@ struct StationarityResult {
   Vec3 mean_gyro = Vec3::Zero();
   double accel_std = 0.0;  ///< max over axes, m/s^2
   double gyro_std = 0.0;   ///< max over axes, rad/s
+  int samples = 0;         ///< IMU samples in the window
 };
 
 /// Tests the IMU samples in [t_end - window_s, t_end]; needs at least 80% of the window covered.
