@@ -486,6 +486,7 @@ void Estimator::reset(const std::string& why) {
   prior_.reset();
   pending_.reset();
   para_depth_.clear();
+  depth_values_.clear();
   initialized_ = false;
   dynamic_init_t_ = -1;
   reanchor_ = have_last_output_;
@@ -619,9 +620,12 @@ void Estimator::optimize(FrameResult* r) {
                    [](const FeatureTrack* a, const FeatureTrack* b) { return a->obs.size() > b->obs.size(); });
   if (static_cast<int>(use.size()) > cfg_.max_features) use.resize(cfg_.max_features);
   para_depth_.clear();
+  depth_values_.assign(use.size(), 0.0);  // sized once: the addresses stay valid until the next solve
   ceres::LossFunction* loss = makeLoss();
   for (FeatureTrack* tr : use) {
-    double* depth = &para_depth_[tr->id];
+    const std::size_t slot = para_depth_.size();
+    para_depth_[tr->id] = slot;
+    double* depth = &depth_values_[slot];
     *depth = tr->inv_depth;
     const auto& a = tr->obs.front();
     for (size_t j = 1; j < tr->obs.size(); ++j) {
@@ -653,14 +657,18 @@ void Estimator::optimize(FrameResult* r) {
     // Eliminate exactly the inverse depths. Ceres' own choice (a maximal independent set) also
     // takes some speed-bias blocks, which mixes 2- and 15-row blocks and forces its fully
     // dynamic Schur eliminator; with depths only it uses the 2-row specialization.
+    // Within a group Ceres orders by address: the depths are contiguous, and every other block
+    // gets its own group so that the reduced system's column order is fixed (bit-identical
+    // replays).
     auto* ordering = new ceres::ParameterBlockOrdering;
-    for (auto& [id, d] : para_depth_) ordering->AddElementToGroup(&d, 0);
+    for (double& d : depth_values_) ordering->AddElementToGroup(&d, 0);
+    int group = 1;
     for (int k = 0; k < n; ++k) {
-      ordering->AddElementToGroup(para_pose_[k].data(), 1);
-      ordering->AddElementToGroup(para_sb_[k].data(), 1);
+      ordering->AddElementToGroup(para_pose_[k].data(), group++);
+      ordering->AddElementToGroup(para_sb_[k].data(), group++);
     }
-    ordering->AddElementToGroup(para_ex_.data(), 1);
-    ordering->AddElementToGroup(td_.data(), 1);
+    ordering->AddElementToGroup(para_ex_.data(), group++);
+    ordering->AddElementToGroup(td_.data(), group++);
     so.linear_solver_ordering.reset(ordering);
   }
   ceres::Solver::Summary summary;
@@ -682,7 +690,7 @@ void Estimator::optimize(FrameResult* r) {
       }
     }
     for (FeatureTrack* tr : use) {
-      const double d = para_depth_[tr->id];
+      const double d = depth_values_[para_depth_[tr->id]];
       if (!(d > 0.0)) {
         tr->outlier = true;  // behind the camera: not a consistent track
         tr->inv_depth = -1.0;
@@ -829,7 +837,8 @@ void Estimator::marginalizeAndSlide(Margin m, FrameResult* r) {
       if (tr.anchor() != 0 || tr.outlier || tr.obs.size() < 2) continue;
       auto it = para_depth_.find(id);
       if (it == para_depth_.end() || tr.inv_depth <= 0.0) continue;
-      it->second = tr.inv_depth;
+      double* depth = &depth_values_[it->second];
+      *depth = tr.inv_depth;
       const auto& a = tr.obs.front();
       for (size_t j = 1; j < tr.obs.size(); ++j) {
         const auto& o = tr.obs[j];
@@ -838,7 +847,7 @@ void Estimator::marginalizeAndSlide(Margin m, FrameResult* r) {
                                                        frames_[a.slot].td,
                                                        frames_[o.slot].td);
         rb.loss.reset(makeLoss());
-        rb.blocks = {pose0, para_pose_[o.slot].data(), para_ex_.data(), &it->second, td_.data()};
+        rb.blocks = {pose0, para_pose_[o.slot].data(), para_ex_.data(), depth, td_.data()};
         rb.drop = {0, 3};
         info->add(rb);
         any = true;

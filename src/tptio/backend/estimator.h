@@ -283,7 +283,10 @@ class Estimator {
   std::vector<std::array<double, 9>> para_sb_;
   std::array<double, 7> para_ex_{};
   std::array<double, 1> td_{{0.0}};
-  std::map<std::int64_t, double> para_depth_;
+  /// Inverse depths of the solve, contiguous in track order: Ceres orders the blocks of an
+  /// elimination group by address, so a contiguous buffer keeps replays bit-identical.
+  std::vector<double> depth_values_;
+  std::map<std::int64_t, std::size_t> para_depth_;  ///< track id -> index in depth_values_
   std::shared_ptr<MarginalizationInfo> prior_;
   Timestamp last_visual_t_ = 0;
   Timestamp last_input_t_ = INT64_MIN;  ///< image stamp of the last frame accepted by addFrame
