@@ -7,12 +7,21 @@
 #include <vector>
 
 #include "tptio/backend/imu_noise.h"
+#include "tptio/backend/initialization.h"
 #include "tptio/camera/camera.h"
 #include "tptio/core/types.h"
 
 namespace tptio::testing {
 
 /// R = Rz(yaw) Ry(pitch) Rx(roll) of ZYX Euler angles e = (roll, pitch, yaw).
+/// The yaw + translation that map the estimated pose T_w_b onto the true one (the 4 DoF a VIO
+/// cannot observe), for aligning a run on its first valid frame.
+inline SE3 alignYawTranslation(const SE3& T_gt, const SE3& T_est) {
+  const double dyaw = backend::yawOf(T_gt.R()) - backend::yawOf(T_est.R());
+  const Quat Rz(Eigen::AngleAxisd(dyaw, Vec3::UnitZ()));
+  return SE3(Rz, T_gt.t - Rz * T_est.t);
+}
+
 inline Quat quatFromEulerZYX(const Vec3& e) {
   return Quat(Eigen::AngleAxisd(e.z(), Vec3::UnitZ()) * Eigen::AngleAxisd(e.y(), Vec3::UnitY()) *
               Eigen::AngleAxisd(e.x(), Vec3::UnitX()));

@@ -72,10 +72,7 @@ RunResult run(const AnalyticTrajectory& tr, const RunOptions& opt, EstimatorConf
     if (!r.valid) continue;
     const SE3 T_gt(tr.q(t), tr.pos(t));
     if (!aligned) {
-      // yaw + translation that map the estimate onto the truth at the first valid frame
-      const double dyaw = yawOf(T_gt.R()) - yawOf(r.state.T_w_b.R());
-      const Quat Rz(Eigen::AngleAxisd(dyaw, Vec3::UnitZ()));
-      T_align = SE3(Rz, T_gt.t - Rz * r.state.T_w_b.t);
+      T_align = alignYawTranslation(T_gt, r.state.T_w_b);
       aligned = true;
       res.first_valid_t = t;
     }

@@ -172,15 +172,20 @@ class LinearFactor : public ceres::CostFunction {
 };
 }  // namespace
 
+namespace {
+Eigen::MatrixXd randomMatrix(std::mt19937& rng, int rows, int cols) {
+  std::normal_distribution<double> N(0, 1);
+  Eigen::MatrixXd m(rows, cols);
+  for (int i = 0; i < rows; ++i)
+    for (int j = 0; j < cols; ++j) m(i, j) = N(rng);
+  return m;
+}
+}  // namespace
+
 TEST(Marginalization, LinearProblemMarginalizeThenSolveEqualsJointSolve) {
   std::mt19937 rng(3);
   std::normal_distribution<double> N(0, 1);
-  auto randM = [&](int r, int c) {
-    Eigen::MatrixXd m(r, c);
-    for (int i = 0; i < r; ++i)
-      for (int j = 0; j < c; ++j) m(i, j) = N(rng);
-    return m;
-  };
+  auto randM = [&](int r, int c) { return randomMatrix(rng, r, c); };
   // Blocks x0 (3, to be marginalized), x1 (2), x2 (4), x3 (1, kept, not touching x0).
   const std::vector<int> dims = {3, 2, 4, 1};
   struct F {
@@ -355,12 +360,7 @@ TEST(Marginalization, ScalarDepthPivotsEqualTheFullSchurComplement) {
   // joint information, and scaleCoordinates(d) must give D H D.
   std::mt19937 rng(11);
   std::normal_distribution<double> N(0, 1);
-  auto randM = [&](int r, int c) {
-    Eigen::MatrixXd m(r, c);
-    for (int i = 0; i < r; ++i)
-      for (int j = 0; j < c; ++j) m(i, j) = N(rng);
-    return m;
-  };
+  auto randM = [&](int r, int c) { return randomMatrix(rng, r, c); };
   // block ids: 0 x0 (3), 1..6 z0..z5 (1), 7 x1 (2), 8 x2 (4)
   const std::vector<int> dims = {3, 1, 1, 1, 1, 1, 1, 2, 4};
   std::vector<std::pair<std::vector<int>, std::vector<Eigen::MatrixXd>>> fs;

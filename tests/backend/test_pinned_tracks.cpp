@@ -87,9 +87,7 @@ HallRun runHall(const EstimatorConfig& base) {
     if (!r.valid) continue;
     const SE3 T_gt(tr.q(t), tr.pos(t));
     if (!aligned) {
-      const double dyaw = yawOf(T_gt.R()) - yawOf(r.state.T_w_b.R());
-      const Quat Rz(Eigen::AngleAxisd(dyaw, Vec3::UnitZ()));
-      T_align = SE3(Rz, T_gt.t - Rz * r.state.T_w_b.t);
+      T_align = alignYawTranslation(T_gt, r.state.T_w_b);
       aligned = true;
     }
     const double e = (T_align * r.state.T_w_b.t - T_gt.t).norm();

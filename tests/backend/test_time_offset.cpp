@@ -88,9 +88,7 @@ OffsetRun runWithOffset(double td_true, EstimatorConfig cfg, double duration = 8
     const double t_state = toSeconds(r.state.t);
     const SE3 T_gt(tr.q(t_state), tr.pos(t_state));
     if (!aligned) {
-      const double dyaw = yawOf(T_gt.R()) - yawOf(r.state.T_w_b.R());
-      const Quat Rz(Eigen::AngleAxisd(dyaw, Vec3::UnitZ()));
-      T_align = SE3(Rz, T_gt.t - Rz * r.state.T_w_b.t);
+      T_align = alignYawTranslation(T_gt, r.state.T_w_b);
       aligned = true;
     }
     const double e = (T_align * r.state.T_w_b.t - T_gt.t).norm();
