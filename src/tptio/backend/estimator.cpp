@@ -208,12 +208,15 @@ FrameResult Estimator::processFrame(const FrameFeatures& frame, double td) {
     }
     int cnt = 0;
     const double par = features_.parallax(n - 3, n - 2, &cnt) * kParallaxFocal;
-    int candidate = 0;  // the second-newest frame's tracks (outliers left out, as in parallax())
-    for (const auto& [id, tr] : features_.tracks())
-      if (!tr.outlier && tr.at(n - 2)) ++candidate;
+    // The second-newest frame's tracks (outliers left out, as in parallax()), counted only when
+    // a rule needs them: a pass over all tracks per frame.
+    const bool few_absolute = continued < cfg_.keyframe_min_tracks;
+    int candidate = 0;
+    if (few_absolute || cfg_.keyframe_min_covisible_ratio > 0.0)
+      for (const auto& [id, tr] : features_.tracks())
+        if (!tr.outlier && tr.at(n - 2)) ++candidate;
     // ... few continued, and also few against the second-newest frame's features
-    const bool few_continued =
-        continued < cfg_.keyframe_min_tracks && continued < cfg_.keyframe_min_track_ratio * candidate;
+    const bool few_continued = few_absolute && continued < cfg_.keyframe_min_track_ratio * candidate;
     // cnt of them were also seen in the last keyframe (slot n - 3)
     const bool view_changed = cfg_.keyframe_min_covisible_ratio > 0.0 && candidate > 0 &&
                               cnt < cfg_.keyframe_min_covisible_ratio * candidate;
@@ -885,23 +888,19 @@ void Estimator::marginalizeAndSlide(Margin m, FrameResult* r) {
         const double dt = std::max(0.0, toSeconds(frames_[1].t - frames_[0].t));
         info->addRandomWalk(td_.data(), cfg_.time_offset_random_walk * cfg_.time_offset_random_walk * dt);
       }
-      if (dynamic_init_t_ >= 0 && toSeconds(frames_.back().t - dynamic_init_t_) < cfg_.post_init_relax_s) {
-        if (cfg_.post_init_prior_weight < 1.0 && cfg_.post_init_prior_weight > 0.0) {
-          // positions and velocities; rotations, biases, extrinsic and time offset keep theirs
-          const double w = std::sqrt(cfg_.post_init_prior_weight);
-          std::vector<double> d;
-          const auto& kb = info->keptBlocks();
-          const auto& kt = info->keptTangentSizes();
-          for (size_t b = 0; b < kb.size(); ++b) {
-            bool pose = false, sb = false;
-            for (int k = 0; k < n; ++k) {
-              pose = pose || kb[b] == para_pose_[k].data();
-              sb = sb || kb[b] == para_sb_[k].data();
-            }
-            for (int i = 0; i < kt[b]; ++i) d.push_back((pose || sb) && i < 3 ? w : 1.0);
-          }
-          info->scaleCoordinates(Eigen::Map<const Eigen::VectorXd>(d.data(), static_cast<Eigen::Index>(d.size())));
-        }
+      const double pw = cfg_.post_init_prior_weight;
+      if (pw > 0.0 && pw < 1.0 && dynamic_init_t_ >= 0 &&
+          toSeconds(frames_.back().t - dynamic_init_t_) < cfg_.post_init_relax_s) {
+        // positions and velocities (the first 3 tangent coordinates of a pose and of a
+        // speed-bias block); rotations, biases, extrinsic and time offset keep theirs
+        const auto& kb = info->keptBlocks();
+        const auto& kt = info->keptTangentSizes();
+        Eigen::VectorXd d = Eigen::VectorXd::Ones(info->jacobian().cols());
+        for (size_t b = 0, at = 0; b < kb.size(); at += static_cast<size_t>(kt[b]), ++b)
+          for (int k = 0; k < n; ++k)
+            if (kb[b] == para_pose_[k].data() || kb[b] == para_sb_[k].data())
+              d.segment<3>(static_cast<Eigen::Index>(at)).setConstant(std::sqrt(pw));
+        info->scaleCoordinates(d);
       }
       info->remap(shift);
       prior_ = info;
