@@ -64,12 +64,15 @@ InitRun runInit(const AnalyticTrajectory& tr, double duration, double pixel_nois
 // alignment's relative std is ~1 and its scale far off (ungated, this walk initializes at 0.7 s
 // with a wrong speed). With the gate the estimator refuses such windows and waits for one whose
 // alignment determines the scale better.
+// (The linear alignment alone: the refinement off.)
 TEST(DynamicInit, UnderExcitedWindowIsRefusedAndALaterOneAccepted) {
-  const InitRun ungated = runInit(hallWalk(), 3.0, 1.0, EstimatorConfig{});
+  EstimatorConfig linear_only;
+  linear_only.init_refine_iterations = 0;
+  const InitRun ungated = runInit(hallWalk(), 3.0, 1.0, linear_only);
   ASSERT_TRUE(ungated.initialized);
   EXPECT_LT(ungated.init_t, 1.0);
   EXPECT_GT(std::abs(ungated.speed_ratio_at_init - 1.0), 0.1);  // what the gate is for
-  EstimatorConfig cfg;
+  EstimatorConfig cfg = linear_only;
   cfg.init_max_scale_rel_std = 0.3;
   const InitRun gated = runInit(hallWalk(), 3.0, 1.0, cfg);
   ASSERT_TRUE(gated.initialized);  // a later window passes the gate
@@ -77,17 +80,21 @@ TEST(DynamicInit, UnderExcitedWindowIsRefusedAndALaterOneAccepted) {
   EXPECT_EQ(gated.resets, 0);
 }
 
-// The visual-inertial BA refinement of the init window (init_refine_iterations) on a walk with
-// real accelerations: the speed at initialization is closer to the truth than the alignment's.
+// The visual-inertial BA refinement of the init window (init_refine_iterations, on by default) on
+// a walk with real accelerations: the speed at initialization is closer to the truth than the
+// alignment's (0.93 vs 0.75 of the true speed). On the steady walk above neither holds the scale
+// from the 0.6-s first window (pixel noise 0.5 / 1 px: alignment 0.09 / 0.36, refined 0.40 / 1.51);
+// with the gate (first window at 2.5-2.9 s) the refined one is 0.95 / 1.03, the alignment 0.40.
 TEST(DynamicInit, RefinementImprovesTheScaleOfAnExcitedWalk) {
   AnalyticTrajectory excited;
   excited.bob = 0.03;
-  const InitRun plain = runInit(excited, 2.0, 0.5, EstimatorConfig{});
-  EstimatorConfig cfg;
-  cfg.init_refine_iterations = 50;
-  const InitRun refined = runInit(excited, 2.0, 0.5, cfg);
+  EstimatorConfig linear_only;
+  linear_only.init_refine_iterations = 0;
+  const InitRun plain = runInit(excited, 2.0, 0.5, linear_only);
+  const InitRun refined = runInit(excited, 2.0, 0.5, EstimatorConfig{});  // refinement on by default
   ASSERT_TRUE(plain.initialized);
   ASSERT_TRUE(refined.initialized);
   std::printf("speed ratio at init: alignment %.3f, refined %.3f\n", plain.speed_ratio_at_init, refined.speed_ratio_at_init);
   EXPECT_LT(std::abs(refined.speed_ratio_at_init - 1.0), std::abs(plain.speed_ratio_at_init - 1.0));
 }
+

@@ -137,7 +137,20 @@ struct EstimatorConfig {
   /// positions good to ~7 mm) it is off by up to 2x (lab_loop_moving_start: 0.52x the truth), and
   /// the sliding window never recovers: a coherent rescale of poses and inverse depths is a curved
   /// valley the per-frame solve crawls along, and the marginalization prior holds it. 0: off.
-  int init_refine_iterations = 0;
+  /// Measured (`tptio run`, 20 s, 640x512, speed at initialization / true): lab_loop_moving_start
+  /// 0.46 -> 1.08 (seed 1), 0.36 -> 1.03 (seed 2), ATE 4.45 -> 3.28 % and 5.10 -> 1.84 % of the
+  /// path; demo_moving_start 0.76 -> 0.92, 0.64 -> 0.93, ATE 0.47 -> 0.50 %, 0.46 -> 0.49 %; the
+  /// other ten scenarios initialize statically and are unchanged. Over a single 11-frame window
+  /// of a steady walk the refined scale still scatters by about +-10 % (forcing an attempt at
+  /// every frame of lab_loop_moving_start: 0.87-1.23x, mean 0.98x; the linear alignment's 0.07-0.46x).
+  int init_refine_iterations = 50;
+  /// Before initialization, the window keeps frames at least this far apart (s) instead of the
+  /// keyframe rule's: denser samples of a head bob, the only acceleration of a steady walk. 0: the
+  /// keyframe rule. Off: an 11-frame window 0.1 s apart has too little parallax for the SfM when
+  /// walking forward (lab_loop_moving_start never initialized); 0.15 s initialized it only at
+  /// 7.7 s (speed 1.02-1.04x the truth, ATE 1.46 / 1.32 % on seeds 1 / 2; demo_moving_start 0.52 /
+  /// 0.45 %, with the refinement).
+  double init_frame_spacing_s = 0.0;
   /// Dynamic initialization waits (tries the next window) while the linear alignment's scale has a
   /// larger relative standard deviation than this (AlignmentResult::scale_rel_std). 0: any.
   double init_max_scale_rel_std = 0.0;
