@@ -143,7 +143,7 @@ TEST(Frontend, ImuPriorRecoversALargeRotationWhereTrackingWithoutItFails) {
   const auto imu = RotatingRig::gyro(R0, R1, 0, kDt);
   const Mat3 R_c1_c0 = R1.transpose() * R0;
   // Features still visible after the turn: those whose truth stays inside.
-  for (const std::string name : {"radiometric", "radiometric-noimu"}) {
+  for (const std::string name : {"radiometric-se2", "radiometric", "radiometric-noimu"}) {
     auto fe = makeFrontend(name, rig.camera(), SE3());
     const auto f0 = fe->process(0, img0, {});
     ASSERT_GE(f0.features.size(), 150u);
@@ -154,10 +154,16 @@ TEST(Frontend, ImuPriorRecoversALargeRotationWhereTrackingWithoutItFails) {
       visible += p && rig.camera().inImage(*p, 12.0);
     }
     const Check c = compare(rig.camera(), f0, f1, R_c1_c0);
-    if (name == "radiometric") {
+    if (name == "radiometric-se2") {
       EXPECT_GE(c.correct, 0.9 * visible) << c.correct << " of " << visible;
       EXPECT_LT(c.median_err, 0.15);       // SE(2) does not model the perspective change fully
       EXPECT_LE(c.continued - c.correct, 0.03 * c.continued);  // (almost) nothing wrong kept
+    } else if (name == "radiometric") {
+      // Translation with the gyro's in-plane angle: the local rotation that the perspective
+      // adds at 78 px of flow is not modelled (measured: median 0.17 px, 5 of 123 off > 0.5 px).
+      EXPECT_GE(c.correct, 0.9 * visible) << c.correct << " of " << visible;
+      EXPECT_LT(c.median_err, 0.2);
+      EXPECT_LE(c.continued - c.correct, 0.06 * c.continued);
     } else {
       EXPECT_LT(c.correct, 0.3 * visible) << "tracking without the prior should fail here";
     }
@@ -235,7 +241,7 @@ TEST(Frontend, TracksSurviveANucLikeGainAndOffsetJump) {
   const cv::Mat img0 = rig.render(Mat3::Identity(), 1, 0, 1), img1 = rig.render(R1, 1, 0, 2);
   // 30% gain jump plus a level jump of 1500 counts.
   const cv::Mat img2 = rig.render(R2, 1.3, 1500.0, 3);
-  for (const std::string name : {"radiometric", "radiometric-translation"}) {
+  for (const std::string name : {"radiometric", "radiometric-se2"}) {
     auto fe = makeFrontend(name, rig.camera(), SE3());
     fe->process(0, img0, {});
     const auto f1 = fe->process(kDt, img1, RotatingRig::gyro(Mat3::Identity(), R1, 0, kDt));

@@ -161,15 +161,18 @@ TEST(Tracker, GyroAnglePriorIsMoreAccurateOnLowContrastBlurredNoise) {
   const double noise = 8.0;
   const cv::Mat img0 = test::to16(tex, noise, 1), img1 = test::to16(test::warp(tex, A), noise, 2);
   KltConfig free_cfg;
+  free_cfg.warp = WarpModel::SE2;
   free_cfg.angle_prior_weight = 0.f;
   KltConfig prior_cfg = free_cfg;
   prior_cfg.angle_prior_weight = 10.f;
+  KltConfig held_cfg = free_cfg;  // the default: translation, the angle held at the guess
+  held_cfg.warp = WarpModel::Translation;
   ImagePyramid p0, p1;
   p0.build(img0, free_cfg.levels);
   p1.build(img1, free_cfg.levels);
   const auto kps = corners(img0, 150, 40);
-  std::vector<double> err_free, err_prior;
-  for (const auto* cfg : {&free_cfg, &prior_cfg}) {
+  std::vector<double> err_free, err_prior, err_held;
+  for (const auto* cfg : {&free_cfg, &prior_cfg, &held_cfg}) {
     PatchTracker tracker(*cfg);
     PatchTemplates tpl;
     tpl.reset(static_cast<int>(kps.size()), p0.levels(), tracker.numPoints());
@@ -180,13 +183,16 @@ TEST(Tracker, GyroAnglePriorIsMoreAccurateOnLowContrastBlurredNoise) {
                                   static_cast<float>(A(1, 0) * kps[i].x() + A(1, 1) * kps[i].y() + A(1, 2)));
       const auto r = tracker.track(p1, tpl, slot, kps[i] + Eigen::Vector2f(1.f, -1.f), static_cast<float>(angle), 3, true);
       if (r.status != TrackStatus::Ok) continue;
-      (cfg == &free_cfg ? err_free : err_prior).push_back((r.uv - truth).norm());
+      (cfg == &free_cfg ? err_free : cfg == &prior_cfg ? err_prior : err_held).push_back((r.uv - truth).norm());
     }
   }
   ASSERT_GE(err_free.size(), 100u);
   ASSERT_GE(err_prior.size(), 100u);
+  ASSERT_GE(err_held.size(), 100u);
   // Measured: 0.085 vs 0.094 px median (with noise 5 / 12 / 16 counts: 0.058/0.064, 0.13/0.14, 0.20/0.21).
   EXPECT_LT(median(err_prior), 0.95 * median(err_free)) << median(err_prior) << " vs " << median(err_free);
+  EXPECT_LT(median(err_held), 0.95 * median(err_free)) << median(err_held) << " vs " << median(err_free);
+  std::printf("median error: free angle %.4f, angle prior %.4f, angle held %.4f px\n", median(err_free), median(err_prior), median(err_held));
 }
 
 }  // namespace

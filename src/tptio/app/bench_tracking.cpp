@@ -43,7 +43,7 @@ struct BenchTrackingArgs {
   std::string scenario = "demo";
   double duration = 10.0;
   std::uint64_t seed = 1;
-  std::string frontends = "radiometric,radiometric-translation,radiometric-meannorm,opencv-lk";
+  std::string frontends = "radiometric,radiometric-se2,radiometric-meannorm,opencv-lk";
   bool noise_free = false, no_fpn = false, no_noise = false;
   double gain_jump = 0.3;
   double gain_jump_at = -1.0;  // < 0: middle of the sequence

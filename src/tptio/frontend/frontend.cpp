@@ -86,7 +86,7 @@ void Frontend::pruneImu(Timestamp t) {
 }
 
 std::vector<std::string> frontendNames() {
-  return {"radiometric", "radiometric-meannorm", "radiometric-translation", "radiometric-noimu", "opencv-lk"};
+  return {"radiometric", "radiometric-se2", "radiometric-meannorm", "radiometric-translation", "radiometric-noimu", "opencv-lk"};
 }
 
 std::unique_ptr<Frontend> makeFrontend(const std::string& name, const CameraModel& camera, const SE3& T_c_i,
@@ -94,6 +94,8 @@ std::unique_ptr<Frontend> makeFrontend(const std::string& name, const CameraMode
   FrontendConfig c = config;
   if (name == "opencv-lk") return std::make_unique<OpenCvLkFrontend>(camera, T_c_i, c);
   if (name == "radiometric") {
+    // the configuration's warp and photometric model (KltConfig defaults)
+  } else if (name == "radiometric-se2") {
     c.klt.warp = WarpModel::SE2;
     c.klt.photometric = PhotometricModel::Affine;
   } else if (name == "radiometric-meannorm") {

@@ -211,8 +211,10 @@ class Frontend {
   long frames_ = 0, frozen_frames_ = 0;
 };
 
-/// Names: "radiometric" (SE(2) + affine photometric model, the default), "radiometric-meannorm"
-/// (SE(2) + the paper's mean normalization), "radiometric-translation" (translation + affine),
+/// Names: "radiometric" (the default: `config.klt`'s warp and photometric model, by default
+/// translation with the gyro's angle + affine), "radiometric-se2" (SE(2) + affine, the paper's
+/// warp), "radiometric-meannorm" (SE(2) + the paper's mean normalization),
+/// "radiometric-translation" (translation + affine),
 /// "radiometric-noimu" (default without the gyro prior), "opencv-lk" (baseline).
 /// The variant name overrides the matching fields of `config`. Throws std::invalid_argument.
 std::unique_ptr<Frontend> makeFrontend(const std::string& name, const CameraModel& camera, const SE3& T_c_i,

@@ -359,6 +359,16 @@ std::string toString(WarpModel w) { return w == WarpModel::SE2 ? "se2" : "transl
 std::string toString(PhotometricModel m) {
   return m == PhotometricModel::Affine ? "affine" : "mean-normalized";
 }
+WarpModel parseWarpModel(const std::string& name) {
+  if (name == "translation") return WarpModel::Translation;
+  if (name == "se2") return WarpModel::SE2;
+  throw std::invalid_argument("unknown warp '" + name + "' (translation, se2)");
+}
+PhotometricModel parsePhotometricModel(const std::string& name) {
+  if (name == "affine") return PhotometricModel::Affine;
+  if (name == "mean-normalized") return PhotometricModel::MeanNormalized;
+  throw std::invalid_argument("unknown photometric model '" + name + "' (affine, mean-normalized)");
+}
 const char* toString(TrackStatus s) {
   switch (s) {
     case TrackStatus::Ok: return "ok";

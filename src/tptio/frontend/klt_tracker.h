@@ -39,11 +39,17 @@ PatchPatternType parsePatchPattern(const std::string& name);  ///< "disc52", "sq
 std::string toString(PatchPatternType p);
 std::string toString(WarpModel w);
 std::string toString(PhotometricModel m);
+WarpModel parseWarpModel(const std::string& name);                ///< "translation", "se2"
+PhotometricModel parsePhotometricModel(const std::string& name);  ///< "affine", "mean-normalized"
 
 struct KltConfig {
   PatchPatternType pattern = PatchPatternType::Square11;  ///< 15x15 px footprint at spacing 1.5: thermal texture is weak
   float pattern_spacing = 1.5f;  ///< distance between samples in pixels of each level (2.0 tracks longer but breaks the large-rotation test)
-  WarpModel warp = WarpModel::SE2;
+  /// Translation: the patch angle is the guess's, i.e. the gyro's in-plane rotation (the
+  /// frontends pass it). On weak thermal texture a free per-patch angle (SE2, the paper's) is
+  /// poorly determined and couples into the position: SE2 -> translation took the 20 s suite
+  /// (2 seeds, 12 scenarios) from median 0.59 % / worst 7.6 % to 0.48 % / 5.1 % of the path.
+  WarpModel warp = WarpModel::Translation;
   PhotometricModel photometric = PhotometricModel::Affine;
   int levels = 4;                ///< pyramid levels (0 = full resolution); 640x512 -> 80x64 at level 3
   int max_iterations = 10;       ///< Gauss-Newton iterations per level

@@ -57,17 +57,19 @@ Field str(std::string* p, const std::string& doc) {
   return f;
 }
 
-Field patchPattern(PatchPatternType* p, const std::string& doc) {
+/// An enum field: parse(name) throws std::invalid_argument for an unknown name.
+template <typename E>
+Field enumField(E* p, E (*parse)(const std::string&), std::string (*name)(E), const std::string& doc) {
   Field f;
-  f.parse = [p](const YAML::Node& n, const std::string& where) {
+  f.parse = [p, parse](const YAML::Node& n, const std::string& where) {
     if (!n.IsScalar()) throw InputError(where + ": expected a string");
     try {
-      *p = parsePatchPattern(n.Scalar());
+      *p = parse(n.Scalar());
     } catch (const std::invalid_argument& e) {
       throw InputError(where + ": " + e.what());
     }
   };
-  f.value = [p] { return "\"" + toString(*p) + "\""; };
+  f.value = [p, name] { return "\"" + name(*p) + "\""; };
   f.doc = doc;
   return f;
 }
@@ -78,12 +80,13 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
   auto& p = c.pipeline;
   std::map<std::string, Section> s;
   s["frontend"] = {
-      {"name", str(&c.frontend_name, "radiometric | radiometric-meannorm | radiometric-translation | radiometric-noimu | opencv-lk")},
+      {"name", str(&c.frontend_name, "radiometric (klt_warp, klt_photometric) | radiometric-se2 | radiometric-meannorm | radiometric-translation | radiometric-noimu | opencv-lk")},
       {"detector", str(&fe.detector, "shi-tomasi | thermalpoint | fast | ... (detector_factory.h)")},
       {"detector_model", str(&fe.detector_model, "ThermalPoint model path (empty: the default)")},
       {"shi_tomasi_noise_aware", num(&fe.shi_tomasi.noise_aware, "shi-tomasi: noise-compensated structure tensor and noise floor (false: plain min eigenvalue)")},
       {"shi_tomasi_presmooth_sigma", num(&fe.shi_tomasi.presmooth_sigma, "shi-tomasi: Gaussian sigma before the gradients, px (noise_aware)")},
       {"shi_tomasi_min_snr", num(&fe.shi_tomasi.min_snr, "shi-tomasi: min eigenvalue over the image's noise energy needed (0: any)")},
+      {"shi_tomasi_quality_level", num(&fe.shi_tomasi.quality_level, "shi-tomasi: candidates need at least this fraction of the frame's best response (goodFeaturesToTrack's qualityLevel)")},
       {"shi_tomasi_block_size", num(&fe.shi_tomasi.block_size, "shi-tomasi: structure tensor window, px")},
       {"max_features", num(&fe.max_features, "features kept per frame")},
       {"detection_grid_cols", num(&fe.detection_grid_cols, "new detections spread over this many cell columns first (0: by score only)")},
@@ -98,7 +101,9 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"pinned_min_rotation_px", num(&fe.pinned_min_rotation_px, "sensor-pinned: while the rotation alone moved a point this far, px")},
       {"pinned_mask_frames", num(&fe.pinned_mask_frames, "no detections near a pinned pixel for this many frames")},
       {"ransac_threshold_px", num(&fe.ransac_threshold_px, "epipolar RANSAC threshold, px")},
-      {"klt_pattern", patchPattern(&fe.klt.pattern, "KLT patch pattern: disc52 | square9 | square11 | square13 | square15")},
+      {"klt_pattern", enumField<PatchPatternType>(&fe.klt.pattern, parsePatchPattern, toString, "KLT patch pattern: disc52 | square9 | square11 | square13 | square15")},
+      {"klt_warp", enumField<WarpModel>(&fe.klt.warp, parseWarpModel, toString, "KLT warp of frontend 'radiometric': translation (the angle is the gyro's) | se2 (the paper's)")},
+      {"klt_photometric", enumField<PhotometricModel>(&fe.klt.photometric, parsePhotometricModel, toString, "KLT photometric model of frontend 'radiometric': affine (gain + offset) | mean-normalized (the paper's, gain)")},
       {"klt_pattern_spacing", num(&fe.klt.pattern_spacing, "KLT sample spacing, px of each pyramid level")},
       {"klt_angle_prior_weight", num(&fe.klt.angle_prior_weight, "SE2 KLT: weight of the gyro's in-plane rotation as a prior, relative to the patch's own (0: free angle)")},
       {"max_detection_std_px", num(&fe.max_detection_std_px, "new detections need a predicted localization std under the frame's noise below this, px (0: off)")},
