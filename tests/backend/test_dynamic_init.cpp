@@ -64,10 +64,13 @@ InitRun runInit(const AnalyticTrajectory& tr, double duration, double pixel_nois
 // alignment's relative std is ~1 and its scale far off (ungated, this walk initializes at 0.7 s
 // with a wrong speed). With the gate the estimator refuses such windows and waits for one whose
 // alignment determines the scale better.
-// (The linear alignment alone: the refinement off.)
+// (The linear alignment on the SfM positions alone over the 11-frame window, as before
+// init_window_size, init_bearing_alignment and the refinement.)
 TEST(DynamicInit, UnderExcitedWindowIsRefusedAndALaterOneAccepted) {
   EstimatorConfig linear_only;
   linear_only.init_refine_iterations = 0;
+  linear_only.init_window_size = 10;
+  linear_only.init_bearing_alignment = false;
   const InitRun ungated = runInit(hallWalk(), 3.0, 1.0, linear_only);
   ASSERT_TRUE(ungated.initialized);
   EXPECT_LT(ungated.init_t, 1.0);
@@ -98,3 +101,18 @@ TEST(DynamicInit, RefinementImprovesTheScaleOfAnExcitedWalk) {
   EXPECT_LT(std::abs(refined.speed_ratio_at_init - 1.0), std::abs(plain.speed_ratio_at_init - 1.0));
 }
 
+
+// The steady walk of the gate test (1.6 m/s, 1.5 cm bob, 1 px noise) with the defaults: the
+// 31-frame window, the bearing alignment and the refinement start the estimator near the true
+// speed at about 1 s. Before them (11 frames, SfM-position alignment) it started at 0.36x
+// (refined: 1.51x); the 31 frames with the SfM-position alignment as the refinement's start: 0.33x.
+TEST(DynamicInit, SteadyWalkStartsNearTheTrueSpeed) {
+  const InitRun run = runInit(hallWalk(), 3.0, 1.0, EstimatorConfig{});
+  ASSERT_TRUE(run.initialized);
+  std::printf("steady walk: initialized at %.2f s, speed ratio at init %.3f, at the end %.3f\n", run.init_t,
+              run.speed_ratio_at_init, run.speed_ratio_end);
+  EXPECT_LT(run.init_t, 1.5);
+  EXPECT_NEAR(run.speed_ratio_at_init, 1.0, 0.1);
+  EXPECT_NEAR(run.speed_ratio_end, 1.0, 0.05);
+  EXPECT_EQ(run.resets, 0);
+}

@@ -144,3 +144,37 @@ TEST(Initialization, AlignmentScaleStdSeparatesExcitedFromSteadyMotion) {
   EXPECT_GT(std_steady, 3.0 * std_excited);
   EXPECT_GT(std_steady, 0.1);
 }
+
+// The bearing alignment (no scale unknown: positions from the preintegration) on the walking
+// window of SfmRecoversCameraMotionUpToScale: with exact bearings and IMU its linear system is
+// consistent, so velocity and gravity come out exact. Noise shrinks it too (0.3 px: speed 0.88x,
+// an algebraic error); the refinement of the window (init_refine_iterations) removes that.
+TEST(Initialization, BearingAlignmentRecoversVelocityAndGravity) {
+  AnalyticTrajectory tr;
+  tr.bob = 0.03;
+  SyntheticCamera cam;
+  const int n = 11;
+  const SE3 T_i_c = cam.T_c_i.inverse();
+  for (double noise : {0.0, 0.3}) {
+    Window w = makeWindow(tr, cam, 1.0, n, 0.2, noise, Vec3::Zero());
+    SfmResult sfm;
+    std::string why;
+    ASSERT_TRUE(sfmOfWindow(w, n, T_i_c, &sfm, &why)) << why;
+    const auto pres = preintegrations(w);
+    AlignmentResult al;
+    ASSERT_TRUE(alignWithBearings(pres, sfm, w.features, T_i_c, 9.81, Vec3::Zero(), &al, &why)) << why;
+    double max_dv = 0.0, max_dup = 0.0, speed_ratio = 0.0;
+    for (int k = 0; k < n; ++k) {
+      const Vec3 vb_true = tr.q(w.t[k]).conjugate() * tr.vel(w.t[k]);
+      const Vec3 vb = al.q_w_b[k].conjugate() * al.v_w[k];
+      max_dv = std::max(max_dv, (vb - vb_true).norm());
+      const Vec3 up_true = tr.q(w.t[k]).conjugate() * Vec3::UnitZ();
+      max_dup = std::max(max_dup, (al.q_w_b[k].conjugate() * Vec3::UnitZ() - up_true).norm());
+      speed_ratio += vb.norm() / vb_true.norm() / n;
+    }
+    std::printf("bearing alignment, %.1f px: max velocity error %.4f m/s, max up error %.5f, mean speed ratio %.3f\n",
+                noise, max_dv, max_dup, speed_ratio);
+    EXPECT_LT(max_dv, noise == 0.0 ? 0.01 : 0.2);
+    EXPECT_LT(max_dup, noise == 0.0 ? 2e-3 : 0.02);
+  }
+}

@@ -24,8 +24,9 @@ Estimator::Estimator(const EstimatorConfig& config, const CameraModel& camera, c
   focal_ = 0.5 * (camera.fx() + camera.fy());
   if (!(focal_ > 0.0)) focal_ = 460.0;
   g_w_ = Vec3(0, 0, -cfg_.gravity);
-  para_pose_.resize(cfg_.window_size + 1);
-  para_sb_.resize(cfg_.window_size + 1);
+  if (cfg_.init_window_size < cfg_.window_size) cfg_.init_window_size = cfg_.window_size;
+  para_pose_.resize(cfg_.init_window_size + 1);
+  para_sb_.resize(cfg_.init_window_size + 1);
   poseToArray(T_i_c_.t, T_i_c_.q, para_ex_.data());
 }
 
@@ -233,7 +234,7 @@ FrameResult Estimator::processFrame(const FrameFeatures& frame, double td) {
       r.initialized_now = true;
     } else {
       TPTIO_LOG(Debug) << "estimator: no initialization at t=" << toSeconds(frame.t) << ": " << why;
-      if (n == cfg_.window_size + 1) {
+      if (n == cfg_.init_window_size + 1) {
         // Before initialization the window keeps frames init_frame_spacing_s apart (see there).
         Margin m = margin;
         if (cfg_.init_frame_spacing_s > 0.0 && n >= 3)
@@ -244,7 +245,7 @@ FrameResult Estimator::processFrame(const FrameFeatures& frame, double td) {
       return r;
     }
   }
-  const bool full = static_cast<int>(frames_.size()) == cfg_.window_size + 1;
+  const bool full = static_cast<int>(frames_.size()) >= cfg_.window_size + 1;
 
   reintegrateIfBiasMoved();
   rejectPinnedTracks();
@@ -277,6 +278,9 @@ FrameResult Estimator::processFrame(const FrameFeatures& frame, double td) {
   if (full || (frames_.size() >= 3 && margin == Margin::SecondNew && cfg_.drop_non_keyframes_while_filling)) {
     const auto t0 = std::chrono::steady_clock::now();
     marginalizeAndSlide(margin, &r);
+    // A dynamic initialization over a longer window (init_window_size): its oldest frames go
+    // into the prior, which keeps what they say about the scale.
+    while (static_cast<int>(frames_.size()) > cfg_.window_size + 1) marginalizeAndSlide(Margin::Old, &r);
     r.marginalization_ms = msSince(t0);
   }
   pending_->repropagate(frames_.back().Ba, frames_.back().Bg);
@@ -286,7 +290,7 @@ FrameResult Estimator::processFrame(const FrameFeatures& frame, double td) {
 // ------------------------------------------------------------------------------------ init
 bool Estimator::tryInitialize(std::string* why) {
   if (tryStaticInit(why)) return true;
-  if (static_cast<int>(frames_.size()) == cfg_.window_size + 1 && tryDynamicInit(why)) return true;
+  if (static_cast<int>(frames_.size()) == cfg_.init_window_size + 1 && tryDynamicInit(why)) return true;
   return false;
 }
 
@@ -351,7 +355,10 @@ bool Estimator::tryDynamicInit(std::string* why) {
   SfmResult sfm;
   if (!solveSfm(features_, n, R_b0_bk, T_i_c_, opt, &sfm, why)) return false;
   AlignmentResult al;
-  if (!alignVisualInertial(pres, sfm, T_i_c_, cfg_.gravity, bg_hint_, &al, why)) return false;
+  if (!(cfg_.init_bearing_alignment
+            ? alignWithBearings(pres, sfm, features_, T_i_c_, cfg_.gravity, bg_hint_, &al, why)
+            : alignVisualInertial(pres, sfm, T_i_c_, cfg_.gravity, bg_hint_, &al, why)))
+    return false;
   if (cfg_.init_max_scale_rel_std > 0.0 && !(al.scale_rel_std <= cfg_.init_max_scale_rel_std)) {
     *why = "scale not determined by the window's accelerations (relative std " + std::to_string(al.scale_rel_std) + ")";
     return false;

@@ -137,12 +137,9 @@ struct EstimatorConfig {
   /// positions good to ~7 mm) it is off by up to 2x (lab_loop_moving_start: 0.52x the truth), and
   /// the sliding window never recovers: a coherent rescale of poses and inverse depths is a curved
   /// valley the per-frame solve crawls along, and the marginalization prior holds it. 0: off.
-  /// Measured (`tptio run`, 20 s, 640x512, speed at initialization / true): lab_loop_moving_start
-  /// 0.46 -> 1.08 (seed 1), 0.36 -> 1.03 (seed 2), ATE 4.45 -> 3.28 % and 5.10 -> 1.84 % of the
-  /// path; demo_moving_start 0.76 -> 0.92, 0.64 -> 0.93, ATE 0.47 -> 0.50 %, 0.46 -> 0.49 %; the
-  /// other ten scenarios initialize statically and are unchanged. Over a single 11-frame window
-  /// of a steady walk the refined scale still scatters by about +-10 % (forcing an attempt at
-  /// every frame of lab_loop_moving_start: 0.87-1.23x, mean 0.98x; the linear alignment's 0.07-0.46x).
+  /// Over an 11-frame window of a steady walk the refined scale scatters by about +-10 % (an
+  /// attempt forced at every frame of lab_loop_moving_start: 0.87-1.23x, mean 0.98x; the linear
+  /// alignment's 0.07-0.46x); init_window_size makes it ~1 %. Measured with the defaults below.
   int init_refine_iterations = 50;
   /// Before initialization, the window keeps frames at least this far apart (s) instead of the
   /// keyframe rule's: denser samples of a head bob, the only acceleration of a steady walk. 0: the
@@ -151,6 +148,25 @@ struct EstimatorConfig {
   /// 7.7 s (speed 1.02-1.04x the truth, ATE 1.46 / 1.32 % on seeds 1 / 2; demo_moving_start 0.52 /
   /// 0.45 %, with the refinement).
   double init_frame_spacing_s = 0.0;
+  /// Frames - 1 of the window of a dynamic initialization (SfM, alignment, refinement); once it
+  /// succeeds the oldest frames are marginalized down to window_size, so the prior keeps what they
+  /// say about the scale. Below window_size: window_size. The 11-frame window of a steady walk
+  /// samples the head bob (the scale's only acceleration) too sparsely. Measured (`tptio run`,
+  /// 20 s, 640x512, one binary, speed at initialization / true and ATE % of the path, seeds 1 / 2),
+  /// old defaults (10, SfM-position alignment, no refinement) -> refinement alone -> these
+  /// defaults: lab_loop_moving_start 0.43 / 0.30 -> 1.03 / 1.00 -> 1.00 / 1.00x, ATE 5.13 / 5.76 ->
+  /// 1.44 / 0.45 -> 0.21 / 0.56 %; demo_moving_start 0.89 / 0.93 -> 0.99 / 1.02 -> 1.00 / 1.01x,
+  /// ATE 0.47 / 0.50 -> 0.47 / 0.50 -> 0.50 / 0.51 %; static starts unchanged (lab_loop,
+  /// fast_rotation byte-for-byte). Cost: the initializing frame's backend takes ~1 s instead of
+  /// ~0.25 s (loaded machine; the refinement's LM over 31 frames), once. With the SfM-position
+  /// alignment as the refinement's start, 30 frames: 0.37 / 0.19 %, 2-2.5 s, and on the synthetic
+  /// steady walk at 1 px noise the LM stopped at 0.33x (DynamicInit.SteadyWalkStartsNearTheTrueSpeed).
+  int init_window_size = 30;
+  /// Dynamic initialization: the linear alignment on the features' bearings (alignWithBearings,
+  /// the start of the refinement) instead of on the SfM positions (alignVisualInertial). Its
+  /// algebraic error shrinks a noisy window's speed too (0.3 px: 0.88x), but it starts the
+  /// refinement where LM reaches the truth (see init_window_size).
+  bool init_bearing_alignment = true;
   /// Dynamic initialization waits (tries the next window) while the linear alignment's scale has a
   /// larger relative standard deviation than this (AlignmentResult::scale_rel_std). 0: any.
   double init_max_scale_rel_std = 0.0;

@@ -362,6 +362,215 @@ void tangentBasis(const Vec3& g, Eigen::Matrix<double, 3, 2>* B) {
 }
 }  // namespace
 
+namespace {
+// Gyro bias from the SfM rotations against the preintegrated ones (R[k] = R_x_bk, any common
+// frame x); repropagates `pre` (index 0 unused) with it.
+bool estimateGyroBias(std::vector<Preintegration>* pre, const std::vector<Mat3>& R, const Vec3& bg_prior,
+                      Vec3* bg_out, std::string* why) {
+  const int n = static_cast<int>(R.size());
+  Mat3 A = Mat3::Zero();
+  Vec3 b = Vec3::Zero();
+  for (int j = 1; j < n; ++j) {
+    const Mat3 J = (*pre)[j].jacobian().block<3, 3>(kR, kBg);
+    const Vec3 r = so3::log((*pre)[j].gamma().conjugate() * Quat(R[j - 1].transpose() * R[j]));
+    A += J.transpose() * J;
+    b += J.transpose() * r;
+  }
+  const Vec3 bg = bg_prior + A.ldlt().solve(b);
+  if (!bg.allFinite() || bg.norm() > 0.5) {
+    *why = "implausible gyro bias from alignment";
+    return false;
+  }
+  for (int k = 1; k < n; ++k) (*pre)[k].repropagate(Vec3::Zero(), bg);
+  *bg_out = bg;
+  return true;
+}
+}  // namespace
+
+bool alignWithBearings(const std::vector<const Preintegration*>& pre_in, const SfmResult& sfm,
+                       const FeatureTable& features, const SE3& T_i_c, double G, const Vec3& bg_prior,
+                       AlignmentResult* out, std::string* why) {
+  using Mat36 = Eigen::Matrix<double, 3, 6>;
+  using Vec6 = Eigen::Matrix<double, 6, 1>;
+  const int n = static_cast<int>(sfm.R_l_c.size());
+  const Mat3 R_ic = T_i_c.R();
+  const Vec3 t_ic = T_i_c.t;
+  // Body rotations in body frame 0 (the SfM's, gyro-seeded and refined by its BA).
+  const Mat3 R_l_b0 = sfm.R_l_c[0] * R_ic.transpose();
+  std::vector<Mat3> R(n);
+  for (int k = 0; k < n; ++k) R[k] = R_l_b0.transpose() * sfm.R_l_c[k] * R_ic.transpose();
+  std::vector<Preintegration> pre;
+  pre.reserve(n);
+  pre.push_back(*pre_in[1]);  // placeholder for index 0
+  for (int k = 1; k < n; ++k) {
+    pre.push_back(*pre_in[k]);
+    pre.back().repropagate(Vec3::Zero(), bg_prior);
+  }
+  Vec3 bg;
+  if (!estimateGyroBias(&pre, R, bg_prior, &bg, why)) return false;
+
+  // Body positions and velocities in frame 0, affine in theta = [v_0; g]:
+  // p_k = A_k theta + c_k, v_k = B_k theta + d_k (p_0 = 0).
+  std::vector<Mat36> A(n), B(n);
+  std::vector<Vec3> c(n), d(n);
+  Mat36 Gsel = Mat36::Zero();
+  Gsel.rightCols<3>().setIdentity();
+  A[0].setZero();
+  B[0].setZero();
+  B[0].leftCols<3>().setIdentity();
+  c[0].setZero();
+  d[0].setZero();
+  for (int j = 1; j < n; ++j) {
+    const int i = j - 1;
+    const double dt = pre[j].dt();
+    A[j] = A[i] + dt * B[i] + 0.5 * dt * dt * Gsel;
+    c[j] = c[i] + dt * d[i] + R[i] * pre[j].alpha();
+    B[j] = B[i] + dt * Gsel;
+    d[j] = d[i] + R[i] * pre[j].beta();
+  }
+  // Observations of the SfM's inlier points.
+  struct Obs {
+    int k;
+    Vec2 xy;
+  };
+  std::vector<std::vector<Obs>> tracks;
+  for (const auto& [id, X] : sfm.points_l) {
+    (void)X;
+    auto it = features.tracks().find(id);
+    if (it == features.tracks().end()) continue;
+    std::vector<Obs> o;
+    for (const auto& w : it->second.obs)
+      if (w.slot < n) o.push_back({w.slot, w.xy});
+    if (o.size() >= 2) tracks.push_back(std::move(o));
+  }
+  if (tracks.size() < 8) {
+    *why = "bearing alignment: too few points";
+    return false;
+  }
+  // Normal equations on theta with the points eliminated (each point's 3x3 block).
+  // Row of observation (k, xy): a^T R_ck^T (p_f - C_k) = 0, a = (x e3 - e1) and (y e3 - e2),
+  // C_k = A_k theta + c_k + R_k t_ic. `tangent`: theta = T theta' + [0; g0] with g on its tangent.
+  std::vector<Vec3> points(tracks.size(), Vec3::Zero());
+  bool have_points = false;
+  auto solve = [&](const Eigen::MatrixXd& T, const Vec6& offset, Eigen::VectorXd* x) {
+    const int m = static_cast<int>(T.cols());
+    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m, m);
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(m);
+    std::vector<Mat3> Hff(tracks.size());
+    std::vector<Eigen::MatrixXd> Hft(tracks.size());
+    std::vector<Vec3> bf(tracks.size());
+    std::vector<bool> use(tracks.size(), false);
+    for (size_t f = 0; f < tracks.size(); ++f) {
+      Mat3 hff = Mat3::Zero();
+      Eigen::MatrixXd hft = Eigen::MatrixXd::Zero(3, m);
+      Eigen::MatrixXd htt = Eigen::MatrixXd::Zero(m, m);
+      Vec3 b_f = Vec3::Zero();
+      Eigen::VectorXd b_t = Eigen::VectorXd::Zero(m);
+      for (const Obs& o : tracks[f]) {
+        const Mat3 Rc = R[o.k] * R_ic;
+        const Vec3 c0 = c[o.k] + R[o.k] * t_ic + A[o.k] * offset;
+        const Eigen::MatrixXd AT = A[o.k] * T;
+        double w = 1.0;
+        if (have_points) {
+          const double z = (Rc.transpose() * (points[f] - (A[o.k] * (T * *x + offset) + c[o.k] + R[o.k] * t_ic))).z();
+          w = 1.0 / std::max(z, 0.2);
+        }
+        for (int r = 0; r < 2; ++r) {
+          Vec3 a = o.xy[r] * Vec3::UnitZ();
+          a[r] -= 1.0;
+          const Eigen::RowVector3d u = w * a.transpose() * Rc.transpose();
+          const Eigen::RowVectorXd ut = -u * AT;
+          const double y = u.dot(c0);
+          hff += u.transpose() * u;
+          hft += u.transpose() * ut;
+          htt += ut.transpose() * ut;
+          b_f += u.transpose() * y;
+          b_t += ut.transpose() * y;
+        }
+      }
+      Eigen::SelfAdjointEigenSolver<Mat3> es(hff);
+      if (es.eigenvalues()[0] < 1e-9 * std::max(1e-12, es.eigenvalues()[2])) continue;
+      const Mat3 hinv = hff.inverse();
+      H += htt - hft.transpose() * hinv * hft;
+      g += b_t - hft.transpose() * hinv * b_f;
+      Hff[f] = hinv;
+      Hft[f] = hft;
+      bf[f] = b_f;
+      use[f] = true;
+    }
+    *x = H.ldlt().solve(g);
+    if (!x->allFinite()) return false;
+    for (size_t f = 0; f < tracks.size(); ++f)
+      if (use[f]) points[f] = Hff[f] * (bf[f] - Hft[f] * *x);
+    return true;
+  };
+  Eigen::VectorXd x;
+  const Eigen::MatrixXd I6 = Eigen::MatrixXd::Identity(6, 6);
+  if (!solve(I6, Vec6::Zero(), &x)) {
+    *why = "bearing alignment failed";
+    return false;
+  }
+  have_points = true;
+  for (int pass = 0; pass < 3; ++pass)
+    if (!solve(I6, Vec6::Zero(), &x)) {  // reweighted by the points' inverse depths
+      *why = "bearing alignment failed";
+      return false;
+    }
+  Vec3 grav = x.tail<3>();
+  out->gravity_error = grav;
+  if (std::abs(grav.norm() - G) > 0.2 * G) {
+    *why = "bearing alignment: |g| " + std::to_string(grav.norm());
+    return false;
+  }
+  grav = grav.normalized() * G;
+  Vec3 v0 = x.head<3>();
+  for (int it = 0; it < 4; ++it) {
+    Eigen::Matrix<double, 3, 2> Bt;
+    tangentBasis(grav, &Bt);
+    Eigen::MatrixXd T = Eigen::MatrixXd::Zero(6, 5);
+    T.topLeftCorner<3, 3>().setIdentity();
+    T.bottomRightCorner<3, 2>() = Bt;
+    Vec6 offset = Vec6::Zero();
+    offset.tail<3>() = grav;
+    Eigen::VectorXd xt = Eigen::VectorXd::Zero(5);
+    xt.head<3>() = v0;
+    x = xt;  // for the depth weights
+    if (!solve(T, offset, &x)) {
+      *why = "bearing alignment: gravity refinement failed";
+      return false;
+    }
+    v0 = x.head<3>();
+    grav = (grav + Bt * x.tail<2>()).normalized() * G;
+  }
+  Vec6 theta;
+  theta << v0, grav;
+  // Gravity-aligned world: R_w_b0 maps g to (0, 0, -G); yaw of body 0 set to zero.
+  Mat3 R_w_b0 = Quat::FromTwoVectors(grav.normalized(), Vec3(0, 0, -1)).toRotationMatrix();
+  R_w_b0 = Eigen::AngleAxisd(-yawOf(R_w_b0), Vec3::UnitZ()).toRotationMatrix() * R_w_b0;
+  out->bg = bg;
+  out->q_w_b.resize(n);
+  out->p_w_b.resize(n);
+  out->v_w.resize(n);
+  double len_metric = 0.0, len_sfm = 0.0;
+  for (int k = 0; k < n; ++k) {
+    out->q_w_b[k] = Quat(R_w_b0 * R[k]).normalized();
+    out->p_w_b[k] = R_w_b0 * (A[k] * theta + c[k]);
+    out->v_w[k] = R_w_b0 * (B[k] * theta + d[k]);
+    if (k > 0) {
+      len_metric += (out->p_w_b[k] - out->p_w_b[k - 1]).norm();
+      len_sfm += (sfm.p_l_c[k] - sfm.p_l_c[k - 1]).norm();
+    }
+  }
+  out->scale = len_sfm > 0.0 ? len_metric / len_sfm : 1.0;
+  out->scale_rel_std = 0.0;
+  for (const Vec3& v : out->v_w)
+    if (!v.allFinite() || v.norm() > 50.0) {
+      *why = "bearing alignment: implausible velocity";
+      return false;
+    }
+  return true;
+}
+
 bool alignVisualInertial(const std::vector<const Preintegration*>& pre_in, const SfmResult& sfm,
                          const SE3& T_i_c, double G, const Vec3& bg_prior, AlignmentResult* out,
                          std::string* why) {

@@ -74,6 +74,17 @@ bool alignVisualInertial(const std::vector<const Preintegration*>& pre, const Sf
                          const SE3& T_i_c, double gravity, const Vec3& bg_prior,
                          AlignmentResult* out, std::string* why);
 
+/// Linear visual-inertial alignment on the features' bearings (OpenVINS' dynamic initializer):
+/// the unknowns are the velocity of body frame 0, gravity in body frame 0 and the SfM's points
+/// (metric, in body frame 0); the body positions come from the preintegration, so there is no
+/// scale unknown and the SfM positions, whose noise shrinks the scale of alignVisualInertial,
+/// are not used (only its rotations and its points as the inlier set). Gravity refined on its
+/// 2-dof tangent; the rows are reweighted by the inverse depth of a first solve. `scale` is the
+/// metric path over the SfM's, for logging; `scale_rel_std` is 0 (not computed).
+bool alignWithBearings(const std::vector<const Preintegration*>& pre, const SfmResult& sfm,
+                       const FeatureTable& features, const SE3& T_i_c, double gravity,
+                       const Vec3& bg_prior, AlignmentResult* out, std::string* why);
+
 /// Linear (DLT) triangulation of a point from camera poses T_w_c and normalized observations.
 /// Returns false when the rays are too close to parallel or the point is behind a camera.
 bool triangulate(const std::vector<Mat3>& R_w_c, const std::vector<Vec3>& p_w_c,
