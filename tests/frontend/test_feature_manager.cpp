@@ -166,6 +166,28 @@ TEST(ShiTomasi, NoiseFloorFindsLowContrastCornersUnderColumnFpnAndNothingInFlatN
   }
 }
 
+TEST(ShiTomasi, MedianFloorKeepsCornersAndRefusesFlatNoise) {
+  // The floor relative to the image's median response (mostly flat, noise-dominated windows):
+  // the low-contrast squares' corners pass it, pure noise and column FPN (nearly) do not, where
+  // the plain detector fills its budget with noise.
+  DetectorOptions o;
+  o.max_keypoints = 160;
+  ShiTomasiConfig cfg;
+  cfg.median_ratio = 10.0;
+  ShiTomasiDetector floored(cfg), plain;
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    const auto kps = floored.detect(lowContrastSquares(true, seed), cv::Mat(), o);
+    const auto [share, found] = cornerHits(kps);
+    const auto flat = floored.detect(lowContrastSquares(false, seed), cv::Mat(), o).size();
+    const auto flat_plain = plain.detect(lowContrastSquares(false, seed), cv::Mat(), o).size();
+    std::printf("seed %d: %zu keypoints, %.2f on corners, %d corners; flat noise %zu (plain %zu)\n", static_cast<int>(seed), kps.size(), share, found, flat, flat_plain);
+    EXPECT_GE(share, 0.8) << "seed " << seed;
+    EXPECT_GE(found, 30) << "seed " << seed;
+    EXPECT_LE(flat, 5u) << "seed " << seed;
+    EXPECT_EQ(flat_plain, 160u) << "seed " << seed;
+  }
+}
+
 TEST(DetectorFactory, KnowsShiTomasiAndRejectsUnknownNames) {
   auto d = makeDetector("shi-tomasi");
   ASSERT_TRUE(d);

@@ -221,6 +221,7 @@ GateOutcome runGate(float gate_px) {
   FrontendConfig cfg;
   cfg.geometric_check = GeometricCheck::None;  // a pure image shift: no epipolar geometry to test
   cfg.max_detection_std_px = gate_px;
+  cfg.shi_tomasi.quality_level = 0.001;  // the relative floor would drop the weak corners before the gate sees them
   auto fe = makeFrontend("radiometric", cam, SE3{}, cfg);
   const FrameFeatures a = fe->process(0, f0, {});
   const FrameFeatures b = fe->process(33'333'333, f1, {});

@@ -87,6 +87,7 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"shi_tomasi_presmooth_sigma", num(&fe.shi_tomasi.presmooth_sigma, "shi-tomasi: Gaussian sigma before the gradients, px (noise_aware)")},
       {"shi_tomasi_min_snr", num(&fe.shi_tomasi.min_snr, "shi-tomasi: min eigenvalue over the image's noise energy needed (0: any)")},
       {"shi_tomasi_quality_level", num(&fe.shi_tomasi.quality_level, "shi-tomasi: candidates need at least this fraction of the frame's best response (goodFeaturesToTrack's qualityLevel)")},
+      {"shi_tomasi_median_ratio", num(&fe.shi_tomasi.median_ratio, "shi-tomasi: candidates need at least this multiple of the image's median response (0: off)")},
       {"shi_tomasi_block_size", num(&fe.shi_tomasi.block_size, "shi-tomasi: structure tensor window, px")},
       {"max_features", num(&fe.max_features, "features kept per frame")},
       {"detection_grid_cols", num(&fe.detection_grid_cols, "new detections spread over this many cell columns first (0: by score only)")},
