@@ -309,8 +309,7 @@ bool solveSfm(const FeatureTable& features, int n, const std::vector<Mat3>& R_b0
   problem.SetParameterBlockConstant(t[last].data());
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_SCHUR;
-  so.max_num_iterations = 30;
-  so.max_solver_time_in_seconds = 0.3;
+  so.max_num_iterations = 30;  // no wall-time limit: it made replays depend on the machine's load
   ceres::Solver::Summary sum;
   ceres::Solve(so, &problem, &sum);
   if (sum.termination_type == ceres::FAILURE) {
@@ -363,6 +362,19 @@ void tangentBasis(const Vec3& g, Eigen::Matrix<double, 3, 2>* B) {
 }  // namespace
 
 namespace {
+// Copies of pre_in[1..n-1] repropagated with the bias prior (index 0: an unused placeholder).
+std::vector<Preintegration> repropagatedCopies(const std::vector<const Preintegration*>& pre_in, int n,
+                                               const Vec3& bg_prior) {
+  std::vector<Preintegration> pre;
+  pre.reserve(n);
+  pre.push_back(*pre_in[1]);  // placeholder for index 0
+  for (int k = 1; k < n; ++k) {
+    pre.push_back(*pre_in[k]);
+    pre.back().repropagate(Vec3::Zero(), bg_prior);
+  }
+  return pre;
+}
+
 // Gyro bias from the SfM rotations against the preintegrated ones (R[k] = R_x_bk, any common
 // frame x); repropagates `pre` (index 0 unused) with it.
 bool estimateGyroBias(std::vector<Preintegration>* pre, const std::vector<Mat3>& R, const Vec3& bg_prior,
@@ -399,13 +411,7 @@ bool alignWithBearings(const std::vector<const Preintegration*>& pre_in, const S
   const Mat3 R_l_b0 = sfm.R_l_c[0] * R_ic.transpose();
   std::vector<Mat3> R(n);
   for (int k = 0; k < n; ++k) R[k] = R_l_b0.transpose() * sfm.R_l_c[k] * R_ic.transpose();
-  std::vector<Preintegration> pre;
-  pre.reserve(n);
-  pre.push_back(*pre_in[1]);  // placeholder for index 0
-  for (int k = 1; k < n; ++k) {
-    pre.push_back(*pre_in[k]);
-    pre.back().repropagate(Vec3::Zero(), bg_prior);
-  }
+  std::vector<Preintegration> pre = repropagatedCopies(pre_in, n, bg_prior);
   Vec3 bg;
   if (!estimateGyroBias(&pre, R, bg_prior, &bg, why)) return false;
 
@@ -579,28 +585,10 @@ bool alignVisualInertial(const std::vector<const Preintegration*>& pre_in, const
   const Vec3 t_ic = T_i_c.t;
   std::vector<Mat3> R(n);  // R_l_bk
   for (int k = 0; k < n; ++k) R[k] = sfm.R_l_c[k] * R_ic.transpose();
-  std::vector<Preintegration> pre;
-  pre.reserve(n);
-  pre.push_back(*pre_in[1]);  // placeholder for index 0
-  for (int k = 1; k < n; ++k) {
-    pre.push_back(*pre_in[k]);
-    pre.back().repropagate(Vec3::Zero(), bg_prior);
-  }
+  std::vector<Preintegration> pre = repropagatedCopies(pre_in, n, bg_prior);
   // Gyro bias: rotations of the SfM against the preintegrated ones.
-  Mat3 A = Mat3::Zero();
-  Vec3 b = Vec3::Zero();
-  for (int j = 1; j < n; ++j) {
-    const Mat3 J = pre[j].jacobian().block<3, 3>(kR, kBg);
-    const Vec3 r = so3::log(pre[j].gamma().conjugate() * Quat(R[j - 1].transpose() * R[j]));
-    A += J.transpose() * J;
-    b += J.transpose() * r;
-  }
-  const Vec3 bg = bg_prior + A.ldlt().solve(b);
-  if (!bg.allFinite() || bg.norm() > 0.5) {
-    *why = "implausible gyro bias from alignment";
-    return false;
-  }
-  for (int k = 1; k < n; ++k) pre[k].repropagate(Vec3::Zero(), bg);
+  Vec3 bg;
+  if (!estimateGyroBias(&pre, R, bg_prior, &bg, why)) return false;
 
   // Linear alignment: x = [v^b_0 .. v^b_{n-1}, g_l (3), 100 * s].
   std::vector<Vec3> pc(n);
