@@ -101,7 +101,6 @@ TEST(DynamicInit, RefinementImprovesTheScaleOfAnExcitedWalk) {
   EXPECT_LT(std::abs(refined.speed_ratio_at_init - 1.0), std::abs(plain.speed_ratio_at_init - 1.0));
 }
 
-
 // The steady walk of the gate test (1.6 m/s, 1.5 cm bob, 1 px noise) with the defaults: the
 // 31-frame window, the bearing alignment and the refinement start the estimator near the true
 // speed at about 1 s. Before them (11 frames, SfM-position alignment) it started at 0.36x

@@ -234,14 +234,7 @@ FrameResult Estimator::processFrame(const FrameFeatures& frame, double td) {
       r.initialized_now = true;
     } else {
       TPTIO_LOG(Debug) << "estimator: no initialization at t=" << toSeconds(frame.t) << ": " << why;
-      if (n == cfg_.init_window_size + 1) {
-        // Before initialization the window keeps frames init_frame_spacing_s apart (see there).
-        Margin m = margin;
-        if (cfg_.init_frame_spacing_s > 0.0 && n >= 3)
-          m = toSeconds(frames_[n - 2].t - frames_[n - 3].t) < cfg_.init_frame_spacing_s ? Margin::SecondNew
-                                                                                          : Margin::Old;
-        slideWithoutPrior(m);
-      }
+      if (n == cfg_.init_window_size + 1) slideWithoutPrior(margin);
       return r;
     }
   }

@@ -141,13 +141,6 @@ struct EstimatorConfig {
   /// attempt forced at every frame of lab_loop_moving_start: 0.87-1.23x, mean 0.98x; the linear
   /// alignment's 0.07-0.46x); init_window_size makes it ~1 %. Measured with the defaults below.
   int init_refine_iterations = 50;
-  /// Before initialization, the window keeps frames at least this far apart (s) instead of the
-  /// keyframe rule's: denser samples of a head bob, the only acceleration of a steady walk. 0: the
-  /// keyframe rule. Off: an 11-frame window 0.1 s apart has too little parallax for the SfM when
-  /// walking forward (lab_loop_moving_start never initialized); 0.15 s initialized it only at
-  /// 7.7 s (speed 1.02-1.04x the truth, ATE 1.46 / 1.32 % on seeds 1 / 2; demo_moving_start 0.52 /
-  /// 0.45 %, with the refinement).
-  double init_frame_spacing_s = 0.0;
   /// Frames - 1 of the window of a dynamic initialization (SfM, alignment, refinement); once it
   /// succeeds the oldest frames are marginalized down to window_size, so the prior keeps what they
   /// say about the scale. Below window_size: window_size. The 11-frame window of a steady walk
@@ -161,6 +154,9 @@ struct EstimatorConfig {
   /// ~0.25 s (loaded machine; the refinement's LM over 31 frames), once. With the SfM-position
   /// alignment as the refinement's start, 30 frames: 0.37 / 0.19 %, 2-2.5 s, and on the synthetic
   /// steady walk at 1 px noise the LM stopped at 0.33x (DynamicInit.SteadyWalkStartsNearTheTrueSpeed).
+  /// Denser samples of the bob in an 11-frame window instead (frames 0.1 / 0.15 s apart before
+  /// initialization): too little parallax for the SfM when walking forward (never initialized) /
+  /// initialized only at 7.7 s (ATE 1.46 / 1.32 %); that option was removed.
   int init_window_size = 30;
   /// Dynamic initialization: the linear alignment on the features' bearings (alignWithBearings,
   /// the start of the refinement) instead of on the SfM positions (alignVisualInertial). Its

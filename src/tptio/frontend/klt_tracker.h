@@ -48,7 +48,8 @@ struct KltConfig {
   /// Translation: the patch angle is the guess's, i.e. the gyro's in-plane rotation (the
   /// frontends pass it). On weak thermal texture a free per-patch angle (SE2, the paper's) is
   /// poorly determined and couples into the position: SE2 -> translation took the 20 s suite
-  /// (2 seeds, 12 scenarios) from median 0.59 % / worst 7.6 % to 0.48 % / 5.1 % of the path.
+  /// (12 scenarios, each the mean of 2 seeds) from median 0.59 % / worst 7.6 % to 0.48 % / 5.1 %
+  /// of the path.
   WarpModel warp = WarpModel::Translation;
   PhotometricModel photometric = PhotometricModel::Affine;
   int levels = 4;                ///< pyramid levels (0 = full resolution); 640x512 -> 80x64 at level 3

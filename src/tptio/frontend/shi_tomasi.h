@@ -27,14 +27,14 @@ struct ShiTomasiConfig {
   int sobel_size = 3;            ///< derivative aperture
   /// Candidates need at least this fraction of the frame's best response (over the whole image,
   /// so the floor does not depend on the mask). 0.01 (goodFeaturesToTrack users' value) drops the
-  /// weakest, noise-dominated corners: 20 s suite, 2 seeds, geometric mean 0.43 -> 0.36 %, both
-  /// corridors 0.4-0.6 -> 0.15-0.18 %, but lab_loop 0.09-0.18 -> 0.35-0.39 %, and at 160x128 a
-  /// single hot object leaves fewer than 10 features in 70 % of the frames: not the default.
+  /// weakest, noise-dominated corners: 20 s suite, 2 seeds, geometric mean 0.41 -> 0.36 %, both
+  /// corridors 0.4-0.6 -> 0.15-0.18 %, but lab_loop 0.09-0.18 -> 0.35-0.39 %, and a 160x128 demo
+  /// view keeps fewer than 10 features in 70 % of its frames: not the default.
   double quality_level = 0.001;
   /// Candidates also need at least this multiple of the median response over the image (0: off):
   /// a floor set by the typical, mostly flat and noise-dominated, window rather than by the
   /// single strongest corner (one hot object moves a relative floor by orders of magnitude).
-  /// Measured (30, quality_level 0.001): geometric mean 0.43 -> 0.36 %, the hall 3.8 -> 1.8 %,
+  /// Measured (30, quality_level 0.001, same binary): geometric mean 0.41 -> 0.36 %, the hall 3.8 -> 1.8 %,
   /// but mine_tunnel seed 2 1.9 -> 7.4 %: off.
   double median_ratio = 0.0;
   /// false: plain OpenCV cornerMinEigenVal, none of 1.-3.

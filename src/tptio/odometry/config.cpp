@@ -149,7 +149,6 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"init_min_parallax_px", num(&e.init_min_parallax_px, "dynamic initialization parallax, px at 460 px")},
       {"init_min_tracks", num(&e.init_min_tracks, "dynamic initialization correspondences")},
       {"init_max_scale_rel_std", num(&e.init_max_scale_rel_std, "dynamic initialization waits while the alignment's scale has a larger relative std (0: any)")},
-      {"init_frame_spacing_s", num(&e.init_frame_spacing_s, "before initialization the window keeps frames this far apart (s; 0: the keyframe rule)")},
       {"init_window_size", num(&e.init_window_size, "dynamic initialization over this many frames + 1, then marginalized down to window_size")},
       {"init_bearing_alignment", num(&e.init_bearing_alignment, "dynamic initialization: linear alignment on the features' bearings (OpenVINS) instead of the SfM positions (VINS-Mono)")},
       {"init_refine_iterations", num(&e.init_refine_iterations, "dynamic initialization: LM iterations of the window's visual-inertial BA after the linear alignment (0: off)")},
