@@ -1,6 +1,7 @@
 // Feature manager (limits, spacing, ids), Shi-Tomasi detector, detector factory.
 #include <gtest/gtest.h>
 
+#include <opencv2/imgproc.hpp>
 #include <set>
 
 #include "synthetic_images.h"
@@ -186,6 +187,48 @@ TEST(ShiTomasi, MedianFloorKeepsCornersAndRefusesFlatNoise) {
     EXPECT_LE(flat, 5u) << "seed " << seed;
     EXPECT_EQ(flat_plain, 160u) << "seed " << seed;
   }
+}
+
+TEST(ShiTomasi, FusedResponseEqualsTheMinEigenvalueInDoublePrecision) {
+  // Random 16-bit-like counts with a few steps, sizes that exercise the row ring, the SIMD tails
+  // (width not a multiple of 4) and the reflect-101 borders; every pixel, the border included.
+  cv::RNG rng(7);
+  for (const cv::Size sz : {cv::Size(640, 512), cv::Size(37, 23), cv::Size(9, 6), cv::Size(4, 4)})
+    for (int block : {3, 5, 7}) {
+      if (sz.width <= block / 2 + 1 || sz.height <= block / 2 + 1) continue;
+      cv::Mat img(sz, CV_32F);
+      rng.fill(img, cv::RNG::NORMAL, 7500.0, 3.0);
+      img(cv::Rect(sz.width / 3, sz.height / 3, sz.width / 3 + 1, sz.height / 3 + 1)) += 40.0f;
+      cv::Mat ours, cvf;
+      std::vector<float> scratch;
+      minEigenResponse(img, block, ours, &scratch);
+      cv::cornerMinEigenVal(img, cvf, block, 3, cv::BORDER_REFLECT_101);
+      // The same computation in double precision is the reference.
+      cv::Mat d, dx, dy;
+      img.convertTo(d, CV_64F);
+      cv::Sobel(d, dx, CV_64F, 1, 0, 3, 1.0 / (4.0 * block), 0, cv::BORDER_REFLECT_101);
+      cv::Sobel(d, dy, CV_64F, 0, 1, 3, 1.0 / (4.0 * block), 0, cv::BORDER_REFLECT_101);
+      cv::Mat xx = dx.mul(dx), xy = dx.mul(dy), yy = dy.mul(dy);
+      const cv::Size bs(block, block);
+      for (cv::Mat* m : {&xx, &xy, &yy}) cv::boxFilter(*m, *m, -1, bs, cv::Point(-1, -1), false, cv::BORDER_REFLECT_101);
+      cv::Mat ref(sz, CV_64F);
+      double max_trace = 0;
+      for (int y = 0; y < sz.height; ++y)
+        for (int x = 0; x < sz.width; ++x) {
+          const double A = 0.5 * xx.at<double>(y, x), B = xy.at<double>(y, x), C = 0.5 * yy.at<double>(y, x);
+          ref.at<double>(y, x) = (A + C) - std::sqrt((A - C) * (A - C) + B * B);
+          max_trace = std::max(max_trace, 2 * (A + C));
+        }
+      cv::Mat ours64, cvf64;
+      ours.convertTo(ours64, CV_64F);
+      cvf.convertTo(cvf64, CV_64F);
+      ASSERT_EQ(ours.size(), ref.size());
+      const double err = cv::norm(ours64, ref, cv::NORM_INF), err_cv = cv::norm(cvf64, ref, cv::NORM_INF);
+      // Float rounding only (the min eigenvalue is a difference of terms as large as the trace),
+      // and no worse than OpenCV's own float result (which sums the raw counts before differencing).
+      EXPECT_LE(err, 2e-6 * max_trace) << sz << " block " << block;
+      EXPECT_LE(err, err_cv + 1e-6 * max_trace) << sz << " block " << block << " OpenCV's error " << err_cv;
+    }
 }
 
 TEST(DetectorFactory, KnowsShiTomasiAndRejectsUnknownNames) {

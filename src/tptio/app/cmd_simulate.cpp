@@ -19,7 +19,7 @@ struct SimulateArgs {
   std::string scenario = "demo", out, resolution, trajectory, imu, textures, distortion, extrinsic;
   std::uint64_t seed = 1;
   double duration = -1, rate = -1, timeshift = 0;
-  bool depth = false, cam1 = false, clean = false;
+  bool depth = false, cam1 = false, clean = false, no_fpn = false;
   int threads = 0;
 };
 
@@ -58,6 +58,7 @@ void addSimulate(CLI::App& app, Registry& reg) {
                   "(e.g. with --trajectory of a real rig)");
   sub->add_option("--textures", args->textures, "folder of 16-bit thermal images to use as wall textures");
   sub->add_flag("--clean", args->clean, "no temporal noise, no FPN, no NUC, no gain events, noise-free IMU");
+  sub->add_flag("--no-fpn", args->no_fpn, "no fixed-pattern noise (a perfectly corrected sensor; for ablations)");
   sub->add_option("--threads", args->threads, "render threads (0 = all; output does not depend on it)");
   reg.push_back({sub, [args] {
     if (args->list) {
@@ -89,6 +90,7 @@ void addSimulate(CLI::App& app, Registry& reg) {
     cfg.imu_file = args->imu;
     cfg.textures_dir = args->textures;
     cfg.threads = args->threads;
+    if (args->no_fpn) cfg.sensor.fpn = false;
     if (args->clean) {
       cfg.sensor.noise = false;
       cfg.sensor.fpn = false;

@@ -152,8 +152,8 @@ class MarginalizationInfo {
   bool scaleCoordinates(const Eigen::VectorXd& d);
 
  private:
-  /// J0_, r0_ of the quadratic prior dx^T H dx + 2 b^T dx (symmetrized, eigenvalues <= 1e-8
-  /// dropped): J0^T J0 = H, J0^T r0 = b.
+  /// J0_, r0_ of the quadratic prior dx^T H dx + 2 b^T dx (symmetrized; pivoted LDL^T, pivots
+  /// <= 1e-8 dropped): J0^T J0 = H, J0^T r0 = b.
   void setLinearPrior(Eigen::MatrixXd H, const Eigen::VectorXd& b);
   std::vector<ResidualBlockInfo> blocks_;
   std::vector<double*> kept_;

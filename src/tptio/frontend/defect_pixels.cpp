@@ -7,6 +7,24 @@
 #include <vector>
 
 namespace tptio {
+namespace {
+
+/// out = |in - med| > thr ? med : in, per pixel; returns how many were replaced. Branch-free, so
+/// that the compiler vectorizes it (one frame: 0.3 ms with a branch per pixel).
+template <typename T>
+int replaceFar(const T* in, const T* med, T* out, int n, int thr) {
+  int replaced = 0;
+  for (int x = 0; x < n; ++x) {
+    const int a = in[x], m = med[x];
+    const int d = a > m ? a - m : m - a;
+    const bool far = d > thr;
+    out[x] = static_cast<T>(far ? m : a);
+    replaced += far;
+  }
+  return replaced;
+}
+
+}  // namespace
 
 int correctDefectivePixels(const cv::Mat& in, cv::Mat& out, const DefectPixelConfig& config, cv::Mat* scratch) {
   cv::Mat local;
@@ -28,28 +46,13 @@ int correctDefectivePixels(const cv::Mat& in, cv::Mat& out, const DefectPixelCon
     sigma = 1.4826 * r[r.size() / 2];
   }
   const int thr = static_cast<int>(std::ceil(std::max(config.min_counts, config.k_sigma * std::max(sigma, 0.5))));
-  in.copyTo(out);
+  out.create(in.size(), in.type());
   int replaced = 0;
   for (int y = 0; y < in.rows; ++y) {
-    if (u16) {
-      const auto* a = in.ptr<unsigned short>(y);
-      const auto* m = med.ptr<unsigned short>(y);
-      auto* o = out.ptr<unsigned short>(y);
-      for (int x = 0; x < in.cols; ++x)
-        if (std::abs(int(a[x]) - int(m[x])) > thr) {
-          o[x] = m[x];
-          ++replaced;
-        }
-    } else {
-      const auto* a = in.ptr<unsigned char>(y);
-      const auto* m = med.ptr<unsigned char>(y);
-      auto* o = out.ptr<unsigned char>(y);
-      for (int x = 0; x < in.cols; ++x)
-        if (std::abs(int(a[x]) - int(m[x])) > thr) {
-          o[x] = m[x];
-          ++replaced;
-        }
-    }
+    if (u16)
+      replaced += replaceFar(in.ptr<unsigned short>(y), med.ptr<unsigned short>(y), out.ptr<unsigned short>(y), in.cols, thr);
+    else
+      replaced += replaceFar(in.ptr<unsigned char>(y), med.ptr<unsigned char>(y), out.ptr<unsigned char>(y), in.cols, thr);
   }
   return replaced;
 }

@@ -28,7 +28,7 @@ class FrozenFrameDetector {
 
  private:
   FrozenFrameConfig config_;
-  cv::Mat previous_;  // subsampled, CV_32F
+  cv::Mat previous_, current_;  // subsampled, CV_32F (two buffers, swapped per frame)
   double last_difference_ = 0, last_noise_ = 0;
 };
 

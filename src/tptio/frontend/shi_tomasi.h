@@ -18,6 +18,8 @@
 // the path (tracks 2x longer, median error 0.62 -> 0.32 px), but fpn_heavy 0.035 -> 0.073 m and
 // nuc_storm 0.029 -> 0.043 m (in fpn_heavy the features crowd onto the hot objects, where the
 // fixed pattern is strongest): off by default.
+#include <vector>
+
 #include "tptio/frontend/detector.h"
 
 namespace tptio {
@@ -47,6 +49,13 @@ struct ShiTomasiConfig {
   double min_snr = 5.0;
 };
 
+/// The plain Shi-Tomasi response (minimum eigenvalue of the block_size^2 structure tensor of 3x3
+/// Sobel gradients, reflect-101 borders): cv::cornerMinEigenVal(image, response, block_size, 3,
+/// cv::BORDER_REFLECT_101) up to float rounding, in one fused pass that keeps block_size rows of
+/// box sums in cache (SSE2; block sizes 3, 5, 7, else OpenCV's): 640x512, block 5, one thread:
+/// 0.81 vs 2.52 ms per frame. image: CV_32FC1. scratch: reused between calls (may be null).
+void minEigenResponse(const cv::Mat& image, int block_size, cv::Mat& response, std::vector<float>* scratch = nullptr);
+
 class ShiTomasiDetector : public Detector {
  public:
   explicit ShiTomasiDetector(const ShiTomasiConfig& config = {}) : config_(config) {}
@@ -62,7 +71,7 @@ class ShiTomasiDetector : public Detector {
   void noiseAwareResponse();
   ShiTomasiConfig config_;
   cv::Mat f_, smooth_, ix_, iy_, ixx_, ixy_, iyy_, response_, dilated_;
-  std::vector<float> sample_;
+  std::vector<float> sample_, response_scratch_;
   double noise_energy_ = 0;
 };
 

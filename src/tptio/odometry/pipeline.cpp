@@ -67,6 +67,7 @@ FrameRecord Odometry::process(Timestamp t, const cv::Mat& image, const std::vect
   const auto t1 = Clock::now();
   FrameRecord rec = estimate(last_features_, imu_since_last);
   rec.frontend_ms = msBetween(t0, t1);
+  rec.frontend_stages = frontend_->lastStats().timings;
   rec.frame_features = &last_features_;
   return rec;
 }
@@ -168,18 +169,21 @@ RunStats runReplay(const Sequence& seq, const OdometryConfig& config, const Came
     std::vector<ImuSample> imu;
     FrameFeatures ff;
     double load_ms = 0, frontend_ms = 0;
+    FrontendTimings stages;
     Clock::time_point begin;
   };
   const auto trackOne = [&odo](Tracked* f, const Vec3& bias) {
     const auto t0 = Clock::now();
     f->ff = odo.track(f->t, f->image, f->imu, bias);
     f->frontend_ms = msSince(t0);
+    f->stages = odo.frontend().lastStats().timings;
   };
   const auto estimateOne = [&](Tracked& f) {
     FrameRecord rec = odo.estimate(f.ff, f.imu);
     rec.t_file = f.t_file;
     rec.load_ms = f.load_ms;
     rec.frontend_ms = f.frontend_ms;
+    rec.frontend_stages = f.stages;
     // Overlapped: the frame's own stages (its tracking ran beside the previous frame's solve).
     rec.total_ms = config.pipeline.replay_overlap ? rec.load_ms + rec.frontend_ms + rec.backend_ms
                                                   : msSince(f.begin);
@@ -249,6 +253,7 @@ RunStats runRealtime(const Sequence& seq, const OdometryConfig& config, const Ca
     Packet p;
     FrameFeatures ff;
     double frontend_ms = 0;
+    FrontendTimings stages;
   };
   std::mutex mu;
   std::condition_variable cv;
@@ -278,6 +283,7 @@ RunStats runRealtime(const Sequence& seq, const OdometryConfig& config, const Ca
         rec.t_file = item.p.t_file;
         rec.load_ms = item.p.load_ms;
         rec.frontend_ms = item.frontend_ms;
+        rec.frontend_stages = item.stages;
         rec.backend_ms = msBetween(t0, t1);
         rec.total_ms = rec.load_ms + rec.frontend_ms + rec.backend_ms;
         rec.latency_ms = msBetween(item.p.available, t1);
@@ -346,6 +352,7 @@ RunStats runRealtime(const Sequence& seq, const OdometryConfig& config, const Ca
       item.ff = odo.frontend().process(p.t, p.image, p.imu, bg);
       item.ff.t = p.t;
       item.frontend_ms = msBetween(t0, Clock::now());
+      item.stages = odo.frontend().lastStats().timings;
       // The image travels with its features (for on_frame, e.g. the track video); the queue
       // bounds how many are held.
       item.p = std::move(p);

@@ -33,6 +33,7 @@ struct FrameRecord {
   backend::EstimatorStatus status = backend::EstimatorStatus::Initializing;
   double load_ms = 0, frontend_ms = 0, backend_ms = 0, total_ms = 0;
   double latency_ms = 0;  ///< real-time mode: frame available -> estimate (includes queueing)
+  FrontendTimings frontend_stages;  ///< the frontend's own stage times of this frame (ms)
   // Valid only during the on_frame call (never kept by the pipeline; copy what outlives it):
   const cv::Mat* image = nullptr;                 ///< the frame as loaded (CV_16UC1 / CV_8UC1)
   const FrameFeatures* frame_features = nullptr;  ///< the frontend's output for it

@@ -21,6 +21,10 @@ namespace tptio::odometry {
 namespace fs = std::filesystem;
 namespace {
 
+double stageOf(const FrontendTimings& t, int k) {
+  const double v[6] = {t.frozen_check, t.pyramid, t.prediction, t.tracking, t.rejection, t.detection};
+  return v[k];
+}
 double mean(const std::vector<double>& v) { return v.empty() ? 0.0 : std::accumulate(v.begin(), v.end(), 0.0) / v.size(); }
 double p95(std::vector<double> v) {
   if (v.empty()) return 0.0;
@@ -148,7 +152,8 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
   std::FILE* timing = std::fopen(rep.timing_path.c_str(), "w");
   if (!timing) throw InputError(rep.timing_path + ": cannot open for writing");
   std::fprintf(timing, "timestamp_ns,status,valid,frozen,keyframe,reset,features,features_used,load_ms,frontend_ms,"
-                       "backend_ms,total_ms,latency_ms\n");
+                       "backend_ms,total_ms,latency_ms,fe_frozen_check_ms,fe_pyramid_ms,fe_prediction_ms,fe_tracking_ms,"
+                       "fe_rejection_ms,fe_detection_ms\n");
   // states.csv: the rest of the estimated state per valid frame, for bias and calibration plots.
   const std::string states_path = (fs::path(req.out) / "states.csv").string();
   std::FILE* states = std::fopen(states_path.c_str(), "w");
@@ -175,6 +180,7 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
   bool was_valid = false, was_frozen = false;
 
   std::vector<double> tot, fe, be, ld, lat;
+  double stage_sum[6] = {0, 0, 0, 0, 0, 0};
   Trajectory est;
   const std::size_t total = req.config.pipeline.max_frames > 0
                                 ? std::min<std::size_t>(req.config.pipeline.max_frames, seq->frames().size())
@@ -182,9 +188,11 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
   std::size_t done = 0;
   Timestamp t_begin = -1, t_end = -1;
   auto on_frame = [&](const FrameRecord& r) {
-    std::fprintf(timing, "%lld,%s,%d,%d,%d,%d,%d,%d,%.3f,%.3f,%.3f,%.3f,%.3f\n", static_cast<long long>(r.t),
-                 backend::toString(r.status), r.valid, r.frozen, r.keyframe, r.reset, r.features, r.features_used,
-                 r.load_ms, r.frontend_ms, r.backend_ms, r.total_ms, r.latency_ms);
+    const FrontendTimings& fst = r.frontend_stages;
+    std::fprintf(timing, "%lld,%s,%d,%d,%d,%d,%d,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n",
+                 static_cast<long long>(r.t), backend::toString(r.status), r.valid, r.frozen, r.keyframe, r.reset,
+                 r.features, r.features_used, r.load_ms, r.frontend_ms, r.backend_ms, r.total_ms, r.latency_ms,
+                 fst.frozen_check, fst.pyramid, fst.prediction, fst.tracking, fst.rejection, fst.detection);
     std::fflush(timing);  // a killed run keeps every finished row
     if (r.frame_features) {
       frontend_csv.write(results::frontendRowOf(*r.frame_features));
@@ -207,6 +215,7 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
     }
     tot.push_back(r.total_ms);
     fe.push_back(r.frontend_ms);
+    for (int k = 0; k < 6; ++k) stage_sum[k] += stageOf(r.frontend_stages, k);
     be.push_back(r.backend_ms);
     ld.push_back(r.load_ms);
     lat.push_back(r.latency_ms);
@@ -240,6 +249,11 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
   rep.mean_backend_ms = mean(be);
   rep.p95_backend_ms = p95(be);
   rep.mean_load_ms = mean(ld);
+  if (!fe.empty()) {
+    FrontendTimings& m = rep.mean_frontend_stages;
+    double* dst[6] = {&m.frozen_check, &m.pyramid, &m.prediction, &m.tracking, &m.rejection, &m.detection};
+    for (int k = 0; k < 6; ++k) *dst[k] = stage_sum[k] / static_cast<double>(fe.size());
+  }
   rep.p95_latency_ms = p95(lat);
   rep.sequence_s = t_begin >= 0 ? toSeconds(t_end - t_begin) : 0.0;
 
@@ -268,6 +282,7 @@ std::string formatSummary(const RunReport& r) {
      << " skipped, " << s.dropped << " dropped), initializations " << s.initializations << ", resets " << s.resets
      << "\n";
   os << "time per frame, ms: mean " << r.mean_total_ms << ", p95 " << r.p95_total_ms << " (frontend " << r.mean_frontend_ms
+     << " = tracking " << r.mean_frontend_stages.trackingTotal() << " + detection " << r.mean_frontend_stages.detection
      << ", backend " << r.mean_backend_ms << ", load " << r.mean_load_ms << "); wall time per frame "
      << (s.frames > 0 ? 1e3 * s.wall_s / static_cast<double>(s.frames) : 0.0) << ", real-time factor "
      << (s.wall_s > 0 ? r.sequence_s / s.wall_s : 0.0) << "x\n";

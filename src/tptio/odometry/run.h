@@ -40,6 +40,7 @@ struct RunReport {
   double mean_frontend_ms = 0, p95_frontend_ms = 0;
   double mean_backend_ms = 0, p95_backend_ms = 0;
   double mean_load_ms = 0;
+  FrontendTimings mean_frontend_stages;  ///< means of the frontend's own stage times
   double p95_latency_ms = 0;
   double sequence_s = 0;  ///< recorded duration of the processed frames
 };

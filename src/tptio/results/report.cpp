@@ -556,6 +556,8 @@ ReportResult buildReport(const ReportInputs& in, std::string* html_out) {
     if (!(hi > 0)) hi = 1;
     hi *= 1.05;
     for (std::size_t s = 0; s < timing->stages.size(); ++s) {
+      // Sub-stages (e.g. tptio run's fe_*: the frontend's own parts) stay in the table only.
+      if (timing->stages[s].rfind("fe_", 0) == 0) continue;
       std::vector<double> centers;
       const auto counts = plot::histogram(timing->ms[s], 0.0, hi, 40, &centers);
       f.series.push_back(makeSeries(timing->stages[s], centers, counts, plot::color(static_cast<int>(s)), maxp,

@@ -17,7 +17,10 @@
 //                      name is the header without "_ms"), e.g.
 //                        timestamp_ns,frontend_ms,backend_ms,total_ms
 //                        1403715273262142976,4.12,11.8,16.3
-//                      Other columns are kept as numbers (NaN when not numeric). When frontend.csv
+//                      Stages named fe_* are sub-stages (tptio run: the frontend's frozen check,
+//                      pyramid, prediction, tracking, rejection, detection): in the timing table,
+//                      not in the histogram. Other columns are kept as numbers (NaN when not
+//                      numeric). When frontend.csv
 //                      is absent, columns `features` and `frozen` give the frontend plot; when
 //                      events.csv is absent, `valid` (0|1) and `reset` (0|1) give init/reset events.
 //  frontend.csv        one row per frame, frozen ones included. Header required:
