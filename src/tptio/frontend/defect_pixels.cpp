@@ -24,6 +24,16 @@ int replaceFar(const T* in, const T* med, T* out, int n, int thr) {
   return replaced;
 }
 
+/// |I - med| at every 4th pixel of every 4th row (the border excluded).
+template <typename T>
+void sampleResidual(const cv::Mat& in, const cv::Mat& med, std::vector<int>* r) {
+  for (int y = 1; y < in.rows - 1; y += 4) {
+    const T* a = in.ptr<T>(y);
+    const T* m = med.ptr<T>(y);
+    for (int x = 1; x < in.cols - 1; x += 4) r->push_back(std::abs(int(a[x]) - int(m[x])));
+  }
+}
+
 }  // namespace
 
 int correctDefectivePixels(const cv::Mat& in, cv::Mat& out, const DefectPixelConfig& config, cv::Mat* scratch) {
@@ -34,12 +44,10 @@ int correctDefectivePixels(const cv::Mat& in, cv::Mat& out, const DefectPixelCon
   std::vector<int> r;
   r.reserve((in.rows / 4 + 1) * (in.cols / 4 + 1));
   const bool u16 = in.depth() == CV_16U;
-  for (int y = 1; y < in.rows - 1; y += 4)
-    for (int x = 1; x < in.cols - 1; x += 4) {
-      const int a = u16 ? in.at<unsigned short>(y, x) : in.at<unsigned char>(y, x);
-      const int b = u16 ? med.at<unsigned short>(y, x) : med.at<unsigned char>(y, x);
-      r.push_back(std::abs(a - b));
-    }
+  if (u16)
+    sampleResidual<unsigned short>(in, med, &r);
+  else
+    sampleResidual<unsigned char>(in, med, &r);
   double sigma = 0;
   if (!r.empty()) {
     std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());

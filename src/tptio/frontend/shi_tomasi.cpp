@@ -234,15 +234,32 @@ std::vector<Keypoint> ShiTomasiDetector::detect(const cv::Mat& image, const cv::
   std::vector<Keypoint> candidates;
   candidates.reserve(4096);
   const int b = std::max(1, opts.border);
+  const int x_end = response_.cols - b;
   for (int y = b; y < response_.rows - b; ++y) {
     const float* r = response_.ptr<float>(y);
     const float* d = dilated_.ptr<float>(y);
     const uchar* m = mask.empty() ? nullptr : mask.ptr<uchar>(y);
-    for (int x = b; x < response_.cols - b; ++x) {
-      if (r[x] < floor || r[x] < d[x]) continue;
-      if (m && !m[x]) continue;
+    const auto consider = [&](int x) {
+      if (r[x] < floor || r[x] < d[x]) return;
+      if (m && !m[x]) return;
       candidates.push_back({static_cast<float>(x), static_cast<float>(y), r[x]});
+    };
+    int x = b;
+#if defined(__SSE2__)
+    // Nearly every pixel fails the floor or the local-maximum test: four at a time, and only
+    // the lanes that pass both go on (the same points in the same order).
+    const __m128 vfloor = _mm_set1_ps(floor);
+    for (; x + 4 <= x_end; x += 4) {
+      const __m128 v = _mm_loadu_ps(r + x);
+      int bits = _mm_movemask_ps(_mm_and_ps(_mm_cmpge_ps(v, vfloor), _mm_cmpge_ps(v, _mm_loadu_ps(d + x))));
+      while (bits) {
+        const int k = __builtin_ctz(static_cast<unsigned>(bits));
+        consider(x + k);
+        bits &= bits - 1;
+      }
     }
+#endif
+    for (; x < x_end; ++x) consider(x);
   }
   return nmsTopK(std::move(candidates), image.cols, image.rows, opts, mask);
 }
