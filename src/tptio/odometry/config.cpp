@@ -122,6 +122,7 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"robust_loss", str(&e.robust_loss, "cauchy | huber | none")},
       {"robust_scale", num(&e.robust_scale, "loss scale in standard deviations")},
       {"max_features", num(&e.max_features, "tracks in the optimization at most")},
+      {"min_track_observations", num(&e.min_track_observations, "a track enters the solve once seen in this many frames")},
       {"min_depth", num(&e.min_depth, "m")},
       {"max_depth", num(&e.max_depth, "m")},
       {"min_triangulation_angle_deg", num(&e.min_triangulation_angle_deg, "parallax to triangulate a track")},
