@@ -228,6 +228,11 @@ TEST(ShiTomasi, FusedResponseEqualsTheMinEigenvalueInDoublePrecision) {
       // and no worse than OpenCV's own float result (which sums the raw counts before differencing).
       EXPECT_LE(err, 2e-6 * max_trace) << sz << " block " << block;
       EXPECT_LE(err, err_cv + 1e-6 * max_trace) << sz << " block " << block << " OpenCV's error " << err_cv;
+      // In place (response = the image's own buffer) gives the same: rows are written only
+      // after their last read.
+      cv::Mat inplace = img.clone();
+      minEigenResponse(inplace, block, inplace, &scratch);
+      EXPECT_EQ(cv::norm(inplace, ours, cv::NORM_INF), 0.0) << sz << " block " << block;
     }
 }
 

@@ -53,7 +53,8 @@ struct ShiTomasiConfig {
 /// Sobel gradients, reflect-101 borders): cv::cornerMinEigenVal(image, response, block_size, 3,
 /// cv::BORDER_REFLECT_101) up to float rounding, in one fused pass that keeps block_size rows of
 /// box sums in cache (SSE2; block sizes 3, 5, 7, else OpenCV's): 640x512, block 5, one thread:
-/// 0.81 vs 2.52 ms per frame. image: CV_32FC1. scratch: reused between calls (may be null).
+/// 0.81 vs 2.52 ms per frame. image: CV_32FC1. response may be image itself (a row is written
+/// block_size/2 rows after the last read of it). scratch: reused between calls (may be null).
 void minEigenResponse(const cv::Mat& image, int block_size, cv::Mat& response, std::vector<float>* scratch = nullptr);
 
 class ShiTomasiDetector : public Detector {
