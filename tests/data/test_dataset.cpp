@@ -389,7 +389,32 @@ TEST(ImageIo, LoadsEightAndSixteenBitTiffAndColour) {
   writeText(tmp.file("empty.png"), "");
   EXPECT_NE(loadImage(tmp.file("empty.png")).error.find("image file is empty"), std::string::npos);
   writeText(tmp.file("junk.png"), "this is not a png at all");
-  EXPECT_NE(loadImage(tmp.file("junk.png")).error.find("cannot decode"), std::string::npos);
+  EXPECT_NE(loadImage(tmp.file("junk.png")).error.find("unsupported image format"), std::string::npos);
+}
+
+TEST(ImageIo, RefusesFormatsOutsideTheListBeforeOpenCvDecodesThem) {
+  // A corrupt PNG signature on bytes that carry "DICM" (found by fuzz_image): OpenCV hands such
+  // a file to its DICOM decoder, and libgdcm aborts the process on it. It must be an error.
+  TempDir tmp;
+  std::string bytes = "\x89PN";
+  bytes += std::string(120, '\xf3');
+  bytes += std::string("\x64\x00\xd8\xff\x0a\x44\xff\xff", 8);
+  bytes += "DICM\x82";
+  writeText(tmp.file("dicom.png"), bytes);
+  const LoadedImage li = loadImage(tmp.file("dicom.png"));
+  EXPECT_FALSE(li.ok());
+  EXPECT_NE(li.error.find("unsupported image format: not PNG, TIFF, JPEG, PNM or BMP (first bytes 89 50 4e f3"),
+            std::string::npos)
+      << li.error;
+  // The formats on the list pass the signature test.
+  const unsigned char png[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  const unsigned char tif[4] = {'I', 'I', '*', 0}, tif_be[4] = {'M', 'M', 0, '*'}, jpg[3] = {0xff, 0xd8, 0xff};
+  const unsigned char pgm[3] = {'P', '5', '\n'}, bmp[2] = {'B', 'M'};
+  for (const auto& [head, n] : std::vector<std::pair<const unsigned char*, std::size_t>>{
+           {png, 8}, {tif, 4}, {tif_be, 4}, {jpg, 3}, {pgm, 3}, {bmp, 2}})
+    EXPECT_EQ(unsupportedImageSignature(head, n), "");
+  EXPECT_NE(unsupportedImageSignature(png, 7), "");  // truncated signature
+  EXPECT_NE(unsupportedImageSignature(nullptr, 0), "");
 }
 
 bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }

@@ -97,6 +97,11 @@ TEST(DecodeRawImage, BadMessagesGiveErrorsNotCrashes) {
   EXPECT_FALSE(li.ok());
   li = decodeCompressedImage("png", data.data(), data.size(), true, "w");
   EXPECT_FALSE(li.ok());
+  EXPECT_NE(li.error.find("unsupported image format"), std::string::npos) << li.error;
+  // A PNG signature on a broken body reaches the decoder and fails there.
+  std::vector<std::uint8_t> broken = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n', 0, 0, 0, 13, 'I', 'H', 'D', 'R'};
+  li = decodeCompressedImage("png", broken.data(), broken.size(), true, "w");
+  EXPECT_FALSE(li.ok());
   EXPECT_NE(li.error.find("cannot decode"), std::string::npos) << li.error;
 }
 

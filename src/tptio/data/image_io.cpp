@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdio>
+#include <fstream>
+#include <initializer_list>
 #include <filesystem>
 #include <system_error>
 
@@ -48,6 +51,27 @@ ImageFormat imageFormatOf(const cv::Mat& image, const std::string& path) {
   return f;
 }
 
+std::string unsupportedImageSignature(const unsigned char* head, std::size_t size) {
+  const auto starts = [&](std::initializer_list<unsigned char> sig) {
+    return size >= sig.size() && std::equal(sig.begin(), sig.end(), head);
+  };
+  if (starts({0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'})) return "";  // PNG
+  if (starts({'I', 'I', '*', 0}) || starts({'M', 'M', 0, '*'}) ||       // TIFF
+      starts({'I', 'I', '+', 0}) || starts({'M', 'M', 0, '+'}))         // BigTIFF
+    return "";
+  if (starts({0xff, 0xd8, 0xff})) return "";                           // JPEG
+  if (starts({'B', 'M'})) return "";                                   // BMP
+  if (size >= 2 && head[0] == 'P' && ((head[1] >= '1' && head[1] <= '7') || head[1] == 'f' || head[1] == 'F'))
+    return "";  // PBM/PGM/PPM, PAM, PFM
+  std::string hex;
+  char b[4];
+  for (std::size_t i = 0; i < std::min<std::size_t>(size, 8); ++i) {
+    std::snprintf(b, sizeof b, "%02x", head[i]);
+    hex += (i ? " " : "") + std::string(b);
+  }
+  return "unsupported image format: not PNG, TIFF, JPEG, PNM or BMP (first bytes " + (hex.empty() ? std::string("none") : hex) + ")";
+}
+
 LoadedImage loadImage(const std::string& path, bool to_gray) {
   LoadedImage out;
   std::error_code ec;
@@ -58,6 +82,16 @@ LoadedImage loadImage(const std::string& path, bool to_gray) {
   if (fs::file_size(path, ec) == 0) {
     out.error = path + ": image file is empty";
     return out;
+  }
+  {
+    unsigned char head[16] = {0};
+    std::ifstream in(path, std::ios::binary);
+    in.read(reinterpret_cast<char*>(head), sizeof head);
+    const std::string bad = unsupportedImageSignature(head, static_cast<std::size_t>(in.gcount()));
+    if (!in.bad() && !bad.empty()) {
+      out.error = path + ": " + bad;
+      return out;
+    }
   }
   try {
     out.image = cv::imread(path, cv::IMREAD_UNCHANGED);

@@ -37,6 +37,13 @@ struct LoadedImage {
   bool ok() const { return error.empty() && !image.empty(); }
 };
 
+/// "" when the first bytes of an image file are those of a format tptio decodes (PNG, TIFF, JPEG,
+/// PNM/PGM/PFM, BMP), else a description of what they are not. OpenCV's imread/imdecode pick a
+/// decoder by signature alone, and some of the other decoders it is built with abort on
+/// malformed input instead of failing (libgdcm asserts on a corrupt "DICM" file), so anything
+/// else is refused before it reaches them.
+std::string unsupportedImageSignature(const unsigned char* head, std::size_t size);
+
 /// Loads with cv::IMREAD_UNCHANGED. `to_gray`: convert 3/4-channel images to one channel
 /// (sets converted_to_gray; the bit depth is kept).
 LoadedImage loadImage(const std::string& path, bool to_gray = false);

@@ -112,6 +112,8 @@ LoadedImage decodeCompressedImage(const std::string& format, const std::uint8_t*
   if (lower(format).find("compresseddepth") != std::string::npos)
     return failed(where, "CompressedImage format '" + format + "' (compressedDepth) is not supported");
   if (size == 0) return failed(where, "CompressedImage has no data");
+  const std::string bad = unsupportedImageSignature(data, size);
+  if (!bad.empty()) return failed(where, "CompressedImage: " + bad);
   LoadedImage li;
   try {
     const cv::Mat buf(1, static_cast<int>(size), CV_8UC1, const_cast<std::uint8_t*>(data));
