@@ -2,6 +2,7 @@
 // the sequences are written by the tptio binary (`tptio simulate`); without it the tests skip.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -9,6 +10,7 @@
 #include "tptio/core/error.h"
 #include "tptio/odometry/config.h"
 #include "tptio/odometry/run.h"
+#include "tptio/results/report.h"
 
 using namespace tptio;
 using namespace tptio::odometry;
@@ -71,6 +73,25 @@ TEST(Odometry, DemoSequenceReachesAccuracy) {
   EXPECT_TRUE(fs::exists(dir / "run" / "trajectory_tum.txt"));
   EXPECT_TRUE(fs::exists(dir / "run" / "timing.csv"));
   EXPECT_TRUE(fs::exists(dir / "run" / "run.log"));
+  // timing.csv carries the frontend's own stages; they are parts of the frontend's time.
+  const results::TimingTable timing = results::readTimingCsv((dir / "run" / "timing.csv").string());
+  const auto stage = [&](const std::string& name) -> const std::vector<double>& {
+    const auto it = std::find(timing.stages.begin(), timing.stages.end(), name);
+    EXPECT_NE(it, timing.stages.end()) << name;
+    return timing.ms[static_cast<std::size_t>(it - timing.stages.begin())];
+  };
+  const std::vector<double>& frontend = stage("frontend");
+  double detection_total = 0;
+  for (std::size_t i = 0; i < frontend.size(); ++i) {
+    double parts = 0;
+    for (const char* name : {"fe_frozen_check", "fe_pyramid", "fe_prediction", "fe_tracking", "fe_rejection", "fe_detection"})
+      parts += stage(name)[i];
+    EXPECT_LE(parts, frontend[i] + 0.01) << "row " << i;
+    detection_total += stage("fe_detection")[i];
+  }
+  EXPECT_GT(detection_total, 0.0);
+  EXPECT_GT(rep.mean_frontend_stages.detection, 0.0);
+  EXPECT_LE(rep.mean_frontend_stages.total(), rep.mean_frontend_ms + 0.01);
 
   // Overlapped replay (tracking of frame k+1 beside the solve of frame k): the same trajectory in
   // every run, and about as accurate as the sequential replay (the tracker's gyro bias is one

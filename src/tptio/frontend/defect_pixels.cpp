@@ -10,7 +10,7 @@ namespace tptio {
 namespace {
 
 /// out = |in - med| > thr ? med : in, per pixel; returns how many were replaced. Branch-free, so
-/// that the compiler vectorizes it (one frame: 0.3 ms with a branch per pixel).
+/// that the compiler vectorizes it.
 template <typename T>
 int replaceFar(const T* in, const T* med, T* out, int n, int thr) {
   int replaced = 0;

@@ -21,9 +21,14 @@ namespace tptio::odometry {
 namespace fs = std::filesystem;
 namespace {
 
-double stageOf(const FrontendTimings& t, int k) {
-  const double v[6] = {t.frozen_check, t.pyramid, t.prediction, t.tracking, t.rejection, t.detection};
-  return v[k];
+// sum += w * t, stage by stage.
+void addStages(FrontendTimings* sum, const FrontendTimings& t, double w) {
+  sum->frozen_check += w * t.frozen_check;
+  sum->pyramid += w * t.pyramid;
+  sum->prediction += w * t.prediction;
+  sum->tracking += w * t.tracking;
+  sum->rejection += w * t.rejection;
+  sum->detection += w * t.detection;
 }
 double mean(const std::vector<double>& v) { return v.empty() ? 0.0 : std::accumulate(v.begin(), v.end(), 0.0) / v.size(); }
 double p95(std::vector<double> v) {
@@ -180,7 +185,7 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
   bool was_valid = false, was_frozen = false;
 
   std::vector<double> tot, fe, be, ld, lat;
-  double stage_sum[6] = {0, 0, 0, 0, 0, 0};
+  FrontendTimings stage_sum;
   Trajectory est;
   const std::size_t total = req.config.pipeline.max_frames > 0
                                 ? std::min<std::size_t>(req.config.pipeline.max_frames, seq->frames().size())
@@ -215,7 +220,7 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
     }
     tot.push_back(r.total_ms);
     fe.push_back(r.frontend_ms);
-    for (int k = 0; k < 6; ++k) stage_sum[k] += stageOf(r.frontend_stages, k);
+    addStages(&stage_sum, r.frontend_stages, 1.0);
     be.push_back(r.backend_ms);
     ld.push_back(r.load_ms);
     lat.push_back(r.latency_ms);
@@ -249,11 +254,7 @@ RunReport runDataset(const RunRequest& req, const std::function<void(std::size_t
   rep.mean_backend_ms = mean(be);
   rep.p95_backend_ms = p95(be);
   rep.mean_load_ms = mean(ld);
-  if (!fe.empty()) {
-    FrontendTimings& m = rep.mean_frontend_stages;
-    double* dst[6] = {&m.frozen_check, &m.pyramid, &m.prediction, &m.tracking, &m.rejection, &m.detection};
-    for (int k = 0; k < 6; ++k) *dst[k] = stage_sum[k] / static_cast<double>(fe.size());
-  }
+  if (!fe.empty()) addStages(&rep.mean_frontend_stages, stage_sum, 1.0 / static_cast<double>(fe.size()));
   rep.p95_latency_ms = p95(lat);
   rep.sequence_s = t_begin >= 0 ? toSeconds(t_end - t_begin) : 0.0;
 
