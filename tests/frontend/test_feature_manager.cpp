@@ -245,6 +245,58 @@ TEST(DetectorFactory, KnowsShiTomasiAndRejectsUnknownNames) {
   EXPECT_NE(std::find(names.begin(), names.end(), "shi-tomasi"), names.end());
 }
 
+// The fast pass (16-bit SIMD replacement, histogram median) against the definition: median
+// of |I - median3x3| over every 4th pixel of every 4th row by nth_element, threshold
+// max(min_counts, k * max(1.4826 * that, 0.5)), replacement where |I - median3x3| exceeds it.
+// Widths that are not multiples of 8 and the extremes of the 16-bit range, both depths.
+TEST(DefectPixels, FastPassEqualsTheDefinitionOnEveryPixel) {
+  cv::RNG rng(7);
+  for (const cv::Size size : {cv::Size(37, 23), cv::Size(640, 512), cv::Size(161, 9)}) {
+    for (const int type : {CV_16UC1, CV_8UC1}) {
+      const int full = type == CV_16UC1 ? 65535 : 255;
+      cv::Mat img(size, type);
+      rng.fill(img, cv::RNG::NORMAL, full / 2.0, full / 200.0);
+      for (int k = 0; k < size.area() / 50; ++k) {  // defects at the extremes and in between
+        const cv::Point p(rng.uniform(0, size.width), rng.uniform(0, size.height));
+        const int v = k % 3 == 0 ? 0 : k % 3 == 1 ? full : rng.uniform(0, full + 1);
+        if (type == CV_16UC1) img.at<unsigned short>(p) = static_cast<unsigned short>(v);
+        else img.at<unsigned char>(p) = static_cast<unsigned char>(v);
+      }
+      for (const double min_counts : {0.0, 3.0, 100.0})
+      for (const double k_sigma : {1.0, 10.0}) {  // 1: many pixels at the threshold, so off-by-one shows
+        DefectPixelConfig cfg;
+        cfg.min_counts = type == CV_16UC1 ? min_counts : min_counts / 10.0;
+        cfg.k_sigma = k_sigma;
+        cv::Mat med, out;
+        cv::medianBlur(img, med, 3);
+        cv::Mat img32, med32;
+        img.convertTo(img32, CV_32S);
+        med.convertTo(med32, CV_32S);
+        std::vector<int> r;
+        for (int y = 1; y < size.height - 1; y += 4)
+          for (int x = 1; x < size.width - 1; x += 4) r.push_back(std::abs(img32.at<int>(y, x) - med32.at<int>(y, x)));
+        std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
+        const double sigma = r.empty() ? 0.0 : 1.4826 * r[r.size() / 2];
+        const int thr = static_cast<int>(std::ceil(std::max(cfg.min_counts, cfg.k_sigma * std::max(sigma, 0.5))));
+        int expected_replaced = 0;
+        cv::Mat expected = img.clone();
+        for (int y = 0; y < size.height; ++y)
+          for (int x = 0; x < size.width; ++x)
+            if (std::abs(img32.at<int>(y, x) - med32.at<int>(y, x)) > thr) {
+              ++expected_replaced;
+              if (type == CV_16UC1) expected.at<unsigned short>(y, x) = med.at<unsigned short>(y, x);
+              else expected.at<unsigned char>(y, x) = med.at<unsigned char>(y, x);
+            }
+        const int replaced = correctDefectivePixels(img, out, cfg);
+        SCOPED_TRACE(::testing::Message() << size << " type " << type << " min_counts " << cfg.min_counts << " k " << k_sigma);
+        EXPECT_EQ(replaced, expected_replaced);
+        EXPECT_GT(replaced, 0);
+        EXPECT_EQ(cv::norm(out, expected, cv::NORM_INF), 0.0);
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace tptio
 
