@@ -82,9 +82,12 @@ struct FrontendConfig {
   float pinned_max_motion_px = 0.5f;
   float pinned_min_rotation_px = 3.0f;
   int pinned_mask_frames = 300;
-  /// No detections for this many frames where a young track failed (0: off). 30 doubles the track
-  /// length and lowers the outlier rate in bench tracking (demo, nuc_storm), but the one demo
-  /// odometry run measured with it was worse (ATE 0.049 m vs 0.043 m): off until checked on more runs.
+  /// No detections for this many frames where a young track failed (0: off; config keys
+  /// frontend.cooldown_frames / cooldown_max_age). bench tracking nuc_storm 10 s, 30 frames:
+  /// mean track length 13.7 -> 23.8 (LK 28.2), outliers 3.8 -> 2.4 %, NUC survival 79 -> 82 %;
+  /// low_contrast_hall unchanged. But the odometry is worse (20 s suite, 12 scenarios x 2 seeds,
+  /// `tptio run`): median 0.38 -> 0.46 % of the path, geometric mean 0.41 -> 0.45 %, worst 3.6 ->
+  /// 6.0 % (fast_rotation seed 2; corridors 0.39-0.58 -> 0.48-0.81 %); age 4: 0.42 / 0.44 / 6.7 %. Off.
   int cooldown_frames = 0;
   int cooldown_max_age = 2;            ///< "young": seen in at most this many frames
   /// Detection gate (radiometric frontends): a new detection is kept only if the tracker can

@@ -107,6 +107,8 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"klt_photometric", enumField<PhotometricModel>(&fe.klt.photometric, parsePhotometricModel, toString, "KLT photometric model of frontend 'radiometric': affine (gain + offset) | mean-normalized (the paper's, gain)")},
       {"klt_pattern_spacing", num(&fe.klt.pattern_spacing, "KLT sample spacing, px of each pyramid level")},
       {"klt_angle_prior_weight", num(&fe.klt.angle_prior_weight, "SE2 KLT: weight of the gyro's in-plane rotation as a prior, relative to the patch's own (0: free angle)")},
+      {"cooldown_frames", num(&fe.cooldown_frames, "radiometric: no detections for this many frames where a young track failed (0: off)")},
+      {"cooldown_max_age", num(&fe.cooldown_max_age, "... young: seen in at most this many frames")},
       {"max_detection_std_px", num(&fe.max_detection_std_px, "new detections need a predicted localization std under the frame's noise below this, px (0: off)")},
   };
   s["estimator"] = {
