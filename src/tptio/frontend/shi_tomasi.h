@@ -28,11 +28,15 @@ struct ShiTomasiConfig {
   int block_size = 5;            ///< structure tensor window (pixels; 7 measured with noise_aware)
   int sobel_size = 3;            ///< derivative aperture
   /// Candidates need at least this fraction of the frame's best response (over the whole image,
-  /// so the floor does not depend on the mask). 0.01 (goodFeaturesToTrack users' value) drops the
-  /// weakest, noise-dominated corners: 20 s suite, 2 seeds, geometric mean 0.41 -> 0.36 %, both
-  /// corridors 0.4-0.6 -> 0.15-0.18 %, but lab_loop 0.09-0.18 -> 0.35-0.39 %, and a 160x128 demo
-  /// view keeps fewer than 10 features in 70 % of its frames: not the default.
-  double quality_level = 0.001;
+  /// so the floor does not depend on the mask): it drops the weakest, noise-dominated corners.
+  /// 20 s suite (`tptio run`, 12 scenarios x seeds 1, 2, 3; ATE posyaw, % of the path), same binary:
+  /// 0.001 (before): median 0.38, geometric mean 0.429, worst 4.7 %; 0.002: 0.375 / 0.430 / 4.7;
+  /// 0.003: 0.29 / 0.401 / 4.7 (corridors and mine_tunnel better, lab_loop 0.09 -> 0.25 % on
+  /// seed 1; on seed 3 alone, not used to choose it, median 0.325 -> 0.375, geometric mean 0.474
+  /// -> 0.427); 0.005 (seeds 1, 2): fast_rotation seed 2 diverged (103 %); 0.01 (goodFeaturesToTrack
+  /// users' value, seeds 1, 2): corridors 0.15-0.18 % but lab_loop 0.35-0.39 % and a 160x128 demo
+  /// view with fewer than 10 features in 70 % of its frames.
+  double quality_level = 0.003;
   /// Candidates also need at least this multiple of the median response over the image (0: off):
   /// a floor set by the typical, mostly flat and noise-dominated, window rather than by the
   /// single strongest corner (one hot object moves a relative floor by orders of magnitude).
