@@ -75,19 +75,21 @@ TEST(Odometry, DemoSequenceReachesAccuracy) {
   EXPECT_TRUE(fs::exists(dir / "run" / "run.log"));
   // timing.csv carries the frontend's own stages; they are parts of the frontend's time.
   const results::TimingTable timing = results::readTimingCsv((dir / "run" / "timing.csv").string());
-  const auto stage = [&](const std::string& name) -> const std::vector<double>& {
+  std::vector<const std::vector<double>*> columns;  // frontend, then its six stages
+  for (const char* name : {"frontend", "fe_frozen_check", "fe_pyramid", "fe_prediction", "fe_tracking",
+                           "fe_rejection", "fe_detection"}) {
     const auto it = std::find(timing.stages.begin(), timing.stages.end(), name);
-    EXPECT_NE(it, timing.stages.end()) << name;
-    return timing.ms[static_cast<std::size_t>(it - timing.stages.begin())];
-  };
-  const std::vector<double>& frontend = stage("frontend");
+    ASSERT_NE(it, timing.stages.end()) << "timing.csv has no column " << name << "_ms";
+    columns.push_back(&timing.ms[static_cast<std::size_t>(it - timing.stages.begin())]);
+  }
+  const std::vector<double>& frontend = *columns.front();
+  const std::vector<double>& detection = *columns.back();
   double detection_total = 0;
   for (std::size_t i = 0; i < frontend.size(); ++i) {
     double parts = 0;
-    for (const char* name : {"fe_frozen_check", "fe_pyramid", "fe_prediction", "fe_tracking", "fe_rejection", "fe_detection"})
-      parts += stage(name)[i];
+    for (std::size_t k = 1; k < columns.size(); ++k) parts += (*columns[k])[i];
     EXPECT_LE(parts, frontend[i] + 0.01) << "row " << i;
-    detection_total += stage("fe_detection")[i];
+    detection_total += detection[i];
   }
   EXPECT_GT(detection_total, 0.0);
   EXPECT_GT(rep.mean_frontend_stages.detection, 0.0);

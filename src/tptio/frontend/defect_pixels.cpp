@@ -1,10 +1,10 @@
 #include "tptio/frontend/defect_pixels.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <opencv2/imgproc.hpp>
-#include <vector>
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
@@ -65,8 +65,7 @@ int replaceFar(const unsigned short* in, const unsigned short* med, unsigned sho
 template <typename T>
 int medianResidual(const cv::Mat& in, const cv::Mat& med) {
   constexpr int kBins = 4096;
-  static thread_local std::vector<int> hist;
-  hist.assign(kBins, 0);
+  std::array<int, kBins> hist{};
   int n = 0;
   for (int y = 1; y < in.rows - 1; y += 4) {
     const T* a = in.ptr<T>(y);
