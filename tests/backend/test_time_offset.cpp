@@ -169,3 +169,23 @@ TEST(TimeOffset, RandomWalkOnThePriorAddsVarianceToTheBlockOnly) {
   EXPECT_LT((minimizer(walked) - dx).norm(), 1e-9);
   EXPECT_GT(P_walked(it, it), P(it, it));
 }
+
+// A prior on the offset at initialization (time_offset_prior_sigma, around the calibration's 0)
+// steadies the first frames of motion but must not hold the estimate: the random walk lets it
+// fade, and a 15 ms lag (3 sigma of a 5 ms prior) is still found.
+TEST(TimeOffset, InitialPriorFadesAndTheLagIsStillFound) {
+  EstimatorConfig cfg;
+  cfg.time_offset_prior_sigma = 0.005;
+  const OffsetRun r = runWithOffset(-0.015, cfg);
+  EXPECT_EQ(r.resets, 0);
+  EXPECT_GT(r.valid, r.frames * 3 / 4);
+  EXPECT_NEAR(r.td, -0.015, 0.0015);
+  EXPECT_LT(r.rms, 1.5);
+  // The prior is applied: one far tighter than the data (under fast rotation one frame's
+  // features carry ~1e7 s^-2 of information on td), without the random walk, holds the estimate
+  // near the calibration's value.
+  cfg.time_offset_prior_sigma = 1e-5;
+  cfg.time_offset_random_walk = 0.0;
+  const OffsetRun held = runWithOffset(-0.015, cfg);
+  EXPECT_GT(held.td, -0.005) << "a 0.01 ms prior without random walk should hold td near 0";
+}

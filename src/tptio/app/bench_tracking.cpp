@@ -44,7 +44,7 @@ struct BenchTrackingArgs {
   double duration = 10.0;
   std::uint64_t seed = 1;
   std::string frontends = "radiometric,radiometric-se2,radiometric-meannorm,opencv-lk";
-  bool noise_free = false, no_fpn = false, no_noise = false;
+  bool noise_free = false, no_fpn = false, no_noise = false, no_lag = false;
   double gain_jump = 0.3;
   double gain_jump_at = -1.0;  // < 0: middle of the sequence
   int max_features = 160;
@@ -126,6 +126,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
   cfg.seed = a.seed;
   if (a.noise_free || a.no_noise) cfg.sensor.noise = false;
   if (a.noise_free || a.no_fpn) cfg.sensor.fpn = false;
+  if (a.no_lag) cfg.sensor.time_constant_s = 0.0;
   sim::Simulator simulator(cfg);
   const auto& imu = simulator.imu().samples;
   const CameraCalibration cam = simulator.cam0Calibration();
@@ -411,6 +412,7 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
   sub->add_flag("--noise-free", a->noise_free, "no temporal noise and no fixed-pattern noise");
   sub->add_flag("--no-fpn", a->no_fpn, "no fixed-pattern noise (temporal noise kept)");
   sub->add_flag("--no-noise", a->no_noise, "no temporal noise (fixed-pattern noise kept)");
+  sub->add_flag("--no-lag", a->no_lag, "no microbolometer lag (a sharp image at the stamp)");
   sub->add_option("--gain-jump", a->gain_jump, "injected global gain change (0.3 = +30%; 0: none)")->capture_default_str();
   sub->add_option("--gain-jump-at", a->gain_jump_at, "time of the gain jump, s (default: middle)");
   sub->add_option("--max-features", a->max_features, "features per frontend")->capture_default_str();

@@ -19,7 +19,7 @@ struct SimulateArgs {
   std::string scenario = "demo", out, resolution, trajectory, imu, textures, distortion, extrinsic;
   std::uint64_t seed = 1;
   double duration = -1, rate = -1, timeshift = 0;
-  bool depth = false, cam1 = false, clean = false, no_fpn = false;
+  bool depth = false, cam1 = false, clean = false, no_fpn = false, no_lag = false;
   int threads = 0;
 };
 
@@ -59,6 +59,7 @@ void addSimulate(CLI::App& app, Registry& reg) {
   sub->add_option("--textures", args->textures, "folder of 16-bit thermal images to use as wall textures");
   sub->add_flag("--clean", args->clean, "no temporal noise, no FPN, no NUC, no gain events, noise-free IMU");
   sub->add_flag("--no-fpn", args->no_fpn, "no fixed-pattern noise (a perfectly corrected sensor; for ablations)");
+  sub->add_flag("--no-lag", args->no_lag, "no microbolometer lag (time constant 0: a sharp image at the stamp; for ablations)");
   sub->add_option("--threads", args->threads, "render threads (0 = all; output does not depend on it)");
   reg.push_back({sub, [args] {
     if (args->list) {
@@ -91,6 +92,7 @@ void addSimulate(CLI::App& app, Registry& reg) {
     cfg.textures_dir = args->textures;
     cfg.threads = args->threads;
     if (args->no_fpn) cfg.sensor.fpn = false;
+    if (args->no_lag) cfg.sensor.time_constant_s = 0.0;
     if (args->clean) {
       cfg.sensor.noise = false;
       cfg.sensor.fpn = false;

@@ -479,6 +479,12 @@ void Estimator::setInitialPrior(const StatePriorSigmas& sigmas) {
   rb.cost = std::make_shared<StatePriorFactor>(para_pose_[0].data(), para_sb_[0].data(), sigmas);
   rb.blocks = {para_pose_[0].data(), para_sb_[0].data()};
   info->add(rb);
+  if (cfg_.estimate_time_offset && cfg_.time_offset_prior_sigma > 0.0) {
+    ResidualBlockInfo td;
+    td.cost = std::make_shared<ScalarPriorFactor>(td_[0], cfg_.time_offset_prior_sigma);
+    td.blocks = {td_.data()};
+    info->add(td);
+  }
   if (info->marginalize())
     prior_ = info;
   else

@@ -119,6 +119,22 @@ struct EstimatorConfig {
   /// backend`: td locked at -28 ms from the first motion, ATE 0.51 m; with 2 ms/sqrt(s) and the
   /// gyro velocity: td ends at -2.4 ms, ATE 0.093 m). 0: a constant offset.
   double time_offset_random_walk = 0.002;
+  /// Prior std of the time offset at initialization (s), around the calibration's value, as a
+  /// filter's initial covariance; the random walk above lets it fade. Without it the first solve
+  /// with motion sets td freely, from however few tracks it holds: fast_rotation rendered without
+  /// noise, FPN or lag (`tptio simulate --clean --no-lag`, true td 0, seed 2) got td = -20 ms at
+  /// the first pan from one track, the window kept it for seconds and the tilt error went into
+  /// the accelerometer bias: ATE 2.43 % of the path; with a 3 / 5 / 10 ms prior 0.51 / 0.44 /
+  /// 0.43 %; td fixed at the truth 0.37 %. With the simulated 10 ms lag (`--clean`): none 5.5 %,
+  /// 3 / 5 / 10 ms 7.3 / 1.44 / 1.03 %. Off by default, because the 36-run suite (`tptio run`,
+  /// 12 scenarios x seeds 1-3, 20 s) does not confirm it: none / 3 / 5 / 7.5 / 10 ms give median
+  /// 0.29 / 0.31 / 0.29 / 0.335 / 0.325 %, geometric mean 0.401 / 0.420 / 0.385 / 0.395 / 0.397 %,
+  /// worst 4.7 / 5.0 / 4.05 / 5.0 / 5.2 % (the hall, whose runs swing by 2x between them);
+  /// fast_rotation seeds 1-3 go from 2.62 / 1.95 / 1.57 % to 1.01 / 2.13 / 1.53 % at 10 ms. And a
+  /// prior tighter than the calibration's error costs: a 20 ms clock offset (`--inject
+  /// offset_ms=20`, demo 10 s 320x256) gives ATE 0.016 m without, 0.110 / 0.020 / 0.018 m with
+  /// 5 / 7.5 / 10 ms. 0: none.
+  double time_offset_prior_sigma = 0.0;
   // --- re-integration of a preintegration when its bias moved further than this
   double reintegrate_accel_bias = 0.05;  ///< m/s^2
   double reintegrate_gyro_bias = 0.005;  ///< rad/s

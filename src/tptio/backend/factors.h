@@ -110,6 +110,21 @@ class StatePriorFactor final : public ceres::SizedCostFunction<15, 7, 9> {
   Eigen::Matrix<double, 15, 1> w_;  ///< 1 / sigma per residual
 };
 
+/// Gaussian prior on one scalar parameter: r = (x - mean) / sigma.
+class ScalarPriorFactor final : public ceres::SizedCostFunction<1, 1> {
+ public:
+  ScalarPriorFactor(double mean, double sigma) : mean_(mean), w_(1.0 / sigma) {}
+  bool Evaluate(double const* const* p, double* residuals, double** jacobians) const override {
+    residuals[0] = w_ * (p[0][0] - mean_);
+    if (jacobians && jacobians[0]) jacobians[0][0] = w_;
+    return true;
+  }
+
+ private:
+  double mean_;
+  double w_;
+};
+
 /// One residual block of the problem being marginalized (VINS-style): the factor, its loss, its
 /// parameter block addresses and which of them are dropped.
 struct ResidualBlockInfo {
