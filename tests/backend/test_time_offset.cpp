@@ -189,3 +189,17 @@ TEST(TimeOffset, InitialPriorFadesAndTheLagIsStillFound) {
   const OffsetRun held = runWithOffset(-0.015, cfg);
   EXPECT_GT(held.td, -0.005) << "a 0.01 ms prior without random walk should hold td near 0";
 }
+
+// time_offset_min_features: solves with fewer tracks hold the offset. With 2 (no single track
+// sets it) the lag is still found, since the solves under motion hold dozens of tracks; with more
+// tracks than the window ever holds, the offset stays at the calibration's value.
+TEST(TimeOffset, SmallSolvesHoldTheOffset) {
+  EstimatorConfig cfg;
+  cfg.time_offset_min_features = 2;
+  const OffsetRun found = runWithOffset(-0.015, cfg);
+  EXPECT_EQ(found.resets, 0);
+  EXPECT_NEAR(found.td, -0.015, 0.0015);
+  cfg.time_offset_min_features = 100000;
+  const OffsetRun held = runWithOffset(-0.015, cfg);
+  EXPECT_EQ(held.td, 0.0);
+}

@@ -656,6 +656,8 @@ void Estimator::optimize(FrameResult* r) {
   }
   if (loss && use.empty()) delete loss;
   r->features_used = static_cast<int>(use.size());
+  if (cfg_.estimate_time_offset && static_cast<int>(use.size()) < cfg_.time_offset_min_features)
+    problem.SetParameterBlockConstant(td_.data());
 
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_SCHUR;

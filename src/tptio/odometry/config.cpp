@@ -144,6 +144,7 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"offset_state_threshold_s", num(&e.offset_state_threshold_s, "|time offset| above which states move to image time + offset")},
       {"time_offset_random_walk", num(&e.time_offset_random_walk, "time offset random walk, s/sqrt(s) (0: constant)")},
       {"time_offset_prior_sigma", num(&e.time_offset_prior_sigma, "time offset prior std at initialization, s (0: none)")},
+      {"time_offset_min_features", num(&e.time_offset_min_features, "time offset held constant in solves with fewer tracks (0: always estimated)")},
       {"gyro_feature_velocity", num(&e.gyro_feature_velocity, "feature image velocity (time-offset correction) from the gyro rate at the frame time, not the backward difference")},
       {"static_window_s", num(&e.static_window_s, "IMU span tested for a static start")},
       {"static_max_accel_std", num(&e.static_max_accel_std, "m/s^2, static start threshold")},
