@@ -283,7 +283,12 @@ FrameResult Estimator::processFrame(const FrameFeatures& frame, double td) {
 // ------------------------------------------------------------------------------------ init
 bool Estimator::tryInitialize(std::string* why) {
   if (tryStaticInit(why)) return true;
-  if (static_cast<int>(frames_.size()) == cfg_.init_window_size + 1 && tryDynamicInit(why)) return true;
+  if (static_cast<int>(frames_.size()) != cfg_.init_window_size + 1) return false;
+  // Both reasons: a standing start that fails the static test (features that move) is otherwise
+  // reported only as the dynamic attempt's "not enough parallax".
+  std::string dynamic_why;
+  if (tryDynamicInit(&dynamic_why)) return true;
+  if (why) *why = "static: " + *why + "; dynamic: " + dynamic_why;
   return false;
 }
 
