@@ -135,14 +135,17 @@ struct EstimatorConfig {
   /// offset_ms=20`, demo 10 s 320x256) gives ATE 0.016 m without, 0.110 / 0.020 / 0.018 m with
   /// 5 / 7.5 / 10 ms. 0: none.
   double time_offset_prior_sigma = 0.0;
-  /// The time offset is held at its value in solves with fewer tracks than this: a single
-  /// track cannot tell its own error from an offset (the ideal fast_rotation case above: 2.43 ->
-  /// 0.56 % of the path with 2). Off: over the 36-run suite 2 gives median 0.29 % (the same),
-  /// geometric mean 0.406 % (0.401), worst 4.9 % (4.7; the hall seed 2 1.72 -> 3.56 %, seed 1
-  /// 3.61 -> 2.64 %), fast_rotation 1.69 / 1.95 / 1.57 % (2.62 / 1.95 / 1.57); 3, 5, 10 hold it
-  /// during the pans, where the lag must be estimated from small solves (fast_rotation seed 2:
-  /// 9.1, 9.1, 6.6 %). 0: always estimated.
-  int time_offset_min_features = 0;
+  /// The time offset is held at its value in solves with fewer tracks than this: a single track
+  /// cannot tell its own error from an offset, and the offset is global. fast_rotation rendered
+  /// without noise, FPN or lag (true td 0): at the first pan one track set td to -20 ms and the
+  /// ATE was 2.43 % of the path; with 2, 0.56 % (td fixed at the truth: 0.37 %). The noisy
+  /// suite (36 runs, `tptio run`, 12 scenarios x seeds 1-3, 20 s), 0 -> 2: median 0.29 -> 0.29 %,
+  /// geometric mean 0.401 -> 0.406 %; without the hall (33 runs) geometric mean 0.333 -> 0.333 %,
+  /// worst 2.62 -> 1.95 % (fast_rotation seed 1, the same single-track jump: td -27 ms); the
+  /// hall, where vision adds little and every change swings it, 3.61 / 1.72 / 4.74 -> 2.64 /
+  /// 3.56 / 4.93 %. 3, 5, 10 hold it during the pans, where the lag must be estimated from
+  /// small solves (fast_rotation seed 2: 9.1, 9.1, 6.6 %). 0: always estimated.
+  int time_offset_min_features = 2;
   // --- re-integration of a preintegration when its bias moved further than this
   double reintegrate_accel_bias = 0.05;  ///< m/s^2
   double reintegrate_gyro_bias = 0.005;  ///< rad/s
