@@ -288,7 +288,7 @@ bool Estimator::tryInitialize(std::string* why) {
   // reported only as the dynamic attempt's "not enough parallax".
   std::string dynamic_why;
   if (tryDynamicInit(&dynamic_why)) return true;
-  if (why) *why = "static: " + *why + "; dynamic: " + dynamic_why;
+  *why = "static: " + *why + "; dynamic: " + dynamic_why;
   return false;
 }
 

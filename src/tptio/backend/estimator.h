@@ -119,8 +119,9 @@ struct EstimatorConfig {
   /// backend`: td locked at -28 ms from the first motion, ATE 0.51 m; with 2 ms/sqrt(s) and the
   /// gyro velocity: td ends at -2.4 ms, ATE 0.093 m). 0: a constant offset.
   double time_offset_random_walk = 0.002;
-  /// Prior std of the time offset at initialization (s), around the calibration's value, as a
-  /// filter's initial covariance; the random walk above lets it fade. Without it the first solve
+  /// Prior std of the time offset at initialization (s), around its value then (the
+  /// calibration's at the first initialization, the last estimate after a reset), as a filter's
+  /// initial covariance; the random walk above lets it fade. Without it the first solve
   /// with motion sets td freely, from however few tracks it holds: fast_rotation rendered without
   /// noise, FPN or lag (`tptio simulate --clean --no-lag`, true td 0, seed 2) got td = -20 ms at
   /// the first pan from one track, the window kept it for seconds and the tilt error went into
