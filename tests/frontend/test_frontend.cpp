@@ -5,6 +5,7 @@
 #include <map>
 #include <tuple>
 
+#include "rotating_rig.h"
 #include "synthetic_images.h"
 #include "tptio/frontend/frontend.h"
 #include "tptio/frontend/frozen_frame.h"
@@ -14,48 +15,9 @@ namespace tptio {
 namespace {
 
 constexpr int kW = 640, kH = 512;
-constexpr double kF = 400.0;
 constexpr Timestamp kDt = 33'333'333;
 
-/// A camera (= IMU frame here) rotating in front of a wide texture at infinity.
-class RotatingRig {
- public:
-  explicit RotatingRig(unsigned seed) : camera_(kW, kH, kF, kF, kW / 2.0 - 0.5, kH / 2.0 - 0.5, Distortion::None, {}) {
-    world_ = test::makeTexture(3 * kW, 3 * kH, seed, 400.0);
-  }
-  const CameraModel& camera() const { return camera_; }
-  /// Image seen with orientation R_ref_c (camera -> reference), gain/offset applied, noise added.
-  cv::Mat render(const Mat3& R_ref_c, double gain = 1.0, double offset = 0.0, unsigned noise_seed = 0) const {
-    Eigen::Matrix3d K = camera_.K();
-    Eigen::Matrix3d Kbig = K;
-    Kbig(0, 2) = 1.5 * kW - 0.5;
-    Kbig(1, 2) = 1.5 * kH - 0.5;
-    const Eigen::Matrix3d M = Kbig * R_ref_c * K.inverse();  // view pixel -> world texture pixel
-    cv::Matx33d m;
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) m(r, c) = M(r, c);
-    cv::Mat view;
-    cv::warpPerspective(world_, view, cv::Mat(m), cv::Size(kW, kH), cv::INTER_CUBIC | cv::WARP_INVERSE_MAP,
-                        cv::BORDER_REFLECT_101);
-    return test::to16(view * gain + offset, noise_seed ? 8.0 : 0.0, noise_seed);
-  }
-  /// Gyro samples (IMU = camera) for a constant rate turning R_ref_c0 into R_ref_c1 over [t0, t1].
-  static std::vector<ImuSample> gyro(const Mat3& R_ref_c0, const Mat3& R_ref_c1, Timestamp t0, Timestamp t1) {
-    const Vec3 w = so3::log(R_ref_c0.transpose() * R_ref_c1) / toSeconds(t1 - t0);
-    std::vector<ImuSample> s;
-    for (Timestamp t = t0 + 5'000'000; t <= t1 + 5'000'000; t += 5'000'000) {
-      ImuSample x;
-      x.t = t;
-      x.gyro = w;
-      s.push_back(x);
-    }
-    return s;
-  }
-
- private:
-  CameraModel camera_;
-  cv::Mat world_;
-};
+using test::RotatingRig;
 
 struct Check {
   int continued = 0;   ///< ids present in both frames

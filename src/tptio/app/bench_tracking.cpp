@@ -83,6 +83,10 @@ struct Eval {
   std::vector<double> errors_after_nuc;  // the subset on the first frame after a NUC freeze
   std::vector<double> errors_other;      // ... and on all other frames
   long outliers_stuck = 0;  // outliers that did not move (< 0.3 px) although the truth did: stuck on FPN
+  // Tracked step projected on the true step, over steps of at least 0.5 px that are not outliers:
+  // below 1 the tracker shrinks the flow (the fixed pattern or the lag holding patches back),
+  // which the estimator reads as a shorter path.
+  std::vector<double> flow_ratio;
   long features = 0, frames = 0;
   std::vector<double> t_pyr, t_pred, t_track, t_rej, t_det, t_tracking_total;
   std::vector<double> cpu_frame;  // thread CPU ms of the whole process() call (robust to a loaded machine)
@@ -147,17 +151,28 @@ int runBenchTracking(const BenchTrackingArgs& a) {
   fcfg.detector_model = a.detector_model;
   fcfg.record_lost_tracks = true;
   std::vector<Eval> evals;
-  for (const auto& name : splitCommaList(a.frontends)) {
+  for (const auto& label : splitCommaList(a.frontends)) {
+    // "NAME+fpn" / "NAME-fpn": the frontend with the fixed-pattern correction on / off, whatever
+    // the default (an ablation in one process).
+    std::string name = label;
+    FrontendConfig c = fcfg;
+    for (const char* suffix : {"+fpn", "-fpn"}) {
+      const std::string sfx = suffix;
+      if (name.size() > sfx.size() && name.compare(name.size() - sfx.size(), sfx.size(), sfx) == 0) {
+        name.resize(name.size() - sfx.size());
+        c.fpn_correction.enabled = sfx[0] == '+';
+      }
+    }
     Eval e;
     try {
-      e.fe = makeFrontend(name, cam.camera, cam.T_c_i, fcfg);
+      e.fe = makeFrontend(name, cam.camera, cam.T_c_i, c);
     } catch (const std::invalid_argument& ex) {
       throw InputError(std::string("--frontends: ") + ex.what());
     }
-    e.label = name;
+    e.label = label;
     evals.push_back(std::move(e));
-    if (a.compare_reference && name == "radiometric") {
-      FrontendConfig ref = fcfg;
+    if (a.compare_reference && label == "radiometric") {
+      FrontendConfig ref = c;
       ref.klt.simd = false;
       Eval r;
       r.fe = makeFrontend(name, cam.camera, cam.T_c_i, ref);
@@ -248,6 +263,9 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         if (!truth) continue;
         e.errors.push_back((*truth - o.uv).norm());
         if (e.errors.back() > a.outlier_px && (o.uv - it->second).norm() < 0.3) ++e.outliers_stuck;
+        const Vec2 true_step = *truth - it->second;
+        if (true_step.norm() >= 0.5 && e.errors.back() <= a.outlier_px)
+          e.flow_ratio.push_back((o.uv - it->second).dot(true_step) / true_step.squaredNorm());
         (nuc_ended ? e.errors_after_nuc : e.errors_other).push_back(e.errors.back());
         if (a.depth_edges && (++e.continued_scored % 8) == 0)  // subsampled: ray casts are slow
           e.continued_depth_edge += onDepthEdge(simulator, e.prev_T_w_c, it->second);
@@ -330,6 +348,14 @@ int runBenchTracking(const BenchTrackingArgs& a) {
     std::printf("%-24s outliers that did not move (< 0.3 px; stuck on fixed-pattern noise): %ld of %ld\n",
                 e.label.c_str(), e.outliers_stuck, out);
   }
+  for (auto& e : evals) {
+    // The mean is what a path length integrates; the median shows whether most steps are shrunk.
+    double mean = 0;
+    for (double x : e.flow_ratio) mean += x;
+    mean = e.flow_ratio.empty() ? std::nan("") : mean / e.flow_ratio.size();
+    std::printf("%-24s tracked / true flow (steps >= 0.5 px, inliers): median %.4f, mean %.4f over %zu steps\n",
+                e.label.c_str(), quantile(e.flow_ratio, 0.5), mean, e.flow_ratio.size());
+  }
   std::printf("\nlost tracks by reason (whole run):\n");
   for (auto& e : evals) {
     const auto& l = e.fe->totalLost();
@@ -408,7 +434,7 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
   sub->add_option("--scenario", a->scenario, "simulator scenario (tptio simulate --list)")->capture_default_str();
   sub->add_option("--duration", a->duration, "seconds to simulate")->capture_default_str()->check(CLI::Range(1.0, 600.0));
   sub->add_option("--seed", a->seed, "simulator seed")->capture_default_str();
-  sub->add_option("--frontends", a->frontends, "comma-separated frontends")->capture_default_str();
+  sub->add_option("--frontends", a->frontends, "comma-separated frontends; NAME+fpn / NAME-fpn: with / without the fixed-pattern correction")->capture_default_str();
   sub->add_flag("--noise-free", a->noise_free, "no temporal noise and no fixed-pattern noise");
   sub->add_flag("--no-fpn", a->no_fpn, "no fixed-pattern noise (temporal noise kept)");
   sub->add_flag("--no-noise", a->no_noise, "no temporal noise (fixed-pattern noise kept)");
@@ -434,6 +460,12 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
                 "also run radiometric on the scalar reference kernels (same tracks up to rounding; speed ratio in-process)");
   sub->add_flag("--per-frame", a->per_frame, "one line per frame and frontend: tracked, new, lost by reason");
   sub->add_flag("--no-defect-filter", a->no_defects, "no defective-pixel correction");
+  auto& fpn = a->frontend.fpn_correction;
+  sub->add_option("--fpn-gate", fpn.gate_sigmas, "fixed-pattern correction: update gate, noise sigmas (0: off)")->capture_default_str();
+  sub->add_option("--fpn-clip", fpn.clip_sigmas, "fixed-pattern correction: update clip, noise sigmas (0: off)")->capture_default_str();
+  sub->add_option("--fpn-confidence", fpn.confidence_frames, "fixed-pattern correction: confidence frames")->capture_default_str();
+  sub->add_option("--fpn-tau", fpn.time_constant_frames, "fixed-pattern correction: time constant, frames")->capture_default_str();
+  sub->add_option("--fpn-radius", fpn.highpass_radius, "fixed-pattern correction: high-pass box half-width, px")->capture_default_str();
   sub->add_option("--min-zncc", a->frontend.klt.min_zncc, "ZNCC threshold")->capture_default_str();
   sub->add_option("--max-final-step", a->frontend.klt.max_final_step, "convergence test at level 0, px")
       ->capture_default_str();

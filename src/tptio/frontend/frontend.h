@@ -15,6 +15,7 @@
 #include "tptio/core/types.h"
 #include "tptio/frontend/defect_pixels.h"
 #include "tptio/frontend/feature_manager.h"
+#include "tptio/frontend/fpn_correction.h"
 #include "tptio/frontend/frozen_frame.h"
 #include "tptio/frontend/klt_tracker.h"
 #include "tptio/frontend/outlier_rejection.h"
@@ -100,6 +101,9 @@ struct FrontendConfig {
   float max_detection_std_px = 0.f;
   FrozenFrameConfig frozen;
   DefectPixelConfig defect_pixels;  ///< radiometric frontends: replace dead/stuck pixels first
+  /// Radiometric frontends: subtract a scene-based estimate of the fixed pattern before tracking
+  /// (fpn_correction.h; the estimate is updated only while the gyro says the image moves).
+  FpnCorrectionConfig fpn_correction;
   // OpenCV LK baseline (VINS-Mono defaults).
   int lk_window = 21;
   int lk_levels = 3;
@@ -169,6 +173,7 @@ struct FrontendStats {
   double frame_difference = 0;  ///< mean |I_k - I_k-1| (frozen check)
   double noise_sigma = 0;       ///< noise estimate (frozen check)
   int defect_pixels = 0;        ///< pixels replaced by the defect correction
+  double fpn_confidence = 0;    ///< weight of the fixed-pattern estimate subtracted (0: none)
 };
 
 class Frontend {

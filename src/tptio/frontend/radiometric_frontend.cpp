@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 
 #include "tptio/core/log.h"
 #include "tptio/core/stopwatch.h"
@@ -28,7 +29,8 @@ RadiometricFrontend::RadiometricFrontend(std::string name, const CameraModel& ca
       name_(std::move(name)),
       tracker_(config.klt),
       manager_(managerConfig(config)),
-      frozen_(config.frozen) {
+      frozen_(config.frozen),
+      fpn_(config.fpn_correction) {
   DetectorFactoryOptions dopts;
   dopts.model_path = config.detector_model;
   dopts.shi_tomasi = config.shi_tomasi;
@@ -175,6 +177,21 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   if (config_.defect_pixels.enabled && (image.depth() == CV_16U || image.depth() == CV_8U)) {
     last_.defect_pixels = correctDefectivePixels(image, corrected_, config_.defect_pixels, &median_scratch_);
     input = &corrected_;
+  }
+  last_.fpn_confidence = 0;
+  if (config_.fpn_correction.enabled) {
+    if (after_freeze_ && config_.fpn_correction.reset_after_freeze) fpn_.reset();  // a NUC: a new offset table
+    fpn_.correct(*input, fpn_corrected_);
+    last_.fpn_confidence = fpn_.confidence();
+    // This frame enters the estimate after its own correction, and only if the image moved: on a
+    // still image the scene itself would become the pattern. The motion is the gyro's (the
+    // translation's share is unknown here), at the principal point.
+    if (have_prev_ && have_imu) {
+      const Mat3 R = cameraRotation(t_prev_, t);
+      const double angle = std::acos(std::clamp(0.5 * (R.trace() - 1.0), -1.0, 1.0));
+      if (angle * camera_.fx() >= config_.fpn_correction.min_motion_px) fpn_.update(*input, last_.noise_sigma);
+    }
+    input = &fpn_corrected_;
   }
   pyr_cur_.build(*input, levels);
   tm.pyramid = lapMs(&clock);

@@ -39,6 +39,8 @@ class RadiometricFrontend : public Frontend {
   FrozenFrameDetector frozen_;
   ImagePyramid pyr_prev_, pyr_cur_;
   cv::Mat corrected_, median_scratch_;
+  FpnCorrector fpn_;
+  cv::Mat fpn_corrected_;
   PatchTemplates tmpl_prev_, tmpl_cur_;
   PatchTemplates tmpl_gate_;  ///< one level-0 template: the detection gate's scratch
   bool have_prev_ = false;

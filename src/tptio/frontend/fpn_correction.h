@@ -1,0 +1,60 @@
+#pragma once
+// Scene-based fixed-pattern-noise (FPN) correction. After the camera's own flat-field correction a
+// microbolometer keeps a residual offset pattern (column stripes, per-pixel offsets) of tens of
+// millikelvin: as strong as the texture of a nearly isothermal scene. The pattern is fixed on the
+// sensor, so patches on weak texture are held back toward zero motion: in low_contrast_hall the
+// tracked flow is about half the true flow (`tptio bench tracking`, "tracked / true flow"), and the
+// estimator reads that as a shorter path.
+//
+// The estimate is the classic temporal high-pass of scene-based NUC: while the image moves, the
+// scene passes over each pixel and averages out of the pixel's spatial high-pass (the image minus
+// its local box mean), the sensor-fixed pattern does not. Updates are a running mean, then an
+// exponential average (the pattern drifts), each innovation clipped to a few noise sigmas so that
+// scene edges crossing a pixel do not burn in. The correction subtracts the estimate, scaled by the
+// confidence n / (n + confidence_frames) after n updates: a young estimate is mostly the last
+// frames' scene. Updates stop while the image does not move (the scene would become the pattern),
+// and the estimate restarts after a NUC (the camera replaces its offset table).
+// The output stays 16-bit (rounded): the tracker works on the corrected raw counts.
+#include <opencv2/core.hpp>
+
+namespace tptio {
+
+struct FpnCorrectionConfig {
+  bool enabled = false;
+  int highpass_radius = 3;             ///< box half-width of the local mean removed before averaging, px
+  double time_constant_frames = 100;   ///< exponential averaging after this many updates (running mean before)
+  /// A pixel whose innovation (high-pass minus estimate) exceeds this many noise sigmas is not
+  /// updated this frame: scene structure, not the pattern (0: off).
+  double gate_sigmas = 3.0;
+  double clip_sigmas = 0.0;            ///< innovations clipped to this many noise sigmas instead (0: off)
+  double min_clip_counts = 1.0;        ///< gate and clip never below this many counts (noise-free images)
+  double confidence_frames = 10;       ///< the estimate is applied with weight n / (n + this) after n updates
+  double min_motion_px = 0.5;          ///< update only when the gyro moved the image at least this far since the last frame
+  bool reset_after_freeze = true;      ///< restart after a NUC (frozen frames)
+};
+
+class FpnCorrector {
+ public:
+  explicit FpnCorrector(const FpnCorrectionConfig& config = {}) : config_(config) {}
+
+  /// Adds one moving frame (CV_16UC1 or CV_8UC1) to the estimate; `noise_sigma` is the frame's
+  /// temporal noise in counts (sets the innovation clip). A frame of another size restarts it.
+  void update(const cv::Mat& image, double noise_sigma);
+  /// out = image - confidence * estimate, same type as `image`, rounded and clipped to its range.
+  /// Without an estimate (or of another size) a copy. `out` may not alias `image`.
+  void correct(const cv::Mat& image, cv::Mat& out) const;
+  void reset();
+
+  int updates() const { return updates_; }
+  double confidence() const;
+  /// The pattern estimate, counts (CV_32FC1; empty before the first update).
+  const cv::Mat& estimate() const { return estimate_; }
+
+ private:
+  FpnCorrectionConfig config_;
+  cv::Mat estimate_;                    // CV_32F
+  cv::Mat mean_;                        // scratch: the local box mean, CV_32F
+  int updates_ = 0;
+};
+
+}  // namespace tptio
