@@ -20,7 +20,7 @@
 namespace tptio {
 
 struct FpnCorrectionConfig {
-  bool enabled = false;
+  bool enabled = true;
   int highpass_radius = 3;             ///< box half-width of the local mean removed before averaging, px
   double time_constant_frames = 100;   ///< exponential averaging after this many updates (running mean before)
   /// A pixel whose innovation (high-pass minus estimate) exceeds this many noise sigmas is not
@@ -29,7 +29,9 @@ struct FpnCorrectionConfig {
   double clip_sigmas = 0.0;            ///< innovations clipped to this many noise sigmas instead (0: off)
   double min_clip_counts = 1.0;        ///< gate and clip never below this many counts (noise-free images)
   double confidence_frames = 10;       ///< the estimate is applied with weight n / (n + this) after n updates
-  double min_motion_px = 0.5;          ///< update only when the gyro moved the image at least this far since the last frame
+  /// The frontend updates only when the image moved at least this far since the last frame: the
+  /// gyro's rotation at the principal point, or the median tracked step (translation).
+  double min_motion_px = 0.5;
   bool reset_after_freeze = true;      ///< restart after a NUC (frozen frames)
 };
 

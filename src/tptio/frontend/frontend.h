@@ -102,7 +102,7 @@ struct FrontendConfig {
   FrozenFrameConfig frozen;
   DefectPixelConfig defect_pixels;  ///< radiometric frontends: replace dead/stuck pixels first
   /// Radiometric frontends: subtract a scene-based estimate of the fixed pattern before tracking
-  /// (fpn_correction.h; the estimate is updated only while the gyro says the image moves).
+  /// (fpn_correction.h; the estimate is updated only while the gyro or the tracks say the image moves).
   FpnCorrectionConfig fpn_correction;
   // OpenCV LK baseline (VINS-Mono defaults).
   int lk_window = 21;
@@ -152,7 +152,7 @@ struct LostTrack {
 /// Wall time of the stages of one frame, milliseconds.
 struct FrontendTimings {
   double frozen_check = 0;
-  double pyramid = 0;      ///< defect pixels + float pyramid (radiometric) / 8-bit stretch + pyramid (baseline)
+  double pyramid = 0;      ///< defect pixels + fixed-pattern correction and update + float pyramid (radiometric) / 8-bit stretch + pyramid (baseline)
   double prediction = 0;   ///< gyro integration and per-feature prediction
   double tracking = 0;     ///< alignment, templates, forward-backward
   double rejection = 0;    ///< bearings, RANSAC, crowding

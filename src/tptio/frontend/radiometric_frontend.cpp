@@ -38,7 +38,8 @@ RadiometricFrontend::RadiometricFrontend(std::string name, const CameraModel& ca
   TPTIO_LOG(Debug) << "frontend " << name_ << ": warp " << toString(config.klt.warp) << ", photometric "
                    << toString(config.klt.photometric) << ", pattern " << toString(config.klt.pattern) << " ("
                    << tracker_.numPoints() << " samples), " << config.klt.levels << " levels, detector "
-                   << detector_->name() << ", imu prior " << (config.use_imu_prior ? "on" : "off");
+                   << detector_->name() << ", imu prior " << (config.use_imu_prior ? "on" : "off")
+                   << ", fixed-pattern correction " << (config.fpn_correction.enabled ? "on" : "off");
 }
 
 void RadiometricFrontend::detectNew(const cv::Mat& image) {
@@ -179,18 +180,11 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     input = &corrected_;
   }
   last_.fpn_confidence = 0;
+  const cv::Mat* uncorrected = input;
   if (config_.fpn_correction.enabled) {
     if (after_freeze_ && config_.fpn_correction.reset_after_freeze) fpn_.reset();  // a NUC: a new offset table
     fpn_.correct(*input, fpn_corrected_);
     last_.fpn_confidence = fpn_.confidence();
-    // This frame enters the estimate after its own correction, and only if the image moved: on a
-    // still image the scene itself would become the pattern. The motion is the gyro's (the
-    // translation's share is unknown here), at the principal point.
-    if (have_prev_ && have_imu) {
-      const Mat3 R = cameraRotation(t_prev_, t);
-      const double angle = std::acos(std::clamp(0.5 * (R.trace() - 1.0), -1.0, 1.0));
-      if (angle * camera_.fx() >= config_.fpn_correction.min_motion_px) fpn_.update(*input, last_.noise_sigma);
-    }
     input = &fpn_corrected_;
   }
   pyr_cur_.build(*input, levels);
@@ -430,8 +424,12 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
           lose(idx_[k], LossReason::Geometric, &tracks[idx_[k]].uv);
         }
     }
+    step_flow_.clear();
     for (std::size_t i = 0; i < n; ++i)
-      if (keep_[i]) ++tracks[i].length;
+      if (keep_[i]) {
+        ++tracks[i].length;
+        step_flow_.push_back((tracks[i].uv - prev_uv_[i]).norm());
+      }
     manager_.keepOnly(keep_);
     lost.crowded += manager_.removeCrowded();
     last_.tracked = static_cast<int>(manager_.tracks().size());
@@ -443,6 +441,25 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   // --- detection in the free regions ---
   detectNew(*input);
   tm.detection = lapMs(&clock);
+
+  // This frame enters the fixed-pattern estimate after its own correction, and only if the image
+  // moved: on a still image the scene itself would become the pattern. Moved: the gyro's rotation
+  // at the principal point, or the median tracked step (translation, which the gyro does not see).
+  if (config_.fpn_correction.enabled && have_prev_) {
+    double motion_px = 0;
+    if (have_imu) {
+      const Mat3 R = cameraRotation(t_prev_, t);
+      motion_px = std::acos(std::clamp(0.5 * (R.trace() - 1.0), -1.0, 1.0)) * camera_.fx();
+    }
+    if (step_flow_.size() >= 10) {
+      auto mid = step_flow_.begin() + step_flow_.size() / 2;
+      std::nth_element(step_flow_.begin(), mid, step_flow_.end());
+      motion_px = std::max(motion_px, static_cast<double>(*mid));
+    }
+    if (motion_px >= config_.fpn_correction.min_motion_px) fpn_.update(*uncorrected, last_.noise_sigma);
+  }
+  step_flow_.clear();
+  tm.pyramid += lapMs(&clock);  // the estimate's update counts with the correction (image preparation)
 
   std::swap(pyr_prev_, pyr_cur_);
   std::swap(tmpl_prev_, tmpl_cur_);
