@@ -149,6 +149,33 @@ TEST(FpnCorrection, StrongSceneEdgesDoNotBurnIn) {
   EXPECT_GT(residue[false], 3.0 * residue[true]);
 }
 
+// 8-bit images (a visible camera, or a thermal camera's AGC output) take the scalar path: the same
+// update, the correction saturated to 0..255.
+TEST(FpnCorrection, EightBitImagesAreCorrectedInTheirRange) {
+  cv::Mat img(12, 21, CV_8UC1);
+  cv::randu(img, 0, 256);
+  FpnCorrectionConfig cfg;
+  cfg.gate_sigmas = 0;
+  cfg.clip_sigmas = 0;
+  cfg.confidence_frames = 0;  // weight 1 after the first update
+  FpnCorrector fpn(cfg);
+  fpn.update(img, 1.0);
+  cv::Mat img_f, out;
+  img.convertTo(img_f, CV_32F);
+  const cv::Mat hp = highPass(img_f, cfg.highpass_radius);
+  EXPECT_LT(cv::norm(fpn.estimate(), hp, cv::NORM_INF), 1e-3);
+  fpn.correct(img, out);
+  ASSERT_EQ(out.type(), CV_8UC1);
+  int saturated = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const double want = img.at<std::uint8_t>(y, x) - hp.at<float>(y, x);  // = the local mean
+      saturated += want < 0 || want > 255;
+      EXPECT_LE(std::abs(out.at<std::uint8_t>(y, x) - std::min(255.0, std::max(0.0, want))), 0.5 + 1e-3);
+    }
+  EXPECT_EQ(saturated, 0) << "the local mean of an 8-bit image is in range";
+}
+
 TEST(FpnCorrection, ResetAndSizeChangeRestart) {
   FpnCorrector fpn;
   cv::Mat a(20, 30, CV_16UC1, cv::Scalar(5000)), b(21, 30, CV_16UC1, cv::Scalar(5000));
