@@ -33,6 +33,9 @@ struct FpnCorrectionConfig {
   /// gyro's rotation at the principal point, or the median tracked step (translation).
   double min_motion_px = 0.5;
   bool reset_after_freeze = true;      ///< restart after a NUC (frozen frames)
+  /// The frontend offers every n-th moving frame to the estimate (consecutive frames see nearly
+  /// the same scene at each pixel, so little is lost; the update is most of the cost).
+  int update_every = 1;
 };
 
 class FpnCorrector {

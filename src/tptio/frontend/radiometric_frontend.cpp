@@ -456,7 +456,9 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       std::nth_element(step_flow_.begin(), mid, step_flow_.end());
       motion_px = std::max(motion_px, static_cast<double>(*mid));
     }
-    if (motion_px >= config_.fpn_correction.min_motion_px) fpn_.update(*uncorrected, last_.noise_sigma);
+    if (motion_px >= config_.fpn_correction.min_motion_px &&
+        ++fpn_moving_frames_ % std::max(1, config_.fpn_correction.update_every) == 0)
+      fpn_.update(*uncorrected, last_.noise_sigma);
   }
   step_flow_.clear();
   tm.pyramid += lapMs(&clock);  // the estimate's update counts with the correction (image preparation)
