@@ -63,7 +63,14 @@ struct EstimatorConfig {
   /// sigma^2 = pixel_sigma^2 + motion_sigma_s^2 (|v_i|^2 + |v_j|^2), v in px/s. A microbolometer
   /// smears a moving scene over its time constant, so fast-moving features are located less
   /// precisely (and their time-offset correction is less exact). 0: constant noise.
-  double motion_sigma_s = 0.0;
+  /// Measured (session 11: tracks of `tptio track` reprojected with the true poses and depths): during
+  /// fast_rotation's 4 rad/s pans the tracks are best explained by a 5 ms delay (half the 10 ms
+  /// time constant), and even then the median error is 2 px, p90 4-13 px: the smear moves a
+  /// track's point along it as the speed changes. Default 3 ms, with the time-offset prior
+  /// below (which holds td when the fast observations, its main information, are down-weighted):
+  /// the 36-run suite median 0.27 -> 0.27 %, geometric mean 0.395 -> 0.365 %, worst 8.1 -> 4.5 %;
+  /// fast_rotation's accelerometer-bias excursion at the first pan 0.24-0.25 -> 0.13-0.18 m/s^2.
+  double motion_sigma_s = 0.003;
   std::string robust_loss = "cauchy";  ///< "cauchy", "huber" or "none"
   double robust_scale = 1.0;           ///< loss scale in standard deviations
   int max_features = 200;              ///< at most this many tracks in the optimization
@@ -127,7 +134,8 @@ struct EstimatorConfig {
   /// the first pan from one track, the window kept it for seconds and the tilt error went into
   /// the accelerometer bias: ATE 2.43 % of the path; with a 3 / 5 / 10 ms prior 0.51 / 0.44 /
   /// 0.43 %; td fixed at the truth 0.37 %. With the simulated 10 ms lag (`--clean`): none 5.5 %,
-  /// 3 / 5 / 10 ms 7.3 / 1.44 / 1.03 %. Off by default, because the 36-run suite (`tptio run`,
+  /// 3 / 5 / 10 ms 7.3 / 1.44 / 1.03 %. Default 10 ms since session 11 (with motion_sigma_s,
+  /// see there; alone it leaves the first-pan excursion as it is). Session 10 had it off, because the 36-run suite (`tptio run`,
   /// 12 scenarios x seeds 1-3, 20 s) does not confirm it: none / 3 / 5 / 7.5 / 10 ms give median
   /// 0.29 / 0.31 / 0.29 / 0.335 / 0.325 %, geometric mean 0.401 / 0.420 / 0.385 / 0.395 / 0.397 %,
   /// worst 4.7 / 5.0 / 4.05 / 5.0 / 5.2 % (the hall, whose runs swing by 2x between them);
@@ -135,7 +143,7 @@ struct EstimatorConfig {
   /// prior tighter than the calibration's error costs: a 20 ms clock offset (`--inject
   /// offset_ms=20`, demo 10 s 320x256) gives ATE 0.016 m without, 0.110 / 0.020 / 0.018 m with
   /// 5 / 7.5 / 10 ms. 0: none.
-  double time_offset_prior_sigma = 0.0;
+  double time_offset_prior_sigma = 0.01;
   /// The time offset is held at its value in solves with fewer tracks than this: a single track
   /// cannot tell its own error from an offset, and the offset is global. fast_rotation rendered
   /// without noise, FPN or lag (true td 0): at the first pan one track set td to -20 ms and the
