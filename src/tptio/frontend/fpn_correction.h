@@ -9,8 +9,8 @@
 // The estimate is the classic temporal high-pass of scene-based NUC: while the image moves, the
 // scene passes over each pixel and averages out of the pixel's spatial high-pass (the image minus
 // its local box mean), the sensor-fixed pattern does not. Updates are a running mean, then an
-// exponential average (the pattern drifts), each innovation clipped to a few noise sigmas so that
-// scene edges crossing a pixel do not burn in. The correction subtracts the estimate, scaled by the
+// exponential average (the pattern drifts); a pixel whose innovation exceeds a few noise sigmas
+// is left out of that frame's update (gated), so that scene edges crossing it do not burn in. The correction subtracts the estimate, scaled by the
 // confidence n / (n + confidence_frames) after n updates: a young estimate is mostly the last
 // frames' scene. Updates stop while the image does not move (the scene would become the pattern),
 // and the estimate restarts after a NUC (the camera replaces its offset table).
@@ -43,7 +43,7 @@ class FpnCorrector {
   explicit FpnCorrector(const FpnCorrectionConfig& config = {}) : config_(config) {}
 
   /// Adds one moving frame (CV_16UC1 or CV_8UC1) to the estimate; `noise_sigma` is the frame's
-  /// temporal noise in counts (sets the innovation clip). A frame of another size restarts it.
+  /// temporal noise in counts (sets the gate and the clip). A frame of another size restarts it.
   void update(const cv::Mat& image, double noise_sigma);
   /// out = image - confidence * estimate, same type as `image`, rounded and clipped to its range.
   /// Without an estimate (or of another size) a copy. `out` may not alias `image`.
