@@ -66,8 +66,7 @@ TEST(FpnCorrection, CorrectionRoundsAndSaturates) {
   cv::Mat pattern_img(16, 35, CV_16UC1);
   cv::randu(pattern_img, 1000, 1400);
   FpnCorrectionConfig cfg;
-  cfg.gate_sigmas = 0;  // no gate, no clip: the estimate is the high-pass itself
-  cfg.clip_sigmas = 0;
+  cfg.gate_sigmas = 0;  // no gate: the estimate is the high-pass itself
   cfg.confidence_frames = 1;  // one update: weight 1/2
   FpnCorrector fpn(cfg);
   cv::Mat out;
@@ -128,7 +127,7 @@ TEST(FpnCorrection, LearnsASensorFixedPatternUnderAMovingScene) {
 }
 
 // Scene structure far above the noise does not enter the estimate through the gate; without the
-// gate (and without a clip) it would.
+// gate it would.
 TEST(FpnCorrection, StrongSceneEdgesDoNotBurnIn) {
   const int w = 160, h = 128;
   const cv::Mat world = test::makeTexture(3 * w, 3 * h, 21, 300.0, 1.0);
@@ -136,7 +135,6 @@ TEST(FpnCorrection, StrongSceneEdgesDoNotBurnIn) {
   for (const bool gated : {true, false}) {
     FpnCorrectionConfig cfg;
     cfg.gate_sigmas = gated ? 3.0 : 0.0;
-    cfg.clip_sigmas = 0.0;
     FpnCorrector fpn(cfg);
     cv::RNG rng(22);
     for (int k = 0; k < 60; ++k) {
@@ -150,13 +148,12 @@ TEST(FpnCorrection, StrongSceneEdgesDoNotBurnIn) {
 }
 
 // 8-bit images (a visible camera, or a thermal camera's AGC output) take the scalar path: the same
-// update, the correction saturated to 0..255.
+// update, the correction rounded and saturated to 0..255.
 TEST(FpnCorrection, EightBitImagesAreCorrectedInTheirRange) {
   cv::Mat img(12, 21, CV_8UC1);
   cv::randu(img, 0, 256);
   FpnCorrectionConfig cfg;
   cfg.gate_sigmas = 0;
-  cfg.clip_sigmas = 0;
   cfg.confidence_frames = 0;  // weight 1 after the first update
   FpnCorrector fpn(cfg);
   fpn.update(img, 1.0);
@@ -164,16 +161,23 @@ TEST(FpnCorrection, EightBitImagesAreCorrectedInTheirRange) {
   img.convertTo(img_f, CV_32F);
   const cv::Mat hp = highPass(img_f, cfg.highpass_radius);
   EXPECT_LT(cv::norm(fpn.estimate(), hp, cv::NORM_INF), 1e-3);
-  fpn.correct(img, out);
+  // Another frame with the extremes: that estimate pushes some pixels past 0 and 255.
+  cv::Mat other(img.size(), CV_8UC1);
+  cv::randu(other, 0, 256);
+  for (int x = 0; x < other.cols; x += 2) other.at<std::uint8_t>(0, x) = x % 4 ? 255 : 0;
+  fpn.correct(other, out);
   ASSERT_EQ(out.type(), CV_8UC1);
-  int saturated = 0;
+  int low = 0, high = 0;
   for (int y = 0; y < img.rows; ++y)
     for (int x = 0; x < img.cols; ++x) {
-      const double want = img.at<std::uint8_t>(y, x) - hp.at<float>(y, x);  // = the local mean
-      saturated += want < 0 || want > 255;
-      EXPECT_LE(std::abs(out.at<std::uint8_t>(y, x) - std::min(255.0, std::max(0.0, want))), 0.5 + 1e-3);
+      const double want = other.at<std::uint8_t>(y, x) - hp.at<float>(y, x);
+      low += want < 0;
+      high += want > 255;
+      EXPECT_LE(std::abs(out.at<std::uint8_t>(y, x) - std::min(255.0, std::max(0.0, want))), 0.5 + 1e-3)
+          << "at " << x << "," << y;
     }
-  EXPECT_EQ(saturated, 0) << "the local mean of an 8-bit image is in range";
+  EXPECT_GT(low, 0) << "the test must exercise the saturation at 0";
+  EXPECT_GT(high, 0) << "... and at 255";
 }
 
 TEST(FpnCorrection, ResetAndSizeChangeRestart) {

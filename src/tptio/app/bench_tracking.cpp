@@ -462,10 +462,8 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
   sub->add_flag("--no-defect-filter", a->no_defects, "no defective-pixel correction");
   auto& fpn = a->frontend.fpn_correction;
   sub->add_option("--fpn-gate", fpn.gate_sigmas, "fixed-pattern correction: update gate, noise sigmas (0: off)")->capture_default_str();
-  sub->add_option("--fpn-clip", fpn.clip_sigmas, "fixed-pattern correction: update clip, noise sigmas (0: off)")->capture_default_str();
   sub->add_option("--fpn-confidence", fpn.confidence_frames, "fixed-pattern correction: confidence frames")->capture_default_str();
   sub->add_option("--fpn-tau", fpn.time_constant_frames, "fixed-pattern correction: time constant, frames")->capture_default_str();
-  sub->add_option("--fpn-every", fpn.update_every, "fixed-pattern correction: update from every n-th moving frame")->capture_default_str();
   sub->add_option("--fpn-radius", fpn.highpass_radius, "fixed-pattern correction: high-pass box half-width, px")->capture_default_str();
   sub->add_option("--min-zncc", a->frontend.klt.min_zncc, "ZNCC threshold")->capture_default_str();
   sub->add_option("--max-final-step", a->frontend.klt.max_final_step, "convergence test at level 0, px")

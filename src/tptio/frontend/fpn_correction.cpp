@@ -41,9 +41,9 @@ void subtractScaled(const cv::Mat& image, const cv::Mat& estimate, float w, cv::
   }
 }
 
-// estimate += rate * clip(d) where |d| <= gate, d = image - mean - estimate (the innovation).
+// estimate += rate * d where |d| <= gate, d = image - mean - estimate (the innovation).
 template <typename T>
-void accumulate(const cv::Mat& image, const cv::Mat& mean, cv::Mat& estimate, float rate, float gate, float clip) {
+void accumulate(const cv::Mat& image, const cv::Mat& mean, cv::Mat& estimate, float rate, float gate) {
   for (int y = 0; y < image.rows; ++y) {
     const T* __restrict in = image.ptr<T>(y);
     const float* __restrict m = mean.ptr<float>(y);
@@ -52,13 +52,11 @@ void accumulate(const cv::Mat& image, const cv::Mat& mean, cv::Mat& estimate, fl
 #if CV_SIMD128
     if constexpr (std::is_same_v<T, std::uint16_t>) {
       const cv::v_float32x4 vrate = cv::v_setall_f32(rate), vgate = cv::v_setall_f32(gate),
-                            vclip = cv::v_setall_f32(clip), vnclip = cv::v_setall_f32(-clip),
                             vzero = cv::v_setzero_f32();
       auto step = [&](const cv::v_float32x4& i, float* fp, const float* mp) {
         const cv::v_float32x4 fv = cv::v_load(fp);
         const cv::v_float32x4 d = i - cv::v_load(mp) - fv;
-        const cv::v_float32x4 c = cv::v_min(cv::v_max(d, vnclip), vclip) * vrate;
-        cv::v_store(fp, fv + cv::v_select(cv::v_abs(d) <= vgate, c, vzero));
+        cv::v_store(fp, fv + cv::v_select(cv::v_abs(d) <= vgate, d * vrate, vzero));
       };
       for (; x + 8 <= image.cols; x += 8) {
         cv::v_uint32x4 p0, p1;
@@ -70,7 +68,7 @@ void accumulate(const cv::Mat& image, const cv::Mat& mean, cv::Mat& estimate, fl
 #endif
     for (; x < image.cols; ++x) {
       const float d = static_cast<float>(in[x]) - m[x] - f[x];
-      if (std::abs(d) <= gate) f[x] += rate * std::min(std::max(d, -clip), clip);
+      if (std::abs(d) <= gate) f[x] += rate * d;
     }
   }
 }
@@ -96,15 +94,13 @@ void FpnCorrector::update(const cv::Mat& image, double noise_sigma) {
   const double sigma = std::max(0.0, noise_sigma);
   constexpr float inf = std::numeric_limits<float>::infinity();
   const float gate = config_.gate_sigmas > 0
-                         ? static_cast<float>(std::max(config_.min_clip_counts, config_.gate_sigmas * sigma)) : inf;
-  const float clip = config_.clip_sigmas > 0
-                         ? static_cast<float>(std::max(config_.min_clip_counts, config_.clip_sigmas * sigma)) : inf;
+                         ? static_cast<float>(std::max(config_.min_gate_counts, config_.gate_sigmas * sigma)) : inf;
   ++updates_;
   const float rate = static_cast<float>(std::max(1.0 / updates_, 1.0 / std::max(1.0, config_.time_constant_frames)));
   if (image.depth() == CV_16U)
-    accumulate<std::uint16_t>(image, mean_, estimate_, rate, gate, clip);
+    accumulate<std::uint16_t>(image, mean_, estimate_, rate, gate);
   else
-    accumulate<std::uint8_t>(image, mean_, estimate_, rate, gate, clip);
+    accumulate<std::uint8_t>(image, mean_, estimate_, rate, gate);
 }
 
 void FpnCorrector::correct(const cv::Mat& image, cv::Mat& out) const {

@@ -24,18 +24,15 @@ struct FpnCorrectionConfig {
   int highpass_radius = 3;             ///< box half-width of the local mean removed before averaging, px
   double time_constant_frames = 100;   ///< exponential averaging after this many updates (running mean before)
   /// A pixel whose innovation (high-pass minus estimate) exceeds this many noise sigmas is not
-  /// updated this frame: scene structure, not the pattern (0: off).
+  /// updated this frame: scene structure, not the pattern (0: off). Clipping the innovation to 3
+  /// sigmas instead let scene edges in (fast_rotation, 36-run suite: 6.6 / 4.3 / 10.1 % of the path).
   double gate_sigmas = 3.0;
-  double clip_sigmas = 0.0;            ///< innovations clipped to this many noise sigmas instead (0: off)
-  double min_clip_counts = 1.0;        ///< gate and clip never below this many counts (noise-free images)
+  double min_gate_counts = 1.0;        ///< the gate never below this many counts (noise-free images)
   double confidence_frames = 10;       ///< the estimate is applied with weight n / (n + this) after n updates
   /// The frontend updates only when the image moved at least this far since the last frame: the
   /// gyro's rotation at the principal point, or the median tracked step (translation).
   double min_motion_px = 0.5;
   bool reset_after_freeze = true;      ///< restart after a NUC (frozen frames)
-  /// The frontend offers every n-th moving frame to the estimate (consecutive frames see nearly
-  /// the same scene at each pixel, so little is lost; the update is most of the cost).
-  int update_every = 1;
 };
 
 class FpnCorrector {
@@ -43,7 +40,7 @@ class FpnCorrector {
   explicit FpnCorrector(const FpnCorrectionConfig& config = {}) : config_(config) {}
 
   /// Adds one moving frame (CV_16UC1 or CV_8UC1) to the estimate; `noise_sigma` is the frame's
-  /// temporal noise in counts (sets the gate and the clip). A frame of another size restarts it.
+  /// temporal noise in counts (sets the gate). A frame of another size restarts it.
   void update(const cv::Mat& image, double noise_sigma);
   /// out = image - confidence * estimate, same type as `image`, rounded and clipped to its range.
   /// Without an estimate (or of another size) a copy. `out` may not alias `image`.

@@ -195,11 +195,14 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   tmpl_cur_.reset(2 * std::max(1, config_.max_features), pyr_cur_.levels(), n_points);
   next_slot_ = 0;
   auto& tracks = manager_.tracks();
+  // The gyro's rotation since the previous frame: the tracker's prior and the fixed-pattern
+  // update's motion test.
+  const Mat3 R_gyro = have_prev_ && have_imu ? cameraRotation(t_prev_, t) : Mat3::Identity();
 
   if (have_prev_ && !tracks.empty()) {
     // --- prediction through the gyro rotation (infinite homography) ---
     const bool use_prior = config_.use_imu_prior && have_imu;
-    const Mat3 R_c1_c0 = use_prior ? cameraRotation(t_prev_, t) : Mat3::Identity();
+    const Mat3 R_c1_c0 = use_prior ? R_gyro : Mat3::Identity();
     const std::size_t n = tracks.size();
     pred_uv_.resize(n);
     pred_angle_.resize(n);
@@ -424,11 +427,11 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
           lose(idx_[k], LossReason::Geometric, &tracks[idx_[k]].uv);
         }
     }
-    step_flow_.clear();
+    const bool want_flow = config_.fpn_correction.enabled;
     for (std::size_t i = 0; i < n; ++i)
       if (keep_[i]) {
         ++tracks[i].length;
-        step_flow_.push_back((tracks[i].uv - prev_uv_[i]).norm());
+        if (want_flow) step_flow_.push_back((tracks[i].uv - prev_uv_[i]).norm());
       }
     manager_.keepOnly(keep_);
     lost.crowded += manager_.removeCrowded();
@@ -446,19 +449,13 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   // moved: on a still image the scene itself would become the pattern. Moved: the gyro's rotation
   // at the principal point, or the median tracked step (translation, which the gyro does not see).
   if (config_.fpn_correction.enabled && have_prev_) {
-    double motion_px = 0;
-    if (have_imu) {
-      const Mat3 R = cameraRotation(t_prev_, t);
-      motion_px = std::acos(std::clamp(0.5 * (R.trace() - 1.0), -1.0, 1.0)) * camera_.fx();
-    }
+    double motion_px = std::acos(std::clamp(0.5 * (R_gyro.trace() - 1.0), -1.0, 1.0)) * camera_.fx();
     if (step_flow_.size() >= 10) {
       auto mid = step_flow_.begin() + step_flow_.size() / 2;
       std::nth_element(step_flow_.begin(), mid, step_flow_.end());
       motion_px = std::max(motion_px, static_cast<double>(*mid));
     }
-    if (motion_px >= config_.fpn_correction.min_motion_px &&
-        ++fpn_moving_frames_ % std::max(1, config_.fpn_correction.update_every) == 0)
-      fpn_.update(*uncorrected, last_.noise_sigma);
+    if (motion_px >= config_.fpn_correction.min_motion_px) fpn_.update(*uncorrected, last_.noise_sigma);
   }
   step_flow_.clear();
   tm.pyramid += lapMs(&clock);  // the estimate's update counts with the correction (image preparation)

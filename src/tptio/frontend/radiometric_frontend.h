@@ -41,8 +41,7 @@ class RadiometricFrontend : public Frontend {
   cv::Mat corrected_, median_scratch_;
   FpnCorrector fpn_;
   cv::Mat fpn_corrected_;
-  long fpn_moving_frames_ = 0;     ///< moving frames seen by the fixed-pattern correction
-  std::vector<float> step_flow_;  ///< |uv - previous uv| of the tracks kept this frame (scratch)
+  std::vector<float> step_flow_;  ///< |uv - previous uv| of the tracks kept this frame (fixed-pattern motion test; scratch)
   PatchTemplates tmpl_prev_, tmpl_cur_;
   PatchTemplates tmpl_gate_;  ///< one level-0 template: the detection gate's scratch
   bool have_prev_ = false;

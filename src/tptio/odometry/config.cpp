@@ -112,11 +112,9 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"fpn_correction", num(&fe.fpn_correction.enabled, "radiometric: subtract a scene-based estimate of the fixed-pattern noise before tracking")},
       {"fpn_highpass_radius", num(&fe.fpn_correction.highpass_radius, "fpn correction: box half-width of the local mean removed, px")},
       {"fpn_time_constant_frames", num(&fe.fpn_correction.time_constant_frames, "fpn correction: exponential averaging over about this many moving frames")},
-      {"fpn_clip_sigmas", num(&fe.fpn_correction.clip_sigmas, "fpn correction: per-frame change of a pixel's estimate at most this many noise sigmas")},
       {"fpn_gate_sigmas", num(&fe.fpn_correction.gate_sigmas, "fpn correction: pixels whose change exceeds this many noise sigmas are not updated (0: off)")},
       {"fpn_confidence_frames", num(&fe.fpn_correction.confidence_frames, "fpn correction: estimate applied with weight n / (n + this) after n updates")},
-      {"fpn_update_every", num(&fe.fpn_correction.update_every, "fpn correction: update from every n-th moving frame")},
-      {"fpn_min_motion_px", num(&fe.fpn_correction.min_motion_px, "fpn correction: update only when the gyro moved the image this far since the last frame, px")},
+      {"fpn_min_motion_px", num(&fe.fpn_correction.min_motion_px, "fpn correction: update only when the image moved this far since the last frame (gyro rotation or median tracked step), px")},
       {"max_detection_std_px", num(&fe.max_detection_std_px, "new detections need a predicted localization std under the frame's noise below this, px (0: off)")},
   };
   s["estimator"] = {
