@@ -292,6 +292,13 @@ TEST(DefectPixels, FastPassEqualsTheDefinitionOnEveryPixel) {
         EXPECT_EQ(replaced, expected_replaced);
         EXPECT_GT(replaced, 0);
         EXPECT_EQ(cv::norm(out, expected, cv::NORM_INF), 0.0);
+        // In row bands on a pool: the same pixels and count.
+        for (int threads : {2, 3}) {
+          WorkerPool pool(threads);
+          cv::Mat banded;
+          EXPECT_EQ(correctDefectivePixels(img, banded, cfg, nullptr, &pool), expected_replaced) << threads;
+          EXPECT_EQ(cv::norm(banded, expected, cv::NORM_INF), 0.0) << threads;
+        }
       }
     }
   }

@@ -90,6 +90,13 @@ TEST(FpnCorrection, CorrectionRoundsAndSaturates) {
       high += want > 65535;
     }
   EXPECT_GT(low + high, 0) << "the test must exercise the saturation";
+  // In row bands on a pool (16 rows over 2 and 3 threads): the same output.
+  for (int threads : {2, 3}) {
+    WorkerPool pool(threads);
+    cv::Mat banded;
+    fpn.correct(img, banded, &pool);
+    EXPECT_EQ(cv::norm(banded, out, cv::NORM_INF), 0) << threads << " threads";
+  }
 }
 
 // A weak scene (std 3 counts) moving over the sensor, a fixed pattern of the same strength and

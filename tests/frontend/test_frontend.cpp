@@ -215,6 +215,40 @@ TEST(Frontend, TracksSurviveANucLikeGainAndOffsetJump) {
   }
 }
 
+// The alignments of a frame run on FrontendConfig::threads threads: the tracks must be the same
+// on any count (replay is deterministic), here through a rotation, a gain jump and new detections.
+TEST(Frontend, TracksAreTheSameOnAnyThreadCount) {
+  RotatingRig rig(29);
+  std::vector<std::vector<FrameFeatures>> runs;
+  for (int threads : {1, 2, 3}) {
+    FrontendConfig cfg;
+    cfg.threads = threads;
+    auto fe = makeFrontend("radiometric", rig.camera(), SE3(), cfg);
+    std::vector<FrameFeatures> out;
+    Mat3 R = Mat3::Identity();
+    out.push_back(fe->process(0, rig.render(R, 1, 0, 1), {}));
+    for (int k = 1; k < 8; ++k) {
+      const Mat3 Rn = R * so3::exp(Vec3(0.002 * k, 0.015, -0.003));
+      out.push_back(fe->process(k * kDt, rig.render(Rn, k < 5 ? 1.0 : 1.3, 0, 1 + k),
+                                RotatingRig::gyro(R, Rn, (k - 1) * kDt, k * kDt)));
+      R = Rn;
+    }
+    runs.push_back(out);
+  }
+  ASSERT_GT(runs[0].back().features.size(), 50u);
+  for (std::size_t r = 1; r < runs.size(); ++r)
+    for (std::size_t k = 0; k < runs[0].size(); ++k) {
+      const auto& a = runs[0][k].features;
+      const auto& b = runs[r][k].features;
+      ASSERT_EQ(a.size(), b.size()) << "frame " << k;
+      for (std::size_t i = 0; i < a.size(); ++i) {
+        EXPECT_EQ(a[i].id, b[i].id);
+        EXPECT_EQ(a[i].uv, b[i].uv) << "frame " << k << " feature " << a[i].id;
+        EXPECT_EQ(a[i].track_length, b[i].track_length);
+      }
+    }
+}
+
 TEST(Frontend, ASceneCutEndsAllTracks) {
   // Frame 1 shows a different world: forward-backward, ZNCC and RANSAC must end (almost) every
   // track, and the reasons are counted.

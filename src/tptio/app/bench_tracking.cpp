@@ -471,6 +471,9 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
   sub->add_option("--klt-levels", a->frontend.klt.levels, "pyramid levels")->capture_default_str();
   sub->add_option("--klt-iterations", a->frontend.klt.max_iterations, "GN iterations per level")->capture_default_str();
   sub->add_option("--fb-levels", a->frontend.fb_levels, "levels of the backward pass (0: all)")->capture_default_str();
+  sub->add_option("--threads", a->frontend.threads, "threads that align the features of a frame (radiometric frontends)")->capture_default_str();
+  sub->add_option("--max-detection-std", a->frontend.max_detection_std_px, "new detections need a predicted localization std below this, px (0: off)")->capture_default_str();
+  sub->add_option("--detector-threshold", a->frontend.detector_threshold, "minimum detector score of a new detection (0: the detector's default)")->capture_default_str();
   sub->add_option("--pattern", a->pattern, "disc52, square9, square11")->capture_default_str();
   sub->add_option("--pattern-spacing", a->frontend.klt.pattern_spacing, "sample spacing, px")->capture_default_str();
   sub->add_option("--ransac-px", a->frontend.ransac_threshold_px, "epipolar threshold, px")->capture_default_str();

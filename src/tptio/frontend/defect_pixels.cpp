@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
+#include <functional>
 #include <cmath>
 #include <cstdlib>
 #include <opencv2/imgproc.hpp>
@@ -84,9 +86,21 @@ int medianResidual(const cv::Mat& in, const cv::Mat& med) {
 
 }  // namespace
 
-int correctDefectivePixels(const cv::Mat& in, cv::Mat& out, const DefectPixelConfig& config, cv::Mat* scratch) {
+int correctDefectivePixels(const cv::Mat& in, cv::Mat& out, const DefectPixelConfig& config, cv::Mat* scratch,
+                           WorkerPool* pool) {
   cv::Mat local;
   cv::Mat& med = scratch ? *scratch : local;
+  // Row bands, one per thread, for the replacement (cv::medianBlur runs on the whole image: on a
+  // row range it does not read the rows around it, and band-wise medians measured no faster).
+  const int threads = pool ? pool->threads() : 1;
+  const int band = (in.rows + threads - 1) / std::max(1, threads);
+  auto forBands = [&](const std::function<void(int, int)>& fn) {
+    if (threads <= 1 || in.rows < 2 * 8) {
+      fn(0, in.rows);
+      return;
+    }
+    pool->parallelFor(threads, 1, [&](int b, int) { fn(b * band, std::min(in.rows, (b + 1) * band)); });
+  };
   cv::medianBlur(in, med, 3);
   // Robust sigma of the residual from a sparse sample: 1.4826 * median |I - med|.
   const bool u16 = in.depth() == CV_16U;
@@ -94,14 +108,18 @@ int correctDefectivePixels(const cv::Mat& in, cv::Mat& out, const DefectPixelCon
   const double sigma = median_residual >= 0 ? 1.4826 * median_residual : 0.0;
   const int thr = std::max(0, static_cast<int>(std::ceil(std::max(config.min_counts, config.k_sigma * std::max(sigma, 0.5)))));
   out.create(in.size(), in.type());
-  int replaced = 0;
-  for (int y = 0; y < in.rows; ++y) {
-    if (u16)
-      replaced += replaceFar(in.ptr<unsigned short>(y), med.ptr<unsigned short>(y), out.ptr<unsigned short>(y), in.cols, thr);
-    else
-      replaced += replaceFar(in.ptr<unsigned char>(y), med.ptr<unsigned char>(y), out.ptr<unsigned char>(y), in.cols, thr);
-  }
-  return replaced;
+  std::atomic<int> replaced{0};
+  forBands([&](int r0, int r1) {
+    int n = 0;
+    for (int y = r0; y < r1; ++y) {
+      if (u16)
+        n += replaceFar(in.ptr<unsigned short>(y), med.ptr<unsigned short>(y), out.ptr<unsigned short>(y), in.cols, thr);
+      else
+        n += replaceFar(in.ptr<unsigned char>(y), med.ptr<unsigned char>(y), out.ptr<unsigned char>(y), in.cols, thr);
+    }
+    replaced += n;
+  });
+  return replaced.load();
 }
 
 }  // namespace tptio

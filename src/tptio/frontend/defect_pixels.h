@@ -7,6 +7,8 @@
 // pixels keep their raw 16-bit value.
 #include <opencv2/core.hpp>
 
+#include "tptio/core/worker_pool.h"
+
 namespace tptio {
 
 struct DefectPixelConfig {
@@ -16,6 +18,8 @@ struct DefectPixelConfig {
 };
 
 /// in: CV_16UC1 / CV_8UC1. out: same type (may not alias `in`). Returns the number of pixels replaced.
-int correctDefectivePixels(const cv::Mat& in, cv::Mat& out, const DefectPixelConfig& config, cv::Mat* scratch = nullptr);
+/// pool: the median and the replacement run in row bands on its threads (same output).
+int correctDefectivePixels(const cv::Mat& in, cv::Mat& out, const DefectPixelConfig& config, cv::Mat* scratch = nullptr,
+                           WorkerPool* pool = nullptr);
 
 }  // namespace tptio

@@ -13,6 +13,8 @@ namespace tptio {
 struct DetectorFactoryOptions {
   std::string model_path;  ///< ThermalPoint .onnx (empty: the detector's default location)
   ShiTomasiConfig shi_tomasi;  ///< the Shi-Tomasi detector's parameters
+  bool thermalpoint_half_resolution = false;  ///< ThermalPoint: infer on the image downsampled by 2
+  int thermalpoint_threads = 0;  ///< ThermalPoint: cv::setNumThreads before inference (<= 0: keep)
 };
 
 /// "shi-tomasi" (default) and, once the ThermalPoint module provides it, "thermalpoint".

@@ -15,9 +15,9 @@ namespace {
 // scalar versions cost ~1.5 ms per 640x512 frame. Scalar tails and 8-bit images round the same way
 // (to nearest even).
 template <typename T>
-void subtractScaled(const cv::Mat& image, const cv::Mat& estimate, float w, cv::Mat& out) {
+void subtractScaled(const cv::Mat& image, const cv::Mat& estimate, float w, cv::Mat& out, int y0, int y1) {
   constexpr float hi = static_cast<float>(std::numeric_limits<T>::max());
-  for (int y = 0; y < image.rows; ++y) {
+  for (int y = y0; y < y1; ++y) {
     const T* __restrict in = image.ptr<T>(y);
     const float* __restrict f = estimate.ptr<float>(y);
     T* __restrict o = out.ptr<T>(y);
@@ -103,7 +103,7 @@ void FpnCorrector::update(const cv::Mat& image, double noise_sigma) {
     accumulate<std::uint8_t>(image, mean_, estimate_, rate, gate);
 }
 
-void FpnCorrector::correct(const cv::Mat& image, cv::Mat& out) const {
+void FpnCorrector::correct(const cv::Mat& image, cv::Mat& out, WorkerPool* pool) const {
   const double w = confidence();
   if (estimate_.empty() || estimate_.size() != image.size() || w <= 0.0 || image.channels() != 1 ||
       (image.depth() != CV_16U && image.depth() != CV_8U)) {
@@ -111,10 +111,19 @@ void FpnCorrector::correct(const cv::Mat& image, cv::Mat& out) const {
     return;
   }
   out.create(image.size(), image.type());
-  if (image.depth() == CV_16U)
-    subtractScaled<std::uint16_t>(image, estimate_, static_cast<float>(w), out);
-  else
-    subtractScaled<std::uint8_t>(image, estimate_, static_cast<float>(w), out);
+  const float wf = static_cast<float>(w);
+  auto rows = [&](int y0, int y1) {
+    if (image.depth() == CV_16U)
+      subtractScaled<std::uint16_t>(image, estimate_, wf, out, y0, y1);
+    else
+      subtractScaled<std::uint8_t>(image, estimate_, wf, out, y0, y1);
+  };
+  if (!pool || pool->threads() <= 1) {
+    rows(0, image.rows);
+    return;
+  }
+  const int band = (image.rows + pool->threads() - 1) / pool->threads();
+  pool->parallelFor(image.rows, band, rows);
 }
 
 }  // namespace tptio

@@ -17,6 +17,8 @@
 // The output stays 16-bit (rounded): the tracker works on the corrected raw counts.
 #include <opencv2/core.hpp>
 
+#include "tptio/core/worker_pool.h"
+
 namespace tptio {
 
 struct FpnCorrectionConfig {
@@ -43,8 +45,9 @@ class FpnCorrector {
   /// temporal noise in counts (sets the gate). A frame of another size restarts it.
   void update(const cv::Mat& image, double noise_sigma);
   /// out = image - confidence * estimate, same type as `image`, rounded and clipped to its range.
-  /// Without an estimate (or of another size) a copy. `out` may not alias `image`.
-  void correct(const cv::Mat& image, cv::Mat& out) const;
+  /// Without an estimate (or of another size) a copy. `out` may not alias `image`. pool: in row
+  /// bands on its threads (same output).
+  void correct(const cv::Mat& image, cv::Mat& out, WorkerPool* pool = nullptr) const;
   void reset();
 
   int updates() const { return updates_; }

@@ -47,6 +47,8 @@ struct FrontendConfig {
   std::string detector = "shi-tomasi";
   std::string detector_model;       ///< ThermalPoint model path (empty: its default)
   float detector_threshold = 0.f;   ///< DetectorOptions::threshold
+  bool thermalpoint_half_resolution = false;  ///< ThermalPoint on the image downsampled by 2
+  int thermalpoint_threads = 0;     ///< ThermalPoint: OpenCV threads (process-wide; <= 0: keep)
   ShiTomasiConfig shi_tomasi;       ///< parameters of the shi-tomasi detector (noise floor etc.)
   /// New detections spread over a grid of cells (radiometric frontend): first up to an equal
   /// share of max_features per cell, counting the tracks already there, then the remaining
@@ -59,6 +61,13 @@ struct FrontendConfig {
   int detection_grid_rows = 6;
   // Radiometric tracker.
   KltConfig klt;
+  /// Threads of the radiometric frontend (the caller's included; 1: none started): the features'
+  /// alignments, the defect-pixel and fixed-pattern passes in row bands, and the fixed-pattern
+  /// update beside the detection. Each item writes only its own output, so the tracks are the
+  /// same on any count. 1 by default: `tptio run` decodes the next frame on the second of this
+  /// machine's 2 cores meanwhile, and 2 threads measured no faster end to end there; `tptio
+  /// bench tracking --scenario nuc_storm` (frames in memory): 2.9 -> 1.7 ms per frame (README).
+  int threads = 1;
   bool use_imu_prior = true;        ///< gyro rotation as the coarsest-level guess
   bool forward_backward = true;     ///< track back into the previous frame and compare
   float fb_threshold_px = 1.0f;     ///< max distance between the start and the back-tracked point

@@ -30,16 +30,20 @@ RadiometricFrontend::RadiometricFrontend(std::string name, const CameraModel& ca
       tracker_(config.klt),
       manager_(managerConfig(config)),
       frozen_(config.frozen),
-      fpn_(config.fpn_correction) {
+      fpn_(config.fpn_correction),
+      pool_(config.threads) {
   DetectorFactoryOptions dopts;
   dopts.model_path = config.detector_model;
   dopts.shi_tomasi = config.shi_tomasi;
+  dopts.thermalpoint_half_resolution = config.thermalpoint_half_resolution;
+  dopts.thermalpoint_threads = config.thermalpoint_threads;
   detector_ = makeDetector(config.detector, dopts);
   TPTIO_LOG(Debug) << "frontend " << name_ << ": warp " << toString(config.klt.warp) << ", photometric "
                    << toString(config.klt.photometric) << ", pattern " << toString(config.klt.pattern) << " ("
                    << tracker_.numPoints() << " samples), " << config.klt.levels << " levels, detector "
                    << detector_->name() << ", imu prior " << (config.use_imu_prior ? "on" : "off")
-                   << ", fixed-pattern correction " << (config.fpn_correction.enabled ? "on" : "off");
+                   << ", fixed-pattern correction " << (config.fpn_correction.enabled ? "on" : "off")
+                   << ", " << pool_.threads() << " tracking thread(s)";
 }
 
 void RadiometricFrontend::detectNew(const cv::Mat& image) {
@@ -176,14 +180,14 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   const int levels = std::max(1, config_.klt.levels);
   const cv::Mat* input = &image;
   if (config_.defect_pixels.enabled && (image.depth() == CV_16U || image.depth() == CV_8U)) {
-    last_.defect_pixels = correctDefectivePixels(image, corrected_, config_.defect_pixels, &median_scratch_);
+    last_.defect_pixels = correctDefectivePixels(image, corrected_, config_.defect_pixels, &median_scratch_, &pool_);
     input = &corrected_;
   }
   last_.fpn_confidence = 0;
   const cv::Mat* uncorrected = input;
   if (config_.fpn_correction.enabled) {
     if (after_freeze_ && config_.fpn_correction.reset_after_freeze) fpn_.reset();  // a NUC: a new offset table
-    fpn_.correct(*input, fpn_corrected_);
+    fpn_.correct(*input, fpn_corrected_, &pool_);
     last_.fpn_confidence = fpn_.confidence();
     input = &fpn_corrected_;
   }
@@ -264,7 +268,10 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       bool has_candidate = false;
       TrackResult r;
     };
+    // Track i's templates go to slot i of tmpl_cur_ (new detections get slots n and up): the
+    // attempts are independent and run in parallel, with the same result on any thread count.
     auto attempt = [&](std::size_t i, const Vec2& offset) {
+      const int slot = static_cast<int>(i);
       Attempt at;
       Track& tr = tracks[i];
       at.r = tracker_.track(pyr_cur_, tmpl_prev_, tr.slot, (pred_uv_[i] + offset).cast<float>(),
@@ -284,7 +291,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
         return at;
       }
       at.has_candidate = true;
-      if (!tracker_.makeTemplate(pyr_cur_, r.uv, tmpl_cur_, next_slot_)) {
+      if (!tracker_.makeTemplate(pyr_cur_, r.uv, tmpl_cur_, slot)) {
         at.why = LossReason::BadTemplate;
         return at;
       }
@@ -296,7 +303,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
         const auto g = use_prior ? predictWithRotation(camera_, R_c0_c1, uv1, &a) : std::optional<Vec2>(uv1);
         const Vec2 guess = (g ? *g : uv1) - offset;
         const TrackResult bw =
-            tracker_.track(pyr_prev_, tmpl_cur_, next_slot_, guess.cast<float>(), static_cast<float>(a), fb_top, use_prior);
+            tracker_.track(pyr_prev_, tmpl_cur_, slot, guess.cast<float>(), static_cast<float>(a), fb_top, use_prior);
         if (bw.status != TrackStatus::Ok || (bw.uv - tr.uv).norm() > config_.fb_threshold_px) {
           at.why = LossReason::ForwardBackward;
           return at;
@@ -309,15 +316,19 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       keep_[i] = 1;
       tracks[i].uv = r.uv;
       tracks[i].angle = r.angle;
-      tracks[i].slot = next_slot_++;
+      tracks[i].slot = static_cast<int>(i);
     };
+    std::vector<Attempt> first(n);
+    pool_.parallelFor(static_cast<int>(n), 8, [&](int begin, int end) {
+      for (int i = begin; i < end; ++i) first[i] = attempt(i, Vec2::Zero());
+    });
+    next_slot_ = static_cast<int>(n);
     std::vector<std::pair<std::size_t, Attempt>> failed;
     for (std::size_t i = 0; i < n; ++i) {
-      Attempt at = attempt(i, Vec2::Zero());
-      if (at.ok) {
-        accept(i, at.r);
+      if (first[i].ok) {
+        accept(i, first[i].r);
       } else {
-        failed.push_back({i, at});
+        failed.push_back({i, first[i]});
       }
     }
     // Second chance from the neighbours' flow: where the gyro prediction is off (translation
@@ -441,13 +452,10 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     manager_.keepOnly(std::vector<std::uint8_t>(tracks.size(), 0));
   }
 
-  // --- detection in the free regions ---
-  detectNew(*input);
-  tm.detection = lapMs(&clock);
-
   // This frame enters the fixed-pattern estimate after its own correction, and only if the image
   // moved: on a still image the scene itself would become the pattern. Moved: the gyro's rotation
   // at the principal point, or the median tracked step (translation, which the gyro does not see).
+  bool update_fpn = false;
   if (config_.fpn_correction.enabled && have_prev_) {
     double motion_px = std::acos(std::clamp(0.5 * (R_gyro.trace() - 1.0), -1.0, 1.0)) * camera_.fx();
     if (step_flow_.size() >= 10) {
@@ -455,10 +463,27 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       std::nth_element(step_flow_.begin(), mid, step_flow_.end());
       motion_px = std::max(motion_px, static_cast<double>(*mid));
     }
-    if (motion_px >= config_.fpn_correction.min_motion_px) fpn_.update(*uncorrected, last_.noise_sigma);
+    update_fpn = motion_px >= config_.fpn_correction.min_motion_px;
   }
   step_flow_.clear();
-  tm.pyramid += lapMs(&clock);  // the estimate's update counts with the correction (image preparation)
+
+  // --- detection in the free regions (and, on a second thread, the estimate's update) ---
+  // The update writes only the estimate, which the next frame reads; detection reads the
+  // corrected image. Side by side, the pair's wall time counts as detection.
+  if (update_fpn && pool_.threads() > 1) {
+    pool_.parallelFor(2, 1, [&](int job, int) {
+      if (job == 0)
+        detectNew(*input);
+      else
+        fpn_.update(*uncorrected, last_.noise_sigma);
+    });
+    tm.detection = lapMs(&clock);
+  } else {
+    detectNew(*input);
+    tm.detection = lapMs(&clock);
+    if (update_fpn) fpn_.update(*uncorrected, last_.noise_sigma);
+  }
+  tm.pyramid += lapMs(&clock);  // the estimate's update alone counts with the correction (image preparation)
 
   std::swap(pyr_prev_, pyr_cur_);
   std::swap(tmpl_prev_, tmpl_cur_);

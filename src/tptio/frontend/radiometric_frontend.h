@@ -5,6 +5,7 @@
 #include <memory>
 #include <string>
 
+#include "tptio/core/worker_pool.h"
 #include "tptio/frontend/detector.h"
 #include "tptio/frontend/frontend.h"
 #include "tptio/frontend/image_pyramid.h"
@@ -48,6 +49,7 @@ class RadiometricFrontend : public Frontend {
   bool after_freeze_ = false;  ///< frozen frames were skipped since the previous tracked frame
   Timestamp t_prev_ = 0;
   int next_slot_ = 0;
+  WorkerPool pool_;  ///< FrontendConfig::threads: the per-feature alignments
   // Per-frame scratch (reused).
   std::vector<Vec2> pred_uv_;
   std::vector<Eigen::Vector2f> prev_uv_;

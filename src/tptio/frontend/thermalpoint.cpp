@@ -526,6 +526,8 @@ int ThermalPointDetector::decodeCandidates(const float* L, int hc, int wc, cv::S
 std::unique_ptr<Detector> makeThermalPointDetector(const DetectorFactoryOptions& options) {
   ThermalPointConfig c;
   c.model_path = options.model_path;
+  c.half_resolution = options.thermalpoint_half_resolution;
+  c.threads = options.thermalpoint_threads;
   return std::make_unique<ThermalPointDetector>(c);
 }
 
