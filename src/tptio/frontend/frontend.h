@@ -64,9 +64,11 @@ struct FrontendConfig {
   /// Threads of the radiometric frontend (the caller's included; 1: none started): the features'
   /// alignments, the defect-pixel and fixed-pattern passes in row bands, and the fixed-pattern
   /// update beside the detection. Each item writes only its own output, so the tracks are the
-  /// same on any count. 1 by default: `tptio run` decodes the next frame on the second of this
-  /// machine's 2 cores meanwhile, and 2 threads measured no faster end to end there; `tptio
-  /// bench tracking --scenario nuc_storm` (frames in memory): 2.9 -> 1.7 ms per frame (README).
+  /// same on any count. 1 by default: in replay `tptio run` decodes the next frame on the second
+  /// of this machine's 2 cores meanwhile, and 2 threads measured no faster there (frontend 4.5-5.1
+  /// ms per frame either way; starting the decode after the tracking instead gave the frontend
+  /// 3.3-3.8 ms but the estimator then waited ~0.9 ms for the frame: not kept). `tptio bench
+  /// tracking --scenario nuc_storm` (frames in memory): 3.1 -> 1.9 ms per frame at 159 features.
   int threads = 1;
   bool use_imu_prior = true;        ///< gyro rotation as the coarsest-level guess
   bool forward_backward = true;     ///< track back into the previous frame and compare
