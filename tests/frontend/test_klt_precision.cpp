@@ -209,18 +209,19 @@ struct GateOutcome {
 /// Two frames of a view with a weak texture near the noise and a 120x120 px square of strong
 /// texture, shifted by a known amount; the radiometric frontend with the detection gate at
 /// `gate_px` (0: off) detects in the first and tracks into the second.
-GateOutcome runGate(float gate_px) {
+GateOutcome runGate(float gate_px, int min_features = 0, bool with_square = true) {
   const int w = 640, h = 512;
   cv::Mat view = test::makeTexture(w, h, 62, 20.0, 2.0);
   const cv::Mat strong = test::makeTexture(w, h, 61, 400.0, 2.0);
   const cv::Rect strong_part(60, 60, 120, 120);
-  strong(strong_part).copyTo(view(strong_part));
+  if (with_square) strong(strong_part).copyTo(view(strong_part));
   const cv::Matx23d A(1, 0, 2.3, 0, 1, -1.4);
   const cv::Mat f0 = test::to16(view, 6.0, 1), f1 = test::to16(test::warp(view, A), 6.0, 2);
   const CameraModel cam(w, h, 400, 400, w / 2.0 - 0.5, h / 2.0 - 0.5, Distortion::None, {});
   FrontendConfig cfg;
   cfg.geometric_check = GeometricCheck::None;  // a pure image shift: no epipolar geometry to test
   cfg.max_detection_std_px = gate_px;
+  cfg.detection_gate_min_features = min_features;
   cfg.shi_tomasi.quality_level = 0.001;  // the relative floor would drop the weak corners before the gate sees them
   auto fe = makeFrontend("radiometric", cam, SE3{}, cfg);
   const FrameFeatures a = fe->process(0, f0, {});
@@ -257,6 +258,19 @@ TEST(Frontend, DetectionGateRefusesPatchesTheNoiseDoesNotLetTheTrackerLocalize) 
   EXPECT_EQ(on.weak_side, 0);
   EXPECT_GE(on.strong_side, off.strong_side - 2);
   EXPECT_LT(median(on.strong_err), 0.1);
+}
+
+// A scene without a single well-localized corner must not leave the frontend empty: below
+// detection_gate_min_features the refused detections fill up to it; above it they stay out.
+TEST(Frontend, DetectionGateFloorFillsAnEmptySceneOnly) {
+  const GateOutcome weak_only = runGate(0.03f, 0, false), floored = runGate(0.03f, 40, false);
+  EXPECT_EQ(weak_only.weak_side + weak_only.strong_side, 0) << "the gate alone refuses every weak corner";
+  EXPECT_EQ(floored.weak_side + floored.strong_side, 40);
+  // With the strong square the gate keeps more than 40: the floor adds no weak corner.
+  const GateOutcome on = runGate(0.03f), on_floored = runGate(0.03f, 40);
+  ASSERT_GT(on.strong_side, 40);
+  EXPECT_EQ(on_floored.weak_side, 0);
+  EXPECT_EQ(on_floored.strong_side, on.strong_side);
 }
 
 }  // namespace

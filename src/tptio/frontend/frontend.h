@@ -108,8 +108,14 @@ struct FrontendConfig {
   /// thermal gradients pass the detector's relative quality floor but the fixed pattern and the
   /// noise pull their alignment: in corridor_smoke_heavy (20 s, frame pairs) the corners with a
   /// predicted std under 0.03 px are off by > 1 px in 1 % of the pairs, those above in 40-50 %.
-  /// 0: off.
-  float max_detection_std_px = 0.f;
+  /// 0: off. On by default since session 12 with the floor below (36-run suite, off -> 0.05 px /
+  /// 60: median 0.270 -> 0.285 %, geometric mean 0.365 -> 0.346 %, worst 4.46 -> 2.81 %;
+  /// low_contrast_hall 4.29 / 4.46 / 2.46 -> 2.43 / 2.81 / 1.46 %; without the floor the hall
+  /// gets no feature at all).
+  float max_detection_std_px = 0.05f;
+  /// ... but while the frame has fewer features than this (tracks + gated detections), refused
+  /// detections fill up to it, best first by the detector's score.
+  int detection_gate_min_features = 60;
   FrozenFrameConfig frozen;
   DefectPixelConfig defect_pixels;  ///< radiometric frontends: replace dead/stuck pixels first
   /// Radiometric frontends: subtract a scene-based estimate of the fixed pattern before tracking

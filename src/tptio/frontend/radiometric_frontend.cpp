@@ -106,14 +106,21 @@ std::vector<Keypoint> RadiometricFrontend::trackableOnly(const std::vector<Keypo
   std::vector<Keypoint> out;
   out.reserve(candidates.size());
   const double limit = config_.max_detection_std_px;
+  std::vector<Keypoint> refused;
   for (const auto& kp : candidates) {
     if (!tracker_.makeTemplate(pyr_cur_, Eigen::Vector2f(kp.x, kp.y), tmpl_gate_, 0)) continue;
     if (noise_sigma * tmpl_gate_.positionStdPerNoise(0, 0) > limit) {
-      ++last_.untrackable;
+      refused.push_back(kp);
       continue;
     }
     out.push_back(kp);
   }
+  // A scene without a single well-localized corner (a low-contrast hall) must not leave the
+  // frontend empty: below the floor, the refused ones fill up in the detector's order.
+  const int have = static_cast<int>(manager_.tracks().size() + out.size());
+  const int fill = std::clamp(config_.detection_gate_min_features - have, 0, static_cast<int>(refused.size()));
+  out.insert(out.end(), refused.begin(), refused.begin() + fill);
+  last_.untrackable += static_cast<int>(refused.size()) - fill;
   return out;
 }
 

@@ -119,6 +119,7 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"fpn_gate_sigmas", num(&fe.fpn_correction.gate_sigmas, "fpn correction: pixels whose change exceeds this many noise sigmas are not updated (0: off)")},
       {"fpn_confidence_frames", num(&fe.fpn_correction.confidence_frames, "fpn correction: estimate applied with weight n / (n + this) after n updates")},
       {"fpn_min_motion_px", num(&fe.fpn_correction.min_motion_px, "fpn correction: update only when the image moved this far since the last frame (gyro rotation or median tracked step), px")},
+      {"detection_gate_min_features", num(&fe.detection_gate_min_features, "max_detection_std_px: below this many features in the frame, refused detections fill up to it (best score first)")},
       {"max_detection_std_px", num(&fe.max_detection_std_px, "new detections need a predicted localization std under the frame's noise below this, px (0: off)")},
   };
   s["estimator"] = {
