@@ -18,7 +18,7 @@ struct DefectPixelConfig {
 };
 
 /// in: CV_16UC1 / CV_8UC1. out: same type (may not alias `in`). Returns the number of pixels replaced.
-/// pool: the median and the replacement run in row bands on its threads (same output).
+/// pool: the replacement runs in row bands on its threads (same output; the median on the whole image).
 int correctDefectivePixels(const cv::Mat& in, cv::Mat& out, const DefectPixelConfig& config, cv::Mat* scratch = nullptr,
                            WorkerPool* pool = nullptr);
 
