@@ -2,6 +2,7 @@
 // the pool can be reused frame after frame.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <stdexcept>
 #include <thread>
@@ -54,11 +55,29 @@ TEST(WorkerPool, TheWorkIsSharedBetweenThreads) {
   EXPECT_NE(who[0], who[1]);
 }
 
-}  // namespace
-}  // namespace tptio
-
-namespace tptio {
-namespace {
+TEST(WorkerPool, BandsCoverTheRangeOncePerThread) {
+  for (int threads : {1, 2, 3}) {
+    WorkerPool pool(threads);
+    for (int n : {1, 2, 16, 512, 513}) {
+      std::vector<std::atomic<int>> hits(n);
+      for (auto& h : hits) h = 0;
+      std::atomic<int> calls{0};
+      parallelBands(&pool, n, [&](int b, int e) {
+        ++calls;
+        for (int i = b; i < e; ++i) ++hits[i];
+      });
+      for (int i = 0; i < n; ++i) ASSERT_EQ(hits[i].load(), 1) << "threads " << threads << " n " << n;
+      EXPECT_EQ(calls.load(), std::min(n, threads)) << "threads " << threads << " n " << n;
+    }
+  }
+  int calls = 0;
+  parallelBands(nullptr, 100, [&](int b, int e) {
+    ++calls;
+    EXPECT_EQ(b, 0);
+    EXPECT_EQ(e, 100);
+  });
+  EXPECT_EQ(calls, 1) << "no pool: one call";
+}
 
 TEST(WorkerPool, AnExceptionReachesTheCallerAndThePoolStaysUsable) {
   for (int threads : {1, 2}) {

@@ -471,7 +471,7 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
   sub->add_option("--klt-levels", a->frontend.klt.levels, "pyramid levels")->capture_default_str();
   sub->add_option("--klt-iterations", a->frontend.klt.max_iterations, "GN iterations per level")->capture_default_str();
   sub->add_option("--fb-levels", a->frontend.fb_levels, "levels of the backward pass (0: all)")->capture_default_str();
-  sub->add_option("--threads", a->frontend.threads, "threads that align the features of a frame (radiometric frontends)")->capture_default_str();
+  sub->add_option("--threads", a->frontend.threads, "threads of the radiometric frontends (FrontendConfig::threads)")->capture_default_str();
   sub->add_option("--max-detection-std", a->frontend.max_detection_std_px, "new detections need a predicted localization std below this, px (0: off)")->capture_default_str();
   sub->add_option("--gate-min-features", a->frontend.detection_gate_min_features, "with --max-detection-std: refused detections fill the frame up to this many features")->capture_default_str();
   sub->add_option("--detector-threshold", a->frontend.detector_threshold, "minimum detector score of a new detection (0: the detector's default)")->capture_default_str();

@@ -109,4 +109,13 @@ void WorkerPool::parallelFor(int n, int chunk, const std::function<void(int, int
   if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
 }
 
+void parallelBands(WorkerPool* pool, int n, const std::function<void(int, int)>& fn) {
+  if (n <= 0) return;
+  if (!pool || pool->threads() <= 1) {
+    fn(0, n);
+    return;
+  }
+  pool->parallelFor(n, (n + pool->threads() - 1) / pool->threads(), fn);
+}
+
 }  // namespace tptio

@@ -53,4 +53,8 @@ class WorkerPool {
   std::exception_ptr error_;  ///< the loop's first exception (guarded by mutex_)
 };
 
+/// fn(begin, end) once per thread of `pool` on contiguous bands of [0, n) (image rows: a band
+/// stays with one thread); a single call fn(0, n) without a pool or with one thread.
+void parallelBands(WorkerPool* pool, int n, const std::function<void(int begin, int end)>& fn);
+
 }  // namespace tptio

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
-#include <functional>
 #include <cmath>
 #include <cstdlib>
 #include <opencv2/imgproc.hpp>
@@ -90,17 +89,6 @@ int correctDefectivePixels(const cv::Mat& in, cv::Mat& out, const DefectPixelCon
                            WorkerPool* pool) {
   cv::Mat local;
   cv::Mat& med = scratch ? *scratch : local;
-  // Row bands, one per thread, for the replacement (cv::medianBlur runs on the whole image: on a
-  // row range it does not read the rows around it, and band-wise medians measured no faster).
-  const int threads = pool ? pool->threads() : 1;
-  const int band = (in.rows + threads - 1) / std::max(1, threads);
-  auto forBands = [&](const std::function<void(int, int)>& fn) {
-    if (threads <= 1 || in.rows < 2 * 8) {
-      fn(0, in.rows);
-      return;
-    }
-    pool->parallelFor(threads, 1, [&](int b, int) { fn(b * band, std::min(in.rows, (b + 1) * band)); });
-  };
   cv::medianBlur(in, med, 3);
   // Robust sigma of the residual from a sparse sample: 1.4826 * median |I - med|.
   const bool u16 = in.depth() == CV_16U;
@@ -108,8 +96,10 @@ int correctDefectivePixels(const cv::Mat& in, cv::Mat& out, const DefectPixelCon
   const double sigma = median_residual >= 0 ? 1.4826 * median_residual : 0.0;
   const int thr = std::max(0, static_cast<int>(std::ceil(std::max(config.min_counts, config.k_sigma * std::max(sigma, 0.5)))));
   out.create(in.size(), in.type());
+  // The replacement in row bands (cv::medianBlur on a row range does not read the rows around it,
+  // and band-wise medians with one more row each side measured no faster, so it stays whole).
   std::atomic<int> replaced{0};
-  forBands([&](int r0, int r1) {
+  parallelBands(pool, in.rows, [&](int r0, int r1) {
     int n = 0;
     for (int y = r0; y < r1; ++y) {
       if (u16)

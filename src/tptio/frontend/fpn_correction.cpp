@@ -112,18 +112,12 @@ void FpnCorrector::correct(const cv::Mat& image, cv::Mat& out, WorkerPool* pool)
   }
   out.create(image.size(), image.type());
   const float wf = static_cast<float>(w);
-  auto rows = [&](int y0, int y1) {
+  parallelBands(pool, image.rows, [&](int y0, int y1) {
     if (image.depth() == CV_16U)
       subtractScaled<std::uint16_t>(image, estimate_, wf, out, y0, y1);
     else
       subtractScaled<std::uint8_t>(image, estimate_, wf, out, y0, y1);
-  };
-  if (!pool || pool->threads() <= 1) {
-    rows(0, image.rows);
-    return;
-  }
-  const int band = (image.rows + pool->threads() - 1) / pool->threads();
-  pool->parallelFor(image.rows, band, rows);
+  });
 }
 
 }  // namespace tptio

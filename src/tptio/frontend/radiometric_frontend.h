@@ -49,7 +49,7 @@ class RadiometricFrontend : public Frontend {
   bool after_freeze_ = false;  ///< frozen frames were skipped since the previous tracked frame
   Timestamp t_prev_ = 0;
   int next_slot_ = 0;
-  WorkerPool pool_;  ///< FrontendConfig::threads: the per-feature alignments
+  WorkerPool pool_;  ///< FrontendConfig::threads: alignments, image bands, the fixed-pattern update
   // Per-frame scratch (reused).
   std::vector<Vec2> pred_uv_;
   std::vector<Eigen::Vector2f> prev_uv_;

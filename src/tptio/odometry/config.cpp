@@ -97,7 +97,7 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"detection_grid_rows", num(&fe.detection_grid_rows, "... and cell rows")},
       {"nms_radius", num(&fe.nms_radius, "px between features")},
       {"border", num(&fe.border, "px, no detections closer to the image edge")},
-      {"threads", num(&fe.threads, "radiometric: threads that align a frame's features, the frontend's own included (same tracks on any count)")},
+      {"threads", num(&fe.threads, "radiometric: threads of the frontend, its own included: alignments, image passes in row bands, fixed-pattern update beside detection (same tracks on any count)")},
       {"use_imu_prior", num(&fe.use_imu_prior, "gyro rotation as the tracker's initial guess")},
       {"forward_backward", num(&fe.forward_backward, "track back and compare")},
       {"fb_threshold_px", num(&fe.fb_threshold_px, "forward-backward distance threshold, px")},
