@@ -275,3 +275,93 @@ TEST(Frontend, DetectionGateFloorFillsAnEmptySceneOnly) {
 
 }  // namespace
 }  // namespace tptio
+
+namespace tptio {
+namespace {
+
+struct WeakSceneOutcome {
+  int detected = 0, alive = 0;  ///< first frame's features; those still tracked in the last frame
+  double median_err = 1e9;      ///< their error in the last frame (px)
+};
+
+/// A view of weak texture only (std 20 counts under 6 counts of noise, no corner the gate lets
+/// through) moving 1.5 px right and 0.8 px up per frame for 12 frames, new noise in every frame.
+WeakSceneOutcome runWeakScene(float coarse_finish_std_px, double contrast = 20.0, double noise = 6.0) {
+  const int w = 640, h = 512, frames = 12;
+  const cv::Mat view = test::makeTexture(w, h, 62, contrast, 2.0);
+  const Vec2 step(1.5, -0.8);
+  const CameraModel cam(w, h, 400, 400, w / 2.0 - 0.5, h / 2.0 - 0.5, Distortion::None, {});
+  FrontendConfig cfg;
+  cfg.geometric_check = GeometricCheck::None;  // a pure image shift
+  cfg.shi_tomasi.quality_level = 0.001;
+  cfg.klt.coarse_finish_std_px = coarse_finish_std_px;
+  auto fe = makeFrontend("radiometric", cam, SE3{}, cfg);
+  std::map<std::int64_t, Vec2> start;
+  WeakSceneOutcome o;
+  std::vector<double> errs;
+  for (int k = 0; k < frames; ++k) {
+    const cv::Matx23d A(1, 0, step.x() * k, 0, 1, step.y() * k);
+    const FrameFeatures f = fe->process(k * 33'333'333LL, test::to16(test::warp(view, A), noise, 10 + k), {});
+    if (k == 0) {
+      for (const auto& x : f.features) start[x.id] = x.uv;
+      o.detected = static_cast<int>(f.features.size());
+    } else if (k == frames - 1) {
+      for (const auto& x : f.features) {
+        auto it = start.find(x.id);
+        if (it != start.end()) errs.push_back((x.uv - (it->second + k * step)).norm());
+      }
+    }
+  }
+  o.alive = static_cast<int>(errs.size());
+  if (!errs.empty()) o.median_err = median(errs);
+  return o;
+}
+
+// On texture at the noise level the full-resolution patches lock onto noise: they drift and
+// die. Finished at level 1 (the default for patches the noise does not let localize to 0.05 px,
+// in a scene without well-localized corners) they stay on the scene and live on.
+// Measured (alive of 60 after 11 frames, median error): texture std 12 counts, noise 6: level 0
+// 56 (0.63 px), level 1 57 (0.20 px); std 8: 31 (1.25 px), 53 (0.37 px).
+TEST(Frontend, WeakTexturePatchesFinishedAtLevelOneStayOnTheScene) {
+  const float coarse_std = KltConfig{}.coarse_finish_std_px;
+  ASSERT_GT(coarse_std, 0.f) << "on by default";
+  const WeakSceneOutcome full12 = runWeakScene(0.f, 12.0), coarse12 = runWeakScene(coarse_std, 12.0);
+  const WeakSceneOutcome full8 = runWeakScene(0.f, 8.0), coarse8 = runWeakScene(coarse_std, 8.0);
+  std::printf("alive of %d after 11 frames (median error): std 12: level 0 %d (%.3f px), level 1 %d (%.3f px); "
+              "std 8: %d (%.3f px), %d (%.3f px)\n", coarse12.detected, full12.alive, full12.median_err, coarse12.alive,
+              coarse12.median_err, full8.alive, full8.median_err, coarse8.alive, coarse8.median_err);
+  ASSERT_GE(coarse12.detected, 40);
+  EXPECT_GE(coarse12.alive, full12.alive);
+  EXPECT_LT(coarse12.median_err, 0.5 * full12.median_err);
+  EXPECT_LT(coarse12.median_err, 0.3);
+  EXPECT_GE(coarse8.alive, 1.5 * full8.alive);
+  EXPECT_LT(coarse8.median_err, 0.5 * full8.median_err);
+  EXPECT_LT(coarse8.median_err, 0.5);
+}
+
+TEST(Tracker, OnlyPatchesTheNoiseDoesNotLetLocalizeFinishAtLevelOne) {
+  const cv::Mat weak = test::to16(test::makeTexture(320, 256, 5, 20.0, 2.0), 0.0);
+  const cv::Mat strong = test::to16(test::makeTexture(320, 256, 5, 400.0, 2.0), 0.0);
+  KltConfig cfg;
+  PatchTracker tracker(cfg);
+  for (const cv::Mat* img : {&weak, &strong}) {
+    ImagePyramid p;
+    p.build(*img, cfg.levels);
+    PatchTemplates tpl;
+    tpl.reset(1, p.levels(), tracker.numPoints());
+    ASSERT_TRUE(tracker.makeTemplate(p, {160.f, 128.f}, tpl, 0));
+    EXPECT_EQ(tpl.finestLevel(0), 0);
+    const double std_px = 6.0 * tpl.positionStdPerNoise(0, 0);  // under 6 counts of noise
+    EXPECT_EQ(tracker.chooseFinestLevel(tpl, 0, 6.0), std_px > cfg.coarse_finish_std_px) << std_px;
+    EXPECT_EQ(tpl.finestLevel(0), std_px > cfg.coarse_finish_std_px ? 1 : 0);
+    EXPECT_FALSE(tracker.chooseFinestLevel(tpl, 0, 0.0));  // noise unknown: level 0
+    if (img == &weak) {
+      EXPECT_GT(std_px, cfg.coarse_finish_std_px);
+    } else {
+      EXPECT_LT(std_px, cfg.coarse_finish_std_px);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace tptio

@@ -469,11 +469,15 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
   sub->add_option("--max-final-step", a->frontend.klt.max_final_step, "convergence test at level 0, px")
       ->capture_default_str();
   sub->add_option("--klt-levels", a->frontend.klt.levels, "pyramid levels")->capture_default_str();
+  sub->add_option("--coarse-finish-std", a->frontend.klt.coarse_finish_std_px,
+                  "patches whose level-0 std under the noise exceeds this (px) end at level 1 (0: off)")
+      ->capture_default_str();
   sub->add_option("--klt-iterations", a->frontend.klt.max_iterations, "GN iterations per level")->capture_default_str();
   sub->add_option("--fb-levels", a->frontend.fb_levels, "levels of the backward pass (0: all)")->capture_default_str();
   sub->add_option("--threads", a->frontend.threads, "threads of the radiometric frontends (FrontendConfig::threads)")->capture_default_str();
   sub->add_option("--max-detection-std", a->frontend.max_detection_std_px, "new detections need a predicted localization std below this, px (0: off)")->capture_default_str();
   sub->add_option("--gate-min-features", a->frontend.detection_gate_min_features, "with --max-detection-std: refused detections fill the frame up to this many features")->capture_default_str();
+  sub->add_option("--coarse-finish-max-strong", a->frontend.coarse_finish_max_strong, "with --coarse-finish-std: only while fewer tracks than this are localized within it")->capture_default_str();
   sub->add_option("--detector-threshold", a->frontend.detector_threshold, "minimum detector score of a new detection (0: the detector's default)")->capture_default_str();
   sub->add_option("--pattern", a->pattern, "disc52, square9, square11")->capture_default_str();
   sub->add_option("--pattern-spacing", a->frontend.klt.pattern_spacing, "sample spacing, px")->capture_default_str();

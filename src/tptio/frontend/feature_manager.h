@@ -24,6 +24,8 @@ struct Track {
   int length = 1;            ///< frames this id has been seen in
   int slot = -1;             ///< template slot (tracker-owned storage)
   float angle = 0;           ///< last in-plane rotation estimate (rad), informational
+  /// Predicted localization std (px) of the patch at detection under the frame's noise (0: unknown).
+  float sigma_birth_px = 0;
   Eigen::Vector2d xy{0, 0};  ///< undistorted normalized coordinates of uv (set by the frontend)
   Eigen::Vector2f uv_birth{0, 0};  ///< pixel where the track was detected
   /// Sum of the per-frame gyro predictions (predicted minus previous pixel) since detection: how

@@ -116,6 +116,14 @@ struct FrontendConfig {
   /// ... but while the frame has fewer features than this (tracks + gated detections), refused
   /// detections fill up to it, best first by the detector's score.
   int detection_gate_min_features = 60;
+  /// Weak patches end at level 1 (klt.coarse_finish_std_px) only while the frame has fewer than
+  /// this many tracks localized within that std: a scene of weak texture only (the hall), not a
+  /// scene where a few weak corners sit beside strong ones (there a weak track that lives longer
+  /// at level 1 is more often a wrong one). Counted by the tracks' std at detection (and the new
+  /// detections with them). 36-run suite, 0.05 px and no limit -> 10 -> 3: median 0.325 -> 0.295
+  /// -> 0.285 % of the path, worst 1.63 % throughout (the hall); without a limit the corridors
+  /// went 0.09-0.54 -> 0.17-0.46 %, with 10 fast_rotation 2.76 % (seed 2).
+  int coarse_finish_max_strong = 3;
   FrozenFrameConfig frozen;
   DefectPixelConfig defect_pixels;  ///< radiometric frontends: replace dead/stuck pixels first
   /// Radiometric frontends: subtract a scene-based estimate of the fixed pattern before tracking

@@ -414,6 +414,7 @@ void PatchTemplates::reset(int slots, int levels, int points) {
   if (angle_prior_.size() < n) angle_prior_.resize(n);
   if (position_std_.size() < n) position_std_.resize(n);
   if (valid_.size() < n) valid_.resize(n);
+  if (finest_.size() < static_cast<std::size_t>(slots)) finest_.resize(static_cast<std::size_t>(slots));
   std::fill(valid_.begin(), valid_.begin() + n, 0);
 }
 
@@ -592,7 +593,15 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
     }
     out.setValid(slot, l, true);
   }
+  out.setFinestLevel(slot, 0);
   return out.valid(slot, 0);
+}
+
+bool PatchTracker::chooseFinestLevel(PatchTemplates& out, int slot, double noise_sigma) const {
+  const bool weak = config_.coarse_finish_std_px > 0 && noise_sigma > 0 && out.levels() > 1 && out.valid(slot, 1) &&
+                    !(noise_sigma * out.positionStdPerNoise(slot, 0) <= config_.coarse_finish_std_px);
+  out.setFinestLevel(slot, weak ? 1 : 0);
+  return weak;
 }
 
 TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates& templates, int slot,
@@ -605,7 +614,8 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
   const bool affine = config_.photometric == PhotometricModel::Affine;
   const bool prior = angle_prior && se2 && config_.angle_prior_weight > 0;
   const int top = std::max(0, std::min({coarsest_level, target.levels() - 1, templates.levels() - 1}));
-  if (!templates.valid(slot, 0)) return res;  // BadTemplate
+  const int fin = std::min(templates.finestLevel(slot), top);
+  if (!templates.valid(slot, fin)) return res;  // BadTemplate
 
   float angle = guess_angle;
   float c = std::cos(angle), s = std::sin(angle);
@@ -620,7 +630,7 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
     return sampleWarpedScalar(data, stride, xmax, ymax, px_.data(), py_.data(), n, c, s, tx, ty, a.data(), sum);
   };
 
-  for (int l = top; l >= 0; --l) {
+  for (int l = top; l >= fin; --l) {
     if (l < top) {
       tx *= 2.0f;
       ty *= 2.0f;
@@ -635,7 +645,7 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
     const float* Hi = prior ? templates.hessianInversePrior(slot, l) : templates.hessianInverse(slot, l);
     const float lambda = prior ? templates.anglePrior(slot, l) : 0.f;
     last_step = std::numeric_limits<float>::infinity();
-    const float tol = l == 0 ? config_.step_tolerance : config_.coarse_step_tolerance;
+    const float tol = l == fin ? config_.step_tolerance : config_.coarse_step_tolerance;
     for (int it = 0; it < config_.max_iterations; ++it) {
       // b = J^T r. Reference: sample, mean, (variance,) residuals in separate passes. Fast path:
       // one pass (sampleAccumulateAvx2) and the template sums, b_k = scale (P_k - (S1/n) c_k) - d_k
@@ -683,9 +693,9 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
         }
       }
       if (!inside) {
-        if (l == 0) {
+        if (l == fin) {
           res.status = TrackStatus::OutOfImage;
-          res.uv = {tx, ty};
+          res.uv = Eigen::Vector2f(tx, ty) / ImagePyramid::levelScale(fin);
           res.angle = angle;
           return res;
         }
@@ -721,17 +731,17 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
       if (last_step < tol) break;
     }
   }
-  res.uv = {tx, ty};
+  res.uv = Eigen::Vector2f(tx, ty) / ImagePyramid::levelScale(fin);
   res.angle = angle;
 
-  // Final check at level 0: ZNCC of the aligned patch against the template.
-  const cv::Mat& img = target.level(0);
+  // Final check at the finest level: ZNCC of the aligned patch against the template.
+  const cv::Mat& img = target.level(fin);
   float sum = 0;
   if (!sample(img.ptr<float>(), static_cast<int>(img.step1()), img.cols - 1.001f, img.rows - 1.001f, &sum)) {
     res.status = TrackStatus::OutOfImage;
     return res;
   }
-  const float* tv = templates.values(slot, 0);
+  const float* tv = templates.values(slot, fin);
   float tmean = 0;
   if (!affine) {
     for (int i = 0; i < n; ++i) tmean += tv[i];

@@ -52,6 +52,19 @@ struct KltConfig {
   /// of the path.
   WarpModel warp = WarpModel::Translation;
   PhotometricModel photometric = PhotometricModel::Affine;
+  /// Weak patches end at level 1: a patch whose level-0 alignment std under the frame's noise
+  /// (noise sigma x PatchTemplates::positionStdPerNoise; see chooseFinestLevel) exceeds this
+  /// (px) is aligned down to level 1 only and checked (ZNCC, convergence) there. On texture at
+  /// the noise level (a nearly isothermal hall) the full-resolution patch locks onto noise and
+  /// the fixed pattern and the track dies within a frame or two; the 2x2-averaged level halves
+  /// the noise and keeps the scene's own structure. 0: every patch down to level 0. Only in a
+  /// scene without well-localized corners (FrontendConfig::coarse_finish_max_strong). Session 13:
+  /// `tptio bench tracking --scenario low_contrast_hall` (10 s) mean track length 3.0 -> 43.1
+  /// (LK 10.0), error median 0.353 -> 0.343 px, outliers 17.6 -> 13.6 %, gain-jump survival
+  /// 70 -> 100 %; nuc_storm unchanged. 36-run suite: low_contrast_hall 2.43 / 2.81 / 1.46 ->
+  /// 1.16 / 1.63 / 1.52 % of the path (10 -> 30 features in the window), fast_rotation
+  /// 1.13 / 1.21 / 0.76 -> 1.37 / 1.36 / 0.93 %, the rest unchanged.
+  float coarse_finish_std_px = 0.05f;
   int levels = 4;                ///< pyramid levels (0 = full resolution); 640x512 -> 80x64 at level 3
   int max_iterations = 10;       ///< Gauss-Newton iterations per level
   float step_tolerance = 0.01f;  ///< level 0: converged when an update moves the patch less (px)
@@ -110,6 +123,9 @@ class PatchTemplates {
   void setPositionStdPerNoise(int slot, int level, float s) { position_std_[index(slot, level)] = s; }
   bool valid(int slot, int level) const { return valid_[index(slot, level)] != 0; }
   void setValid(int slot, int level, bool v) { valid_[index(slot, level)] = v ? 1 : 0; }
+  /// The finest level the patch is aligned at (KltConfig::coarse_finish_std_px); 0 or 1.
+  int finestLevel(int slot) const { return finest_[static_cast<std::size_t>(slot)]; }
+  void setFinestLevel(int slot, int level) { finest_[static_cast<std::size_t>(slot)] = static_cast<std::uint8_t>(level); }
 
  private:
   std::size_t index(int slot, int level) const {
@@ -117,7 +133,7 @@ class PatchTemplates {
   }
   int slots_ = 0, levels_ = 0, points_ = 0, padded_ = 0;
   std::vector<float> values_, jac_, sums_, hinv_, hinv_prior_, angle_prior_, position_std_;
-  std::vector<std::uint8_t> valid_;
+  std::vector<std::uint8_t> valid_, finest_;
 };
 
 enum class TrackStatus : std::uint8_t {
@@ -148,12 +164,16 @@ class PatchTracker {
   bool usesSimd() const { return simd_; }
 
   /// Builds the templates of a patch centered at level-0 pixel `uv` of `pyr` into `slot` of `out`
-  /// for every level. Returns whether the level-0 template is usable.
+  /// for every level (finest level 0). Returns whether the level-0 template is usable.
   bool makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& uv, PatchTemplates& out,
                     int slot) const;
+  /// Sets the finest level of the patch in `slot` by KltConfig::coarse_finish_std_px under the
+  /// pixel noise `noise_sigma` (counts; 0: level 0). Returns whether it is level 1.
+  bool chooseFinestLevel(PatchTemplates& out, int slot, double noise_sigma) const;
 
   /// Aligns the template in `slot` to `target`, starting from the level-0 guess (uv, angle) at
-  /// level `coarsest_level` (clamped to the pyramid) and refining down to level 0.
+  /// level `coarsest_level` (clamped to the pyramid) and refining down to the slot's finest
+  /// level (0, or 1 for a weak patch: PatchTemplates::finestLevel); uv is always level 0's.
   /// angle_prior: the guess angle is a measurement (the gyro's), held with
   /// KltConfig::angle_prior_weight (SE2 only; no effect when the weight is 0).
   TrackResult track(const ImagePyramid& target, const PatchTemplates& templates, int slot,

@@ -72,14 +72,13 @@ void RadiometricFrontend::detectNew(const cv::Mat& image) {
   if (grid) opts.max_keypoints = 0;  // all candidates: the grid chooses
   else if (gate) opts.max_keypoints = 4 * capacity;  // room for the ones the gate refuses
   auto kps = detector_->detect(image, *mask, opts);
-  if (gate) {
-    // The frozen check's estimate; the first frame has none yet.
-    const double sigma = last_.noise_sigma > 0 ? last_.noise_sigma : estimateNoiseSigma(image, 8);
-    kps = trackableOnly(kps, sigma);
-  }
+  // The frozen check's estimate of the pixel noise; the first frame has none yet.
+  const double sigma = last_.noise_sigma > 0 ? last_.noise_sigma : estimateNoiseSigma(image, 8);
+  if (gate) kps = trackableOnly(kps, sigma);
   if (grid) kps = spreadOverGrid(kps, capacity, image.cols, image.rows);
   const auto added = manager_.addDetections(kps, image.cols, image.rows);
   if (added.empty()) return;
+  const int first_new_slot = next_slot_;
   auto& tracks = manager_.tracks();
   keep_.assign(tracks.size(), 1);
   for (int i : added) {
@@ -94,10 +93,24 @@ void RadiometricFrontend::detectNew(const cv::Mat& image) {
       continue;
     }
     tr.xy = *xy;
+    tr.sigma_birth_px = static_cast<float>(sigma * tmpl_cur_.positionStdPerNoise(next_slot_, 0));
     tr.slot = next_slot_++;
     ++last_.detected;
   }
   manager_.keepOnly(keep_);
+  // The scene's strength counts the new detections too (the first frame has no tracks yet).
+  const double coarse_noise = coarseFinishNoise(sigma);
+  if (coarse_noise > 0)
+    for (const auto& tr : manager_.tracks())
+      if (tr.slot >= first_new_slot) tracker_.chooseFinestLevel(tmpl_cur_, tr.slot, coarse_noise);
+}
+
+double RadiometricFrontend::coarseFinishNoise(double noise_sigma) const {
+  const double limit = config_.klt.coarse_finish_std_px;
+  if (!(limit > 0) || !(noise_sigma > 0)) return 0.0;
+  int strong = 0;
+  for (const auto& tr : manager_.tracks()) strong += tr.sigma_birth_px > 0 && tr.sigma_birth_px <= limit;
+  return strong < config_.coarse_finish_max_strong ? noise_sigma : 0.0;
 }
 
 std::vector<Keypoint> RadiometricFrontend::trackableOnly(const std::vector<Keypoint>& candidates,
@@ -251,6 +264,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     prev_uv_.resize(n);
     for (std::size_t i = 0; i < n; ++i) prev_uv_[i] = tracks[i].uv;
     auto& lost = last_.lost;
+    const double coarse_noise = coarseFinishNoise(last_.noise_sigma);
     // Counts the loss and, for the bench's diagnostics, records it (with the position the
     // tracker proposed, when there was one, so that the bench can tell right from wrong refusals).
     auto lose = [&](std::size_t i, LossReason why, const Eigen::Vector2f* candidate) {
@@ -302,6 +316,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
         at.why = LossReason::BadTemplate;
         return at;
       }
+      tracker_.chooseFinestLevel(tmpl_cur_, slot, coarse_noise);
       if (config_.forward_backward) {
         // The backward guess comes from the prior (and the same offset, reversed), not from the
         // forward answer, so the check is an independent second alignment.

@@ -111,6 +111,7 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"klt_photometric", enumField<PhotometricModel>(&fe.klt.photometric, parsePhotometricModel, toString, "KLT photometric model of frontend 'radiometric': affine (gain + offset) | mean-normalized (the paper's, gain)")},
       {"klt_pattern_spacing", num(&fe.klt.pattern_spacing, "KLT sample spacing, px of each pyramid level")},
       {"klt_angle_prior_weight", num(&fe.klt.angle_prior_weight, "SE2 KLT: weight of the gyro's in-plane rotation as a prior, relative to the patch's own (0: free angle)")},
+      {"klt_coarse_finish_std_px", num(&fe.klt.coarse_finish_std_px, "KLT: patches whose level-0 alignment std under the frame noise exceeds this (px) are aligned down to level 1 only (0: off)")},
       {"cooldown_frames", num(&fe.cooldown_frames, "radiometric: no detections for this many frames where a young track failed (0: off)")},
       {"cooldown_max_age", num(&fe.cooldown_max_age, "... young: seen in at most this many frames")},
       {"fpn_correction", num(&fe.fpn_correction.enabled, "radiometric: subtract a scene-based estimate of the fixed-pattern noise before tracking")},
@@ -120,6 +121,7 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"fpn_confidence_frames", num(&fe.fpn_correction.confidence_frames, "fpn correction: estimate applied with weight n / (n + this) after n updates")},
       {"fpn_min_motion_px", num(&fe.fpn_correction.min_motion_px, "fpn correction: update only when the image moved this far since the last frame (gyro rotation or median tracked step), px")},
       {"detection_gate_min_features", num(&fe.detection_gate_min_features, "max_detection_std_px: below this many features in the frame, refused detections fill up to it (best score first)")},
+      {"coarse_finish_max_strong", num(&fe.coarse_finish_max_strong, "klt_coarse_finish_std_px applies only while the frame has fewer than this many tracks localized within that std")},
       {"max_detection_std_px", num(&fe.max_detection_std_px, "new detections need a predicted localization std under the frame's noise below this, px (0: off)")},
   };
   s["estimator"] = {
