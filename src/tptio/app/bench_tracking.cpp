@@ -88,6 +88,7 @@ struct Eval {
   // which the estimator reads as a shorter path.
   std::vector<double> flow_ratio;
   long features = 0, frames = 0;
+  long coarse_finished = 0, coarse_frames = 0;  // features ending at level 1; frames with any
   std::vector<double> t_pyr, t_pred, t_track, t_rej, t_det, t_tracking_total;
   std::vector<double> cpu_frame;  // thread CPU ms of the whole process() call (robust to a loaded machine)
   // Survival across events: ids alive before the event, checked at the first frame after.
@@ -229,6 +230,8 @@ int runBenchTracking(const BenchTrackingArgs& a) {
                     l.lk_failed, l.sensor_pinned);
       }
       if (!ff.frozen) {
+        e.coarse_finished += st.coarse_finished;
+        e.coarse_frames += st.coarse_finished > 0;
         e.t_pyr.push_back(st.timings.frozen_check + st.timings.pyramid);
         e.t_pred.push_back(st.timings.prediction);
         e.t_track.push_back(st.timings.tracking);
@@ -356,6 +359,10 @@ int runBenchTracking(const BenchTrackingArgs& a) {
     std::printf("%-24s tracked / true flow (steps >= 0.5 px, inliers): median %.4f, mean %.4f over %zu steps\n",
                 e.label.c_str(), quantile(e.flow_ratio, 0.5), mean, e.flow_ratio.size());
   }
+  for (auto& e : evals)
+    if (e.coarse_finished > 0)
+      std::printf("%-24s patches finished at level 1 (weak texture only, klt.coarse_finish_std_px): %.1f per frame, in %ld of %ld frames\n",
+                  e.label.c_str(), e.frames ? double(e.coarse_finished) / e.frames : 0.0, e.coarse_frames, e.frames);
   std::printf("\nlost tracks by reason (whole run):\n");
   for (auto& e : evals) {
     const auto& l = e.fe->totalLost();

@@ -102,7 +102,7 @@ void RadiometricFrontend::detectNew(const cv::Mat& image) {
   const double coarse_noise = coarseFinishNoise(sigma);
   if (coarse_noise > 0)
     for (const auto& tr : manager_.tracks())
-      if (tr.slot >= first_new_slot) tracker_.chooseFinestLevel(tmpl_cur_, tr.slot, coarse_noise);
+      if (tr.slot >= first_new_slot) last_.coarse_finished += tracker_.chooseFinestLevel(tmpl_cur_, tr.slot, coarse_noise);
 }
 
 double RadiometricFrontend::coarseFinishNoise(double noise_sigma) const {
@@ -287,6 +287,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       bool ok = false;
       LossReason why = LossReason::BadTemplate;
       bool has_candidate = false;
+      bool coarse = false;  ///< the new template ends at level 1
       TrackResult r;
     };
     // Track i's templates go to slot i of tmpl_cur_ (new detections get slots n and up): the
@@ -316,7 +317,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
         at.why = LossReason::BadTemplate;
         return at;
       }
-      tracker_.chooseFinestLevel(tmpl_cur_, slot, coarse_noise);
+      at.coarse = tracker_.chooseFinestLevel(tmpl_cur_, slot, coarse_noise);
       if (config_.forward_backward) {
         // The backward guess comes from the prior (and the same offset, reversed), not from the
         // forward answer, so the check is an independent second alignment.
@@ -349,6 +350,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     for (std::size_t i = 0; i < n; ++i) {
       if (first[i].ok) {
         accept(i, first[i].r);
+        last_.coarse_finished += first[i].coarse;
       } else {
         failed.push_back({i, first[i]});
       }
@@ -391,6 +393,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
           Attempt again = attempt(i, offset);
           if (again.ok) {
             accept(i, again.r);
+            last_.coarse_finished += again.coarse;
             ++last_.retried_ok;
           } else {
             at = again;
