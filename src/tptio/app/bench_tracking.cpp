@@ -223,9 +223,9 @@ int runBenchTracking(const BenchTrackingArgs& a) {
       const auto& st = e.fe->lastStats();
       if (a.per_frame) {
         const auto& l = st.lost;
-        std::printf("frame %4d %-14s %s tracked %3d new %3d lost: oob %ld nconv %ld zncc %ld tmpl %ld fb %ld geo %ld "
+        std::printf("frame %4d %-14s %s tracked %3d new %3d level1 %3d lost: oob %ld nconv %ld zncc %ld tmpl %ld fb %ld geo %ld "
                     "crowd %ld lk %ld pinned %ld\n",
-                    k, e.label.c_str(), ff.frozen ? "FROZEN" : "      ", st.tracked, st.detected, l.out_of_image,
+                    k, e.label.c_str(), ff.frozen ? "FROZEN" : "      ", st.tracked, st.detected, st.coarse_finished, l.out_of_image,
                     l.not_converged, l.low_zncc, l.bad_template, l.forward_backward, l.geometric, l.crowded,
                     l.lk_failed, l.sensor_pinned);
       }
