@@ -63,7 +63,9 @@ struct KltConfig {
   /// (LK 10.0), error median 0.353 -> 0.343 px, outliers 17.6 -> 13.6 %, gain-jump survival
   /// 70 -> 100 %; nuc_storm unchanged. 36-run suite: low_contrast_hall 2.43 / 2.81 / 1.46 ->
   /// 1.16 / 1.63 / 1.52 % of the path (10 -> 30 features in the window), fast_rotation
-  /// 1.13 / 1.21 / 0.76 -> 1.37 / 1.36 / 0.93 %, the rest unchanged.
+  /// 1.13 / 1.21 / 0.76 -> 1.37 / 1.36 / 0.93 %, the rest unchanged; but on fresh seeds 4-6 the
+  /// hall went 2.14 / 3.25 / 0.82 -> 3.58 / 1.55 / 3.14 % (six-seed mean 2.15 -> 2.10 %: the
+  /// odometry's gain is within the seeds' spread; the tracking's is not).
   float coarse_finish_std_px = 0.05f;
   int levels = 4;                ///< pyramid levels (0 = full resolution); 640x512 -> 80x64 at level 3
   int max_iterations = 10;       ///< Gauss-Newton iterations per level
