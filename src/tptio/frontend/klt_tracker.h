@@ -69,10 +69,10 @@ struct KltConfig {
   float coarse_finish_std_px = 0.05f;
   int levels = 4;                ///< pyramid levels (0 = full resolution); 640x512 -> 80x64 at level 3
   int max_iterations = 10;       ///< Gauss-Newton iterations per level
-  float step_tolerance = 0.01f;  ///< level 0: converged when an update moves the patch less (px)
+  float step_tolerance = 0.01f;  ///< the finest level: converged when an update moves the patch less (px of that level)
   float coarse_step_tolerance = 0.05f;  ///< the same for coarser levels (level px); finer levels refine
-  float max_final_step = 0.2f;   ///< last step at level 0 larger than this: not converged (px)
-  float min_zncc = 0.4f;         ///< final ZNCC at level 0 (low: noisy low-contrast patches; the FB check guards)
+  float max_final_step = 0.2f;   ///< last step at the finest level (0, or 1: coarse_finish_std_px) larger than this: not converged (px of that level)
+  float min_zncc = 0.4f;         ///< final ZNCC at the finest level (low: noisy low-contrast patches; the FB check guards)
   /// SE2 with the guess angle as a prior (track(..., angle_prior = true): the gyro's in-plane
   /// rotation): its weight relative to the patch's own rotation information (the Hessian's angle
   /// entry). 0: the angle is free. The template is re-anchored every frame, so the angle is one

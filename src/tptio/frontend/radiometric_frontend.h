@@ -31,8 +31,8 @@ class RadiometricFrontend : public Frontend {
   /// The candidates (order kept) whose level-0 template localizes to FrontendConfig::max_detection_std_px
   /// under the image noise `noise_sigma` (counts).
   std::vector<Keypoint> trackableOnly(const std::vector<Keypoint>& candidates, double noise_sigma);
-  /// The noise sigma to give makeTemplate (it chooses each patch's finest level from it), or 0
-  /// (every patch to level 0) while the frame has FrontendConfig::coarse_finish_max_strong
+  /// The noise sigma to give PatchTracker::chooseFinestLevel (each new template's finest level),
+  /// or 0 (every patch to level 0) while the frame has FrontendConfig::coarse_finish_max_strong
   /// well-localized tracks or more.
   double coarseFinishNoise(double noise_sigma) const;
   FrameFeatures output(Timestamp t) const;
