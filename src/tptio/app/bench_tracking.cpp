@@ -473,7 +473,7 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
   sub->add_option("--fpn-tau", fpn.time_constant_frames, "fixed-pattern correction: time constant, frames")->capture_default_str();
   sub->add_option("--fpn-radius", fpn.highpass_radius, "fixed-pattern correction: high-pass box half-width, px")->capture_default_str();
   sub->add_option("--min-zncc", a->frontend.klt.min_zncc, "ZNCC threshold")->capture_default_str();
-  sub->add_option("--max-final-step", a->frontend.klt.max_final_step, "convergence test at level 0, px")
+  sub->add_option("--max-final-step", a->frontend.klt.max_final_step, "convergence test at the finest level (0; 1 for weak patches, --coarse-finish-std), px of that level")
       ->capture_default_str();
   sub->add_option("--klt-levels", a->frontend.klt.levels, "pyramid levels")->capture_default_str();
   sub->add_option("--coarse-finish-std", a->frontend.klt.coarse_finish_std_px,

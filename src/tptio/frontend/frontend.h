@@ -120,9 +120,10 @@ struct FrontendConfig {
   /// this many tracks localized within that std (counted by their std at detection, the new
   /// detections included): a scene of weak texture only (the hall), not one where a few weak
   /// corners sit beside strong ones (there a weak track that lives longer at level 1 is more often
-  /// a wrong one). 36-run suite, 0.05 px and no limit -> 10 -> 3: median 0.325 -> 0.295 -> 0.285 %
-  /// of the path, worst 1.63 % throughout (the hall); without a limit the corridors went
-  /// 0.09-0.54 -> 0.17-0.46 %, with 10 fast_rotation 2.76 % (seed 2). fast_rotation has weak
+  /// a wrong one). 36-run suite, 0.05 px and no limit -> 10 (counted then by the tracks' current
+  /// std) -> 3: median 0.325 -> 0.295 -> 0.285 % of the path, worst 1.63 % throughout (the hall);
+  /// without a limit the corridors went 0.09-0.54 -> 0.17-0.46 %, with 10 fast_rotation 2.76 %
+  /// (seed 2; 2.49 % counted at detection, which a pan's smear does not lower). fast_rotation has weak
   /// views between its pans (level 1 in 62 of 301 frames; a limit on the gyro's rotation per
   /// frame, 4-20 px, left 54-62): 1.13 / 1.21 / 0.76 -> 1.37 / 1.36 / 0.93 % with 3.
   int coarse_finish_max_strong = 3;
@@ -196,7 +197,9 @@ struct FrontendStats {
   int detected = 0;      ///< new features
   int retried_ok = 0;    ///< tracks saved by the second attempt from the neighbours' flow
   int untrackable = 0;   ///< detections refused by the gate (FrontendConfig::max_detection_std_px)
-  int coarse_finished = 0;  ///< features whose patch ends at pyramid level 1 (KltConfig::coarse_finish_std_px)
+  /// Templates made at level 1 this frame (KltConfig::coarse_finish_std_px): tracks that passed the
+  /// alignment (before RANSAC and crowding) and new detections.
+  int coarse_finished = 0;
   bool frozen = false;
   double frame_difference = 0;  ///< mean |I_k - I_k-1| (frozen check)
   double noise_sigma = 0;       ///< noise estimate (frozen check)
