@@ -139,6 +139,43 @@ TEST(Estimator, StaticStartInitializesFromImu) {
   EXPECT_LT(r.rms, 0.35) << "path " << r.path;
 }
 
+// A static start reads the accelerometer bias along gravity from the rest reading (its
+// magnitude minus g). Without it the bias waits for vision to find it, and a start with few
+// features (mine_tunnel: 9-13 corners) never does: the vertical velocity drifts at the bias.
+TEST(Estimator, StaticStartSetsTheAccelBiasAlongGravity) {
+  AnalyticTrajectory tr = walk();
+  tr.static_until = 3.0;
+  const Vec3 ba(0.03, -0.02, 0.06);
+  SyntheticCamera cam;
+  SyntheticScene scene(1500, 11);
+  ImuNoise noise;
+  for (const bool on : {true, false}) {
+    EstimatorConfig cfg;
+    cfg.imu_noise = noise;
+    cfg.static_init_accel_bias = on;
+    Estimator est(cfg, cam.model(), cam.T_c_i);
+    std::mt19937 rng(5);
+    const auto imu = makeImu(tr, 0.0, 2.0, 200.0, &noise, &rng, ba, Vec3(0.004, -0.003, 0.002));
+    size_t next_imu = 0;
+    bool done = false;
+    for (int k = 0; k < 55 && !done; ++k) {
+      const double t = 0.05 + k / 30.0;
+      const Timestamp ts = fromSeconds(t);
+      while (next_imu < imu.size() && imu[next_imu].t <= ts + fromSeconds(0.006)) est.addImu(imu[next_imu++]);
+      const FrameResult r = est.addFrame(scene.frame(ts, SE3(tr.q(t), tr.pos(t)), cam, 0.5));
+      if (!r.valid) continue;
+      done = true;
+      const Vec3 up_b = tr.q(t).conjugate() * Vec3::UnitZ();
+      const double along = r.state.bias_accel.dot(up_b);
+      if (on)
+        EXPECT_NEAR(along, ba.dot(up_b), 0.005) << "at initialization, t = " << t;
+      else
+        EXPECT_NEAR(along, 0.0, 0.005) << "the bias is left at zero";
+    }
+    EXPECT_TRUE(done) << "no static initialization";
+  }
+}
+
 TEST(Estimator, VisualOutagePropagatesOnImuAndResumes) {
   AnalyticTrajectory tr = walk();
   RunOptions opt;

@@ -107,6 +107,24 @@ TEST(Initialization, StationaryDetection) {
   EXPECT_FALSE(detectStationary(q, fromSeconds(3.9), 1.0, 0.1, 0.02, 9.81).stationary);
 }
 
+// At rest the reading is R_w_b^T (0, 0, g) + b: its excess over g along itself is the bias along
+// gravity; the part across it is a tilt and comes out zero.
+TEST(Initialization, StaticAccelBiasIsTheReadingsExcessAlongGravity) {
+  const Quat q_w_b(Eigen::AngleAxisd(0.2, Vec3(1, 2, 0).normalized()));
+  const Vec3 b(0.03, -0.02, 0.05);
+  const double g = 9.81;
+  const Vec3 f_b = q_w_b.conjugate() * Vec3(0, 0, g) + b;
+  const Vec3 ba = staticAccelBias(f_b, g);
+  const Vec3 up = f_b.normalized();
+  // Second order: the reading is longer than g + b_up by about |b_perp|^2 / 2g.
+  EXPECT_NEAR(ba.dot(up), b.dot(q_w_b.conjugate() * Vec3::UnitZ()), b.squaredNorm() / g);
+  EXPECT_LT((ba - ba.dot(up) * up).norm(), 1e-12);
+  // With it, the reading minus the bias has exactly the magnitude g along the same direction.
+  EXPECT_NEAR((f_b - ba).norm(), g, 1e-9);
+  EXPECT_LT(((f_b - ba).normalized() - up).norm(), 1e-12);
+  EXPECT_EQ(staticAccelBias(Vec3::Zero(), g), Vec3::Zero());
+}
+
 // The alignment's scale uncertainty tells a well excited window (smooth motion with
 // accelerations of ~0.5 m/s^2 plus a head bob) from a steady walk at constant speed, where the
 // scale rests on a sub-centimetre bob against noisy visual positions.

@@ -322,7 +322,10 @@ bool Estimator::tryStaticInit(std::string* why) {
   f.V.setZero();
   f.Q = gravityAlignedRotation(st.mean_accel);
   f.Bg = st.mean_gyro;
-  f.Ba.setZero();
+  // At rest the accelerometer reads g "up" plus its bias: the bias along gravity is the mean
+  // reading's excess over the known magnitude (as OpenVINS' static initializer); across it the
+  // bias is inseparable from the tilt and stays zero.
+  f.Ba = cfg_.static_init_accel_bias ? staticAccelBias(st.mean_accel, cfg_.gravity) : Vec3::Zero();
   for (auto& [id, tr] : features_.tracks()) tr.inv_depth = -1.0;
   pending_->repropagate(f.Ba, f.Bg);
   reanchorAfterReset();

@@ -163,6 +163,14 @@ struct EstimatorConfig {
   double static_max_accel_std = 0.1; ///< m/s^2 per axis
   double static_max_gyro_std = 0.02; ///< rad/s per axis
   double static_max_flow_px = 2.0;   ///< mean feature motion over the window while static (px @460)
+  /// Static initialization sets the accelerometer bias along gravity from the rest reading
+  /// (staticAccelBias: its magnitude minus `gravity`); false: zero. Without it a start with
+  /// little vision (mine_tunnel: 9-13 corners, the lamps) never finds it again: the vertical
+  /// velocity drifts at the bias (seed 4: 0.04 m/s^2, 5.8 m down in 18 s). 72-run suite (`tptio
+  /// run`, 12 scenarios x seeds 1-6, 20 s), false -> true: median 0.285 -> 0.265 % of the path,
+  /// geometric mean 0.379 -> 0.361 %, worst 11.55 -> 4.62 % (mine_tunnel seed 4 11.55 -> 0.62 %),
+  /// 13 -> 10 runs above 1 %.
+  bool static_init_accel_bias = true;
   double init_min_parallax_px = 20.0;  ///< SfM base pair parallax, rotation compensated (px @460)
   int init_min_tracks = 25;            ///< SfM base pair correspondences
   /// Dynamic initialization: Levenberg-Marquardt iterations (per pass, up to 3 passes with outlier

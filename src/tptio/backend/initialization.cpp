@@ -55,6 +55,12 @@ Quat gravityAlignedRotation(const Vec3& f_b) {
   return removeYaw(Quat::FromTwoVectors(f_b.normalized(), Vec3::UnitZ()));
 }
 
+Vec3 staticAccelBias(const Vec3& f_b, double gravity) {
+  const double n = f_b.norm();
+  if (!(n > 0.0)) return Vec3::Zero();
+  return (n - gravity) / n * f_b;
+}
+
 bool triangulate(const std::vector<Mat3>& R_w_c, const std::vector<Vec3>& p_w_c,
                  const std::vector<Vec2>& xy, Vec3* p_w, double min_angle_rad) {
   const int n = static_cast<int>(xy.size());

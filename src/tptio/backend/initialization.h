@@ -32,6 +32,10 @@ StationarityResult detectStationary(const std::deque<ImuSample>& imu, Timestamp 
 
 /// R_w_b with the body's measured specific force (at rest) mapped to +z, yaw set to zero.
 Quat gravityAlignedRotation(const Vec3& specific_force_b);
+/// The accelerometer bias that a rest reading determines: its component along the reading,
+/// (|f_b| - gravity) f_b / |f_b| (b = f_b - R_w_b^T (0, 0, g) with R_w_b from
+/// gravityAlignedRotation). The components across it are a tilt and come out zero.
+Vec3 staticAccelBias(const Vec3& specific_force_b, double gravity);
 /// The same rotation with its yaw removed (z-up world).
 Quat removeYaw(const Quat& q_w_b);
 double yawOf(const Mat3& R);

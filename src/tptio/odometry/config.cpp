@@ -164,6 +164,7 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"static_max_gyro_std", num(&e.static_max_gyro_std, "rad/s, static start threshold")},
       {"static_gyro_bias_from_window", num(&e.static_gyro_bias_from_window, "static start: gyro bias prior sigma = standard error of the mean gyro over the window")},
       {"static_gyro_bias_sigma_min", num(&e.static_gyro_bias_sigma_min, "... at least this, rad/s")},
+      {"static_init_accel_bias", num(&e.static_init_accel_bias, "static start: accelerometer bias along gravity from the rest reading's magnitude minus gravity (false: zero)")},
       {"static_init_accel_bias_sigma", num(&e.static_init_prior.accel_bias, "static start: accelerometer bias prior sigma, m/s^2")},
       {"static_init_tilt_sigma", num(&e.static_init_prior.tilt, "static start: roll/pitch prior sigma, rad")},
       {"dynamic_init_accel_bias_sigma", num(&e.dynamic_init_prior.accel_bias, "moving start: accelerometer bias prior sigma, m/s^2")},
