@@ -75,8 +75,10 @@ struct AnalyticTrajectory {
     return speed * Vec3(-0.5 * std::sin(0.5 * u), 0.24 * std::cos(0.4 * u), -0.243 * std::sin(0.9 * u)) -
            bob * Vec3(0.075 * w * w * std::sin(0.5 * w * u), 0.125 * w * w * std::sin(0.5 * w * u + 1.0), w * w * std::sin(w * u));
   }
-  Vec3 E(double u) const { return rot * Vec3(0.15 * std::sin(1.1 * u), 0.1 * std::sin(0.7 * u + 0.3), 0.6 * std::sin(0.3 * u)); }
-  Vec3 dE(double u) const { return rot * Vec3(0.165 * std::cos(1.1 * u), 0.07 * std::cos(0.7 * u + 0.3), 0.18 * std::cos(0.3 * u)); }
+  /// Per-axis factor on top of `rot` (roll, pitch, yaw of the ZYX Euler angles).
+  Vec3 rot_axes = Vec3::Ones();
+  Vec3 E(double u) const { return rot * rot_axes.cwiseProduct(Vec3(0.15 * std::sin(1.1 * u), 0.1 * std::sin(0.7 * u + 0.3), 0.6 * std::sin(0.3 * u))); }
+  Vec3 dE(double u) const { return rot * rot_axes.cwiseProduct(Vec3(0.165 * std::cos(1.1 * u), 0.07 * std::cos(0.7 * u + 0.3), 0.18 * std::cos(0.3 * u))); }
   /// tau, dtau/dt, d2tau/dt2.
   void warp(double t, double* tau, double* d1, double* d2) const {
     if (static_until < -1e299) {

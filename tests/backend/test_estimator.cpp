@@ -176,6 +176,29 @@ TEST(Estimator, StaticStartSetsTheAccelBiasAlongGravity) {
   }
 }
 
+// Pans in place (the camera 5 cm off the rotation axis, walls 6-10 m away): few tracks get the
+// 0.5 deg to triangulate, so without the low-parallax tracks the solve has almost no visual
+// term and the position drifts on the IMU; with them (at an assumed depth) the tracks hold it.
+TEST(Estimator, PureRotationIsHeldByLowParallaxTracks) {
+  AnalyticTrajectory tr;
+  tr.static_until = 1.5;
+  tr.speed = 0.0;
+  tr.rot = 8.0;
+  tr.rot_axes = Vec3(0.15, 0.15, 1.0);  // pans: yaw up to ~1.4 rad/s, roll and pitch ~0.2
+  RunOptions opt;
+  opt.duration = 8.0;
+  EstimatorConfig off;
+  off.low_parallax_min_rotation_deg = 0.0;
+  const RunResult on = run(tr, opt), o = run(tr, opt, off);
+  std::printf("pure rotation, 8 s: max position error %.3f m with the low-parallax tracks, %.3f m without\n",
+              on.max_err, o.max_err);
+  EXPECT_EQ(on.resets, 0);
+  EXPECT_GT(on.valid, on.frames * 3 / 4);
+  // Measured: 0.13 m with, 1.22 m without (an IMU of the suite's grade, 0.5 px noise at f = 230 px).
+  EXPECT_LT(on.max_err, 0.4 * o.max_err);
+  EXPECT_LT(on.max_err, 0.25);
+}
+
 TEST(Estimator, VisualOutagePropagatesOnImuAndResumes) {
   AnalyticTrajectory tr = walk();
   RunOptions opt;

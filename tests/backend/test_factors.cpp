@@ -111,6 +111,16 @@ TEST(ReprojectionFactor, JacobiansMatchNumeric) {
   checkJacobians(f, x, 1e-5);
 }
 
+TEST(InverseDepthPriorFactor, ResidualAndJacobian) {
+  const InverseDepthPriorFactor f(0.2, 0.05);
+  const double lambda = 0.3;
+  const double* params[] = {&lambda};
+  double r = 0.0;
+  ASSERT_TRUE(f.Evaluate(params, &r, nullptr));
+  EXPECT_NEAR(r, (0.3 - 0.2) / 0.05, 1e-12);
+  checkJacobians(f, {{0.3}}, 1e-8);
+}
+
 TEST(ReprojectionFactor, ZeroAtTruth) {
   const SE3 T_w_bi(Quat(Eigen::AngleAxisd(0.3, Vec3::UnitZ())), Vec3(0.1, 0.2, 0.3));
   const SE3 T_w_bj(Quat(Eigen::AngleAxisd(-0.2, Vec3::UnitY())), Vec3(0.5, -0.1, 0.2));

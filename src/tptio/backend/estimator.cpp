@@ -530,7 +530,10 @@ CameraPoses Estimator::cameraPoses() const {
 void Estimator::triangulateTracks() {
   const CameraPoses cam = cameraPoses();
   const double min_angle = cfg_.min_triangulation_angle_deg * M_PI / 180.0;
+  const double prior_rotation = cfg_.low_parallax_min_rotation_deg * M_PI / 180.0;
+  std::vector<FeatureTrack*> low_parallax;
   for (auto& [id, tr] : features_.tracks()) {
+    if (tr.inv_depth <= 0.0) tr.depth_prior = false;
     if (tr.outlier || tr.inv_depth > 0.0 || tr.obs.size() < 2) continue;
     std::vector<Mat3> R;
     std::vector<Vec3> p;
@@ -541,10 +544,40 @@ void Estimator::triangulateTracks() {
       xy.push_back(o.xy);
     }
     Vec3 X;
-    if (!triangulate(R, p, xy, &X, min_angle)) continue;
+    if (!triangulate(R, p, xy, &X, min_angle)) {
+      if (prior_rotation > 0.0) low_parallax.push_back(&tr);
+      continue;
+    }
     const int a = tr.anchor();
     const double z = (cam.R_w_c[a].transpose() * (X - cam.p_w_c[a])).z();
     if (z >= cfg_.min_depth && z <= cfg_.max_depth) tr.inv_depth = 1.0 / z;
+  }
+  if (low_parallax.empty()) return;
+  std::vector<double> known;
+  for (const auto& [id, tr] : features_.tracks())
+    if (!tr.outlier && tr.inv_depth > 0.0 && !tr.depth_prior) known.push_back(tr.inv_depth);
+  double mean = 1.0 / cfg_.low_parallax_depth_m;
+  if (known.size() >= 5) {
+    std::nth_element(known.begin(), known.begin() + static_cast<long>(known.size() / 2), known.end());
+    mean = known[known.size() / 2];
+  }
+  for (FeatureTrack* tr : low_parallax) {
+    // Only tracks without parallax (not those the DLT refused for a point behind a camera), seen
+    // while the camera turned.
+    const auto& a = tr->obs.front();
+    const Vec3 ba = (cam.R_w_c[a.slot] * Vec3(a.xy.x(), a.xy.y(), 1.0)).normalized();
+    double parallax = 0.0, turn = 0.0;
+    for (size_t j = 1; j < tr->obs.size(); ++j) {
+      const auto& o = tr->obs[j];
+      const Vec3 bo = (cam.R_w_c[o.slot] * Vec3(o.xy.x(), o.xy.y(), 1.0)).normalized();
+      parallax = std::max(parallax, std::acos(std::clamp(ba.dot(bo), -1.0, 1.0)));
+      turn = std::max(turn, Eigen::AngleAxisd(cam.R_w_c[a.slot].transpose() * cam.R_w_c[o.slot]).angle());
+    }
+    if (parallax >= min_angle || turn < prior_rotation) continue;
+    tr->inv_depth = mean;
+    tr->depth_prior = true;
+    tr->prior_inv_depth = mean;
+    tr->prior_sigma = cfg_.low_parallax_depth_sigma * mean;
   }
 }
 
@@ -652,6 +685,8 @@ void Estimator::optimize(FrameResult* r) {
     double* depth = &depth_values_[slot];
     *depth = tr->inv_depth;
     const auto& a = tr->obs.front();
+    if (tr->depth_prior && tr->prior_sigma > 0.0)
+      problem.AddResidualBlock(new InverseDepthPriorFactor(tr->prior_inv_depth, tr->prior_sigma), nullptr, depth);
     for (size_t j = 1; j < tr->obs.size(); ++j) {
       const auto& o = tr->obs[j];
       problem.AddResidualBlock(new ReprojectionFactor(a.xy, o.xy, a.vel, o.vel, 1.0 / observationSigma(a.vel, o.vel),
@@ -865,6 +900,13 @@ void Estimator::marginalizeAndSlide(Margin m, FrameResult* r) {
       if (it == para_depth_.end() || tr.inv_depth <= 0.0) continue;
       double* depth = &depth_values_[it->second];
       *depth = tr.inv_depth;
+      if (tr.depth_prior && tr.prior_sigma > 0.0) {
+        ResidualBlockInfo rb;
+        rb.cost = std::make_shared<InverseDepthPriorFactor>(tr.prior_inv_depth, tr.prior_sigma);
+        rb.blocks = {depth};
+        rb.drop = {0};
+        info->add(rb);
+      }
       const auto& a = tr.obs.front();
       for (size_t j = 1; j < tr.obs.size(); ++j) {
         const auto& o = tr.obs[j];

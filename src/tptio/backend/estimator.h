@@ -78,6 +78,27 @@ struct EstimatorConfig {
   double min_depth = 0.1;              ///< m, features nearer are rejected
   double max_depth = 200.0;            ///< m, features farther are rejected
   double min_triangulation_angle_deg = 0.5;  ///< parallax needed to triangulate a track
+  /// A track without that parallax whose window cameras turned by more than this (deg) enters
+  /// the solve anyway, at an assumed depth (as VINS-Mono's INIT_DEPTH for every track, ROVIO's
+  /// depth distribution for new features). Under a pure rotation no track triangulates: the
+  /// solve then has no visual term at all and the velocity drifts on the IMU alone (fast_rotation
+  /// seed 5, first pans: 0.2 m/s, carried into the walk as a 25 % speed error). With the
+  /// tracks in, it drifts 0.01-0.05 m/s. The rotation condition keeps out the tracks that lack
+  /// parallax because the camera moves straight toward them (1 deg instead of 3: the corridors
+  /// and lab_loop worse, 72-run median 0.265 -> 0.310 %); sensor-pinned tracks are rejected
+  /// before. 72-run suite (`tptio run`, 12 scenarios x seeds 1-6, 20 s), off -> 3 deg: median
+  /// 0.265 -> 0.265 % of the path, geometric mean 0.361 -> 0.319 %, runs above 1 % 10 -> 5;
+  /// fast_rotation 0.94-4.62 -> 0.46-0.71 %; the hall, corridors, mine and lab loops unchanged
+  /// (+-0.01), fpn_heavy 0.19-0.26 -> 0.18-0.31 %. 2 and 5 deg: fast_rotation 0.49-0.75 and
+  /// 0.53-0.71 %. 0: off.
+  double low_parallax_min_rotation_deg = 3.0;
+  /// Their inverse depth starts at the median of the window's triangulated tracks (at least 5),
+  /// else 1 / low_parallax_depth_m, with a prior of std low_parallax_depth_sigma x that start.
+  /// The prior only regularizes (an inverse depth the data hardly constrains): tighter ones cost
+  /// (fast_rotation seeds 1-6, geometric mean 0.5 / 1 / 3 / 10 / 100 / none: 9.9 / 1.97 / 1.26 /
+  /// 0.67 / 0.61 / 0.65 %). 0: no prior.
+  double low_parallax_depth_m = 5.0;
+  double low_parallax_depth_sigma = 100.0;
   /// Sensor-pinned tracks (fixed-pattern-noise corners: they "track" with zero flow): a track
   /// whose observations all stay within pinned_max_motion_px of its anchor's position while the
   /// window's rotation alone would have moved a point at infinity more than
