@@ -556,10 +556,11 @@ void Estimator::triangulateTracks() {
   std::vector<double> known;
   for (const auto& [id, tr] : features_.tracks())
     if (!tr.outlier && tr.inv_depth > 0.0 && !tr.depth_prior) known.push_back(tr.inv_depth);
-  double mean = 1.0 / cfg_.low_parallax_depth_m;
+  // The assumed inverse depth: the median of the triangulated ones, else the configured depth's.
+  double assumed = 1.0 / cfg_.low_parallax_depth_m;
   if (known.size() >= 5) {
     std::nth_element(known.begin(), known.begin() + static_cast<long>(known.size() / 2), known.end());
-    mean = known[known.size() / 2];
+    assumed = known[known.size() / 2];
   }
   for (FeatureTrack* tr : low_parallax) {
     // Only tracks without parallax (not those the DLT refused for a point behind a camera), seen
@@ -574,10 +575,10 @@ void Estimator::triangulateTracks() {
       turn = std::max(turn, Eigen::AngleAxisd(cam.R_w_c[a.slot].transpose() * cam.R_w_c[o.slot]).angle());
     }
     if (parallax >= min_angle || turn < prior_rotation) continue;
-    tr->inv_depth = mean;
+    tr->inv_depth = assumed;
     tr->depth_prior = true;
-    tr->prior_inv_depth = mean;
-    tr->prior_sigma = cfg_.low_parallax_depth_sigma * mean;
+    tr->prior_inv_depth = assumed;
+    tr->prior_sigma = cfg_.low_parallax_depth_sigma * assumed;
   }
 }
 
