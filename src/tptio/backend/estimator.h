@@ -85,8 +85,9 @@ struct EstimatorConfig {
   /// seed 5, first pans: 0.2 m/s, carried into the walk as a 25 % speed error). With the
   /// tracks in, it drifts 0.01-0.05 m/s. The rotation condition keeps out the tracks that lack
   /// parallax because the camera moves straight toward them (1 deg instead of 3: the corridors
-  /// and lab_loop worse, 72-run median 0.265 -> 0.310 %); sensor-pinned tracks are rejected
-  /// before. 72-run suite (`tptio run`, 12 scenarios x seeds 1-6, 20 s), off -> 3 deg: median
+  /// and lab_loop worse, 72-run median 0.265 -> 0.310 %) and the fixed-pattern corners that a
+  /// straight walk does not expose as pinned (every track, 0.001 deg: the hall 0.68-3.90 ->
+  /// 3.4-30 %); those pinned under rotation are rejected before. 72-run suite (`tptio run`, 12 scenarios x seeds 1-6, 20 s), off -> 3 deg: median
   /// 0.265 -> 0.265 % of the path, geometric mean 0.361 -> 0.319 %, runs above 1 % 10 -> 5;
   /// fast_rotation 0.94-4.62 -> 0.46-0.71 %; the hall, corridors, mine and lab loops unchanged
   /// (+-0.01), fpn_heavy 0.19-0.26 -> 0.18-0.31 %. 2 and 5 deg: fast_rotation 0.49-0.75 and
