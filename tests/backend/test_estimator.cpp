@@ -194,7 +194,7 @@ TEST(Estimator, PureRotationIsHeldByLowParallaxTracks) {
               on.max_err, o.max_err);
   EXPECT_EQ(on.resets, 0);
   EXPECT_GT(on.valid, on.frames * 3 / 4);
-  // Measured: 0.13 m with, 1.22 m without (an IMU of the suite's grade, 0.5 px noise at f = 230 px).
+  // Measured: 0.13 m with, 1.22 m without (ImuNoise defaults: EuRoC's ADIS16448; 0.5 px noise at f = 230 px).
   EXPECT_LT(on.max_err, 0.4 * o.max_err);
   EXPECT_LT(on.max_err, 0.25);
 }
