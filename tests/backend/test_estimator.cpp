@@ -176,7 +176,7 @@ TEST(Estimator, StaticStartSetsTheAccelBiasAlongGravity) {
   }
 }
 
-// Pans in place (the camera 5 cm off the rotation axis, walls 6-10 m away): few tracks get the
+// Pans in place (the camera 5 cm off the rotation axis; floor, ceiling and walls 3-11 m away): few tracks get the
 // 0.5 deg to triangulate, so without the low-parallax tracks the solve has almost no visual
 // term and the position drifts on the IMU; with them (at an assumed depth) the tracks hold it.
 TEST(Estimator, PureRotationIsHeldByLowParallaxTracks) {
@@ -184,7 +184,7 @@ TEST(Estimator, PureRotationIsHeldByLowParallaxTracks) {
   tr.static_until = 1.5;
   tr.speed = 0.0;
   tr.rot = 8.0;
-  tr.rot_axes = Vec3(0.15, 0.15, 1.0);  // pans: yaw up to ~1.4 rad/s, roll and pitch ~0.2
+  tr.rot_axes = Vec3(0.15, 0.15, 1.0);  // pans: yaw up to ~1.4 rad/s, roll and pitch within 0.2 rad
   RunOptions opt;
   opt.duration = 8.0;
   EstimatorConfig off;

@@ -111,8 +111,8 @@ TEST(ReprojectionFactor, JacobiansMatchNumeric) {
   checkJacobians(f, x, 1e-5);
 }
 
-TEST(InverseDepthPriorFactor, ResidualAndJacobian) {
-  const InverseDepthPriorFactor f(0.2, 0.05);
+TEST(ScalarPriorFactor, ResidualAndJacobian) {
+  const ScalarPriorFactor f(0.2, 0.05);
   const double lambda = 0.3;
   const double* params[] = {&lambda};
   double r = 0.0;

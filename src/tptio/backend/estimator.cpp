@@ -530,10 +530,10 @@ CameraPoses Estimator::cameraPoses() const {
 void Estimator::triangulateTracks() {
   const CameraPoses cam = cameraPoses();
   const double min_angle = cfg_.min_triangulation_angle_deg * M_PI / 180.0;
-  const double prior_rotation = cfg_.low_parallax_min_rotation_deg * M_PI / 180.0;
-  std::vector<FeatureTrack*> low_parallax;
+  const double min_turn = cfg_.low_parallax_min_rotation_deg * M_PI / 180.0;
+  std::vector<FeatureTrack*> low_parallax;  // without the parallax, seen while the camera turned
   for (auto& [id, tr] : features_.tracks()) {
-    if (tr.inv_depth <= 0.0) tr.depth_prior = false;
+    if (tr.inv_depth <= 0.0) tr.assumed_inv_depth = 0.0;
     if (tr.outlier || tr.inv_depth > 0.0 || tr.obs.size() < 2) continue;
     std::vector<Mat3> R;
     std::vector<Vec3> p;
@@ -543,11 +543,16 @@ void Estimator::triangulateTracks() {
       p.push_back(cam.p_w_c[o.slot]);
       xy.push_back(o.xy);
     }
-    Vec3 X;
-    if (!triangulate(R, p, xy, &X, min_angle)) {
-      if (prior_rotation > 0.0) low_parallax.push_back(&tr);
+    if (maxRayAngle(R, xy) < min_angle) {
+      if (min_turn > 0.0) {
+        double turn = 0.0;
+        for (size_t k = 1; k < R.size(); ++k) turn = std::max(turn, Eigen::AngleAxisd(R[0].transpose() * R[k]).angle());
+        if (turn >= min_turn) low_parallax.push_back(&tr);
+      }
       continue;
     }
+    Vec3 X;
+    if (!triangulate(R, p, xy, &X, 0.0)) continue;  // the parallax is tested above
     const int a = tr.anchor();
     const double z = (cam.R_w_c[a].transpose() * (X - cam.p_w_c[a])).z();
     if (z >= cfg_.min_depth && z <= cfg_.max_depth) tr.inv_depth = 1.0 / z;
@@ -555,31 +560,19 @@ void Estimator::triangulateTracks() {
   if (low_parallax.empty()) return;
   std::vector<double> known;
   for (const auto& [id, tr] : features_.tracks())
-    if (!tr.outlier && tr.inv_depth > 0.0 && !tr.depth_prior) known.push_back(tr.inv_depth);
+    if (!tr.outlier && tr.inv_depth > 0.0 && !(tr.assumed_inv_depth > 0.0)) known.push_back(tr.inv_depth);
   // The assumed inverse depth: the median of the triangulated ones, else the configured depth's.
   double assumed = 1.0 / cfg_.low_parallax_depth_m;
   if (known.size() >= 5) {
     std::nth_element(known.begin(), known.begin() + static_cast<long>(known.size() / 2), known.end());
     assumed = known[known.size() / 2];
   }
-  for (FeatureTrack* tr : low_parallax) {
-    // Only tracks without parallax (not those the DLT refused for a point behind a camera), seen
-    // while the camera turned.
-    const auto& a = tr->obs.front();
-    const Vec3 ba = (cam.R_w_c[a.slot] * Vec3(a.xy.x(), a.xy.y(), 1.0)).normalized();
-    double parallax = 0.0, turn = 0.0;
-    for (size_t j = 1; j < tr->obs.size(); ++j) {
-      const auto& o = tr->obs[j];
-      const Vec3 bo = (cam.R_w_c[o.slot] * Vec3(o.xy.x(), o.xy.y(), 1.0)).normalized();
-      parallax = std::max(parallax, std::acos(std::clamp(ba.dot(bo), -1.0, 1.0)));
-      turn = std::max(turn, Eigen::AngleAxisd(cam.R_w_c[a.slot].transpose() * cam.R_w_c[o.slot]).angle());
-    }
-    if (parallax >= min_angle || turn < prior_rotation) continue;
-    tr->inv_depth = assumed;
-    tr->depth_prior = true;
-    tr->prior_inv_depth = assumed;
-    tr->prior_sigma = cfg_.low_parallax_depth_sigma * assumed;
-  }
+  for (FeatureTrack* tr : low_parallax) tr->inv_depth = tr->assumed_inv_depth = assumed;
+}
+
+ScalarPriorFactor* Estimator::newAssumedDepthPrior(const FeatureTrack& tr) const {
+  if (!(tr.assumed_inv_depth > 0.0) || !(cfg_.low_parallax_depth_sigma > 0.0)) return nullptr;
+  return new ScalarPriorFactor(tr.assumed_inv_depth, cfg_.low_parallax_depth_sigma * tr.assumed_inv_depth);
 }
 
 int Estimator::rejectPinnedTracks() {
@@ -686,8 +679,7 @@ void Estimator::optimize(FrameResult* r) {
     double* depth = &depth_values_[slot];
     *depth = tr->inv_depth;
     const auto& a = tr->obs.front();
-    if (tr->depth_prior && tr->prior_sigma > 0.0)
-      problem.AddResidualBlock(new InverseDepthPriorFactor(tr->prior_inv_depth, tr->prior_sigma), nullptr, depth);
+    if (auto* prior = newAssumedDepthPrior(*tr)) problem.AddResidualBlock(prior, nullptr, depth);
     for (size_t j = 1; j < tr->obs.size(); ++j) {
       const auto& o = tr->obs[j];
       problem.AddResidualBlock(new ReprojectionFactor(a.xy, o.xy, a.vel, o.vel, 1.0 / observationSigma(a.vel, o.vel),
@@ -901,9 +893,9 @@ void Estimator::marginalizeAndSlide(Margin m, FrameResult* r) {
       if (it == para_depth_.end() || tr.inv_depth <= 0.0) continue;
       double* depth = &depth_values_[it->second];
       *depth = tr.inv_depth;
-      if (tr.depth_prior && tr.prior_sigma > 0.0) {
+      if (auto* prior = newAssumedDepthPrior(tr)) {
         ResidualBlockInfo rb;
-        rb.cost = std::make_shared<InverseDepthPriorFactor>(tr.prior_inv_depth, tr.prior_sigma);
+        rb.cost.reset(prior);
         rb.blocks = {depth};
         rb.drop = {0};
         info->add(rb);

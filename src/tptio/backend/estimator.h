@@ -82,16 +82,17 @@ struct EstimatorConfig {
   /// the solve anyway, at an assumed depth (as VINS-Mono's INIT_DEPTH for every track, ROVIO's
   /// depth distribution for new features). Under a pure rotation no track triangulates: the
   /// solve then has no visual term at all and the velocity drifts on the IMU alone (fast_rotation
-  /// seed 5, first pans: 0.2 m/s, carried into the walk as a 25 % speed error). With the
-  /// tracks in, it drifts 0.01-0.05 m/s. The rotation condition keeps out the tracks that lack
-  /// parallax because the camera moves straight toward them (1 deg instead of 3: the corridors
-  /// and lab_loop worse, 72-run median 0.265 -> 0.310 %) and the fixed-pattern corners that a
-  /// straight walk does not expose as pinned (every track, 0.001 deg: the hall 0.68-3.90 ->
-  /// 3.4-30 %); those pinned under rotation are rejected before. 72-run suite (`tptio run`, 12 scenarios x seeds 1-6, 20 s), off -> 3 deg: median
-  /// 0.265 -> 0.265 % of the path, geometric mean 0.361 -> 0.319 %, runs above 1 % 10 -> 5;
-  /// fast_rotation 0.94-4.62 -> 0.46-0.71 %; the hall, corridors, mine and lab loops unchanged
-  /// (+-0.01), fpn_heavy 0.19-0.26 -> 0.18-0.31 %. 2 and 5 deg: fast_rotation 0.49-0.75 and
-  /// 0.53-0.71 %. 0: off.
+  /// seed 5, first pans: 0.2 m/s, carried into the walk as a 25 % speed error). With the tracks
+  /// in, the estimate stays at 0.02-0.08 m/s against a true 0.00-0.05 m/s. The rotation
+  /// condition keeps out the tracks that lack parallax because the camera moves straight toward
+  /// them (1 deg instead of 3: the corridors and lab_loop worse, 72-run median 0.265 -> 0.310 %)
+  /// and the fixed-pattern corners that a straight walk does not expose as pinned (every track,
+  /// 0.001 deg: the hall 0.68-3.90 -> 3.4-30 %); those pinned under rotation are rejected before.
+  /// 72-run suite (`tptio run`, 12 scenarios x seeds 1-6, 20 s), off -> 3 deg: median 0.265 ->
+  /// 0.265 % of the path, geometric mean 0.361 -> 0.319 %, runs above 1 % 10 -> 5; fast_rotation
+  /// 0.94-4.62 -> 0.46-0.71 %; the hall, corridors, mine and lab loops unchanged (+-0.01),
+  /// fpn_heavy 0.19-0.26 -> 0.18-0.31 %. 2 and 5 deg: fast_rotation 0.49-0.75 and 0.53-0.71 %.
+  /// 0: off.
   double low_parallax_min_rotation_deg = 3.0;
   /// Their inverse depth starts at the median of the window's triangulated tracks (at least 5),
   /// else 1 / low_parallax_depth_m, with a prior of std low_parallax_depth_sigma x that start.
@@ -324,7 +325,12 @@ class Estimator {
   /// Visual-inertial BA of the aligned window (see init_refine_iterations); false (state
   /// untouched by the caller's restore) when it fails or ends implausible.
   bool refineDynamicInit(std::string* why);
+  /// Triangulates the tracks with the parallax; gives those without it, seen while the camera
+  /// turned (low_parallax_min_rotation_deg), an assumed inverse depth.
   void triangulateTracks();
+  /// A new prior on the track's assumed inverse depth (low_parallax_depth_sigma; the caller owns
+  /// it), or null when its depth was triangulated or the prior is off.
+  ScalarPriorFactor* newAssumedDepthPrior(const FeatureTrack& tr) const;
   /// Marks sensor-pinned tracks as outliers (see pinned_max_motion_px); returns how many.
   int rejectPinnedTracks();
   void optimize(FrameResult* r);

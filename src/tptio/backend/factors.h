@@ -84,20 +84,6 @@ class ReprojectionFactor final : public ceres::SizedCostFunction<2, 7, 7, 7, 1, 
   double td_i_, td_j_;
 };
 
-/// Prior on a feature's inverse depth: residual (lambda - lambda0) / sigma. Blocks: (inverse depth).
-class InverseDepthPriorFactor final : public ceres::SizedCostFunction<1, 1> {
- public:
-  InverseDepthPriorFactor(double inv_depth, double sigma) : mean_(inv_depth), inv_sigma_(1.0 / sigma) {}
-  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
-    residuals[0] = (parameters[0][0] - mean_) * inv_sigma_;
-    if (jacobians && jacobians[0]) jacobians[0][0] = inv_sigma_;
-    return true;
-  }
-
- private:
-  double mean_, inv_sigma_;
-};
-
 /// Prior on the first state of the window at initialization: pose (position, tilt, yaw) and
 /// speed-bias, each with its standard deviation. Fixes the gauge (position, yaw) and keeps the
 /// weakly observable tilt/accelerometer-bias direction in place. Blocks (pose, speedbias).

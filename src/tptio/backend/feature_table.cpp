@@ -69,7 +69,7 @@ void FeatureTable::removeSlot(int slot, const CameraPoses* poses) {
     Vec3 p_w = Vec3::Zero();
     // A prior depth is not moved: in the new anchor it would be a prior of another point's
     // depth; the track is triangulated (or given a prior) again.
-    const bool move_depth = was_anchor && tr.inv_depth > 0.0 && !tr.depth_prior && poses && tr.obs.size() > 1;
+    const bool move_depth = was_anchor && tr.inv_depth > 0.0 && !(tr.assumed_inv_depth > 0.0) && poses && tr.obs.size() > 1;
     if (move_depth) {
       const auto& o = tr.obs.front();
       p_w = poses->R_w_c[o.slot] * (Vec3(o.xy.x(), o.xy.y(), 1.0) / tr.inv_depth) + poses->p_w_c[o.slot];
@@ -85,7 +85,7 @@ void FeatureTable::removeSlot(int slot, const CameraPoses* poses) {
     }
     if (was_anchor) {
       tr.inv_depth = -1.0;
-      tr.depth_prior = false;
+      tr.assumed_inv_depth = 0.0;
       if (move_depth) {
         const int s = tr.obs.front().slot;
         const Vec3 p_c = poses->R_w_c[s].transpose() * (p_w - poses->p_w_c[s]);

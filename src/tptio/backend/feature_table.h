@@ -32,11 +32,10 @@ struct FeatureTrack {
   std::int64_t id = -1;
   std::vector<WindowObservation> obs;  ///< increasing slots; obs.front() is the anchor
   double inv_depth = -1.0;             ///< <= 0: not triangulated
-  /// The inverse depth was assumed, with a prior (prior_inv_depth, prior_sigma > 0), not
-  /// triangulated: a track seen under rotation without parallax
-  /// (EstimatorConfig::low_parallax_min_rotation_deg). Dropped with its anchor frame.
-  bool depth_prior = false;
-  double prior_inv_depth = 0.0, prior_sigma = 0.0;
+  /// > 0: the inverse depth was not triangulated but assumed to be this (the mean of its prior):
+  /// a track seen under rotation without parallax (EstimatorConfig::low_parallax_min_rotation_deg).
+  /// Dropped with its anchor frame.
+  double assumed_inv_depth = 0.0;
   bool outlier = false;
   int anchor() const { return obs.front().slot; }
   int lastSlot() const { return obs.back().slot; }

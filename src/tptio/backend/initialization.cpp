@@ -61,6 +61,17 @@ Vec3 staticAccelBias(const Vec3& f_b, double gravity) {
   return (n - gravity) / n * f_b;
 }
 
+double maxRayAngle(const std::vector<Mat3>& R_w_c, const std::vector<Vec2>& xy) {
+  if (xy.empty()) return 0.0;
+  double max_angle = 0.0;
+  const Vec3 d0 = (R_w_c[0] * Vec3(xy[0].x(), xy[0].y(), 1.0)).normalized();
+  for (size_t k = 1; k < xy.size(); ++k) {
+    const Vec3 dk = (R_w_c[k] * Vec3(xy[k].x(), xy[k].y(), 1.0)).normalized();
+    max_angle = std::max(max_angle, std::acos(std::clamp(d0.dot(dk), -1.0, 1.0)));
+  }
+  return max_angle;
+}
+
 bool triangulate(const std::vector<Mat3>& R_w_c, const std::vector<Vec3>& p_w_c,
                  const std::vector<Vec2>& xy, Vec3* p_w, double min_angle_rad) {
   const int n = static_cast<int>(xy.size());
@@ -77,15 +88,9 @@ bool triangulate(const std::vector<Mat3>& R_w_c, const std::vector<Vec3>& p_w_c,
   const Eigen::Vector4d X = svd.matrixV().col(3);
   if (std::abs(X[3]) < 1e-12) return false;
   *p_w = X.head<3>() / X[3];
-  double max_angle = 0.0;
-  const Vec3 d0 = (R_w_c[0] * Vec3(xy[0].x(), xy[0].y(), 1.0)).normalized();
-  for (int k = 0; k < n; ++k) {
-    const Vec3 pc = R_w_c[k].transpose() * (*p_w - p_w_c[k]);
-    if (pc.z() <= 1e-6) return false;
-    const Vec3 dk = (R_w_c[k] * Vec3(xy[k].x(), xy[k].y(), 1.0)).normalized();
-    max_angle = std::max(max_angle, std::acos(std::clamp(d0.dot(dk), -1.0, 1.0)));
-  }
-  return max_angle >= min_angle_rad;
+  for (int k = 0; k < n; ++k)
+    if ((R_w_c[k].transpose() * (*p_w - p_w_c[k])).z() <= 1e-6) return false;
+  return maxRayAngle(R_w_c, xy) >= min_angle_rad;
 }
 
 namespace {

@@ -89,6 +89,10 @@ bool alignWithBearings(const std::vector<const Preintegration*>& pre, const SfmR
                        const FeatureTable& features, const SE3& T_i_c, double gravity,
                        const Vec3& bg_prior, AlignmentResult* out, std::string* why);
 
+/// Largest angle (rad) between the first observation's ray and the others', in the world frame:
+/// the parallax of a track seen from cameras R_w_c at normalized points xy.
+double maxRayAngle(const std::vector<Mat3>& R_w_c, const std::vector<Vec2>& xy);
+
 /// Linear (DLT) triangulation of a point from camera poses T_w_c and normalized observations.
 /// Returns false when the rays are too close to parallel or the point is behind a camera.
 bool triangulate(const std::vector<Mat3>& R_w_c, const std::vector<Vec3>& p_w_c,
