@@ -130,6 +130,10 @@ if(TPTIO_BUILD_BENCH)
     get_filename_component(bn ${b} NAME_WE)
     add_executable(${bn} ${b})
     target_link_libraries(${bn} PRIVATE tptio_odometry tptio_sim benchmark::benchmark)
+    # Smoke run (every benchmark once, briefly): the fixtures still build and run. Timings are
+    # read from a run by hand (see the file's header), not asserted.
+    add_test(NAME ${bn}.smoke COMMAND ${bn} --benchmark_min_time=0.001)
+    set_tests_properties(${bn}.smoke PROPERTIES LABELS bench TIMEOUT 120)
   endforeach()
 endif()
 
