@@ -18,6 +18,7 @@
 #include "tptio/core/lie.h"
 #include "tptio/frontend/defect_pixels.h"
 #include "tptio/frontend/fpn_correction.h"
+#include "tptio/frontend/frozen_frame.h"
 #include "tptio/frontend/image_pyramid.h"
 #include "tptio/frontend/klt_tracker.h"
 #include "tptio/frontend/shi_tomasi.h"
@@ -111,6 +112,29 @@ void BM_PyramidBuild(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_PyramidBuild)->Unit(benchmark::kMillisecond);
+
+/// The whole image preparation of a frame as RadiometricFrontend runs it (frozen-frame test,
+/// defective pixels, fixed-pattern correction, pyramid, fixed-pattern update), cycling over 8
+/// different frames (5 MB) so that each arrives cold in the cache, as a decoded frame does.
+void BM_ImagePreparation(benchmark::State& state) {
+  std::vector<cv::Mat> frames;
+  for (int k = 0; k < 8; ++k) frames.push_back(thermalFrame({1.5f * k, 0.5f * k}, k + 1));
+  FrozenFrameDetector frozen;
+  FpnCorrector fpn;
+  ImagePyramid pyr;
+  cv::Mat corrected, fpn_corrected, scratch;
+  std::size_t k = 0;
+  for (auto _ : state) {
+    const cv::Mat& img = frames[k++ % frames.size()];
+    benchmark::DoNotOptimize(frozen.update(img));
+    correctDefectivePixels(img, corrected, {}, &scratch);
+    fpn.correct(corrected, fpn_corrected);
+    pyr.build(fpn_corrected, 4);
+    fpn.update(corrected, 8.0);
+    benchmark::DoNotOptimize(pyr.level(3).data);
+  }
+}
+BENCHMARK(BM_ImagePreparation)->Unit(benchmark::kMillisecond);
 
 // ---- frontend: Shi-Tomasi response, ours (arg 1) against OpenCV's (arg 0) ----
 
