@@ -7,7 +7,9 @@
 //  * track length: mean over all track ids of the frames each id was seen in ("trk len"; a frontend
 //    that detects many features which die at once scores low even if its other tracks are long),
 //    and the same seen per output observation ("len/obs" = sum L^2 / sum L: the final length of the
-//    track each observation the estimator receives belongs to);
+//    track each observation the estimator receives belongs to); also counted only up to each
+//    track's first step off the truth by more than --outlier-px (a track kept after it slid off
+//    its point, e.g. at a depth edge, is not credited for the frames after it);
 //  * error: for every feature continued from the previous output to this one, the distance (px)
 //    to where the simulator's ray casting puts the surface point seen at the previous pixel, from
 //    the camera pose at this frame's timestamp (so a zero-motion track on a frozen frame counts as
@@ -79,6 +81,10 @@ struct Eval {
   SE3 prev_T_w_c;  // the view the previous image shows (lag-compensated, SimFrame::T_w_c_seen)
   bool have_prev = false;
   std::map<std::int64_t, int> final_length;
+  /// Per track id: frames seen before its first step off the truth by more than --outlier-px
+  /// (steps the ray casting cannot score neither count nor end it).
+  std::map<std::int64_t, int> correct_length;
+  std::map<std::int64_t, bool> correct_ended;
   std::vector<double> errors;
   std::vector<double> errors_after_nuc;  // the subset on the first frame after a NUC freeze
   std::vector<double> errors_other;      // ... and on all other frames
@@ -259,12 +265,20 @@ int runBenchTracking(const BenchTrackingArgs& a) {
       for (const auto& o : ff.features) {
         cur[o.id] = o.uv;
         e.final_length[o.id] = o.track_length;
-        if (!e.have_prev) continue;
-        auto it = e.prev.find(o.id);
-        if (it == e.prev.end()) continue;
+        auto it = e.have_prev ? e.prev.find(o.id) : e.prev.end();
+        if (it == e.prev.end()) {
+          e.correct_length.emplace(o.id, 1);
+          continue;
+        }
         const auto truth = simulator.correspondence(e.prev_T_w_c, it->second, f.T_w_c_seen);
         if (!truth) continue;
         e.errors.push_back((*truth - o.uv).norm());
+        if (!e.correct_ended[o.id]) {
+          if (e.errors.back() <= a.outlier_px)
+            ++e.correct_length[o.id];
+          else
+            e.correct_ended[o.id] = true;
+        }
         if (e.errors.back() > a.outlier_px && (o.uv - it->second).norm() < 0.3) ++e.outliers_stuck;
         const Vec2 true_step = *truth - it->second;
         if (true_step.norm() >= 0.5 && e.errors.back() <= a.outlier_px)
@@ -402,12 +416,29 @@ int runBenchTracking(const BenchTrackingArgs& a) {
                   quantile(v.cpu_frame, 0.5) / quantile(r.cpu_frame, 0.5), quantile(v.cpu_frame, 0.5),
                   quantile(r.cpu_frame, 0.5));
     }
+  // Track length counted only up to a track's first wrong step: a tracker that keeps a track
+  // sliding off its point (no consistency check) is not credited for the frames after it left.
+  std::vector<double> correct_lens;
+  double lk_correct = std::nan("");
+  for (auto& e : evals) {
+    double sum = 0;
+    for (const auto& kv : e.correct_length) sum += kv.second;
+    correct_lens.push_back(e.correct_length.empty() ? 0.0 : sum / e.correct_length.size());
+    if (e.label == "opencv-lk") lk_correct = correct_lens.back();
+  }
   if (!std::isnan(lk_len) && lk_len > 0) {
     std::printf("\ntrack length vs opencv-lk:");
     for (std::size_t i = 0; i < evals.size(); ++i)
       std::printf(" %s %.2fx;", evals[i].label.c_str(), lens[i] / lk_len);
     std::printf("\n");
   }
+  std::printf("track length up to the first step off by > %.1f px:", a.outlier_px);
+  for (std::size_t i = 0; i < evals.size(); ++i) {
+    std::printf(" %s %.2f", evals[i].label.c_str(), correct_lens[i]);
+    if (!std::isnan(lk_correct) && lk_correct > 0) std::printf(" (%.2fx opencv-lk)", correct_lens[i] / lk_correct);
+    std::printf(";");
+  }
+  std::printf("\n");
   // Targets of issue 4 for the default frontend.
   for (std::size_t i = 0; i < evals.size(); ++i) {
     auto& e = evals[i];
