@@ -15,6 +15,11 @@
 //    the camera pose at this frame's timestamp (so a zero-motion track on a frozen frame counts as
 //    an error); median and 95th percentile;
 //  * outliers: fraction of those with error > 1 px;
+//  * drift: at ages 10 and 30, the distance between a track and where the surface point seen at
+//    its first pixel projects (per-step errors hide a slow slide off the point, which the
+//    estimator reads as motion), the image motion of those points and the drift along it in % of
+//    it (< 0: the track lags behind its point, e.g. a corner formed by an edge in front of a
+//    farther background);
 //  * NUC survival: tracks alive at the last frame before each NUC freeze that are still alive at
 //    the first frame after it; gain-jump survival likewise across the injected gain jump
 //    (--gain-jump: counts -> C_ref + (1 + g)(counts - C_ref) from --gain-jump-at on);
@@ -29,6 +34,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <numeric>
 #include <sstream>
 #include <ctime>
 
@@ -85,6 +91,14 @@ struct Eval {
   /// (steps the ray casting cannot score neither count nor end it).
   std::map<std::int64_t, int> correct_length;
   std::map<std::int64_t, bool> correct_ended;
+  /// Per track id: its first pixel and the view it was seen from; drift = distance at ages 10
+  /// and 30 between the track and where that first point projects (the estimator assumes each
+  /// track stays on one surface point; per-step errors do not show a slow slide).
+  std::map<std::int64_t, std::pair<Vec2, SE3>> first_obs;
+  std::vector<double> drift10, drift30;
+  std::vector<double> motion30;  ///< |where the first point projects - first pixel| at age 30
+  std::vector<double> along30;   ///< drift along that motion / its length (< 0: the track lags behind)
+  std::vector<Vec2> drift30_upper, drift30_lower;  ///< signed (tracked - truth), by image half
   std::vector<double> errors;
   std::vector<double> errors_after_nuc;  // the subset on the first frame after a NUC freeze
   std::vector<double> errors_other;      // ... and on all other frames
@@ -265,6 +279,21 @@ int runBenchTracking(const BenchTrackingArgs& a) {
       for (const auto& o : ff.features) {
         cur[o.id] = o.uv;
         e.final_length[o.id] = o.track_length;
+        auto first = e.first_obs.find(o.id);
+        if (first == e.first_obs.end()) {
+          e.first_obs.emplace(o.id, std::make_pair(o.uv, f.T_w_c_seen));
+        } else if (o.track_length == 10 || o.track_length == 30) {
+          if (const auto p = simulator.correspondence(first->second.second, first->second.first, f.T_w_c_seen)) {
+            const Vec2 d = o.uv - *p;
+            (o.track_length == 10 ? e.drift10 : e.drift30).push_back(d.norm());
+            if (o.track_length == 30) {
+              (o.uv.y() < 0.5 * cam.camera.height() ? e.drift30_upper : e.drift30_lower).push_back(d);
+              const Vec2 m = *p - first->second.first;
+              e.motion30.push_back(m.norm());
+              if (m.norm() >= 2.0) e.along30.push_back(d.dot(m) / m.squaredNorm());
+            }
+          }
+        }
         auto it = e.have_prev ? e.prev.find(o.id) : e.prev.end();
         if (it == e.prev.end()) {
           e.correct_length.emplace(o.id, 1);
@@ -372,6 +401,25 @@ int runBenchTracking(const BenchTrackingArgs& a) {
     mean = e.flow_ratio.empty() ? std::nan("") : mean / e.flow_ratio.size();
     std::printf("%-24s tracked / true flow (steps >= 0.5 px, inliers): median %.4f, mean %.4f over %zu steps\n",
                 e.label.c_str(), quantile(e.flow_ratio, 0.5), mean, e.flow_ratio.size());
+  }
+  for (auto& e : evals) {
+    auto mean = [](const std::vector<Vec2>& v) {
+      Vec2 m = Vec2::Zero();
+      for (const auto& x : v) m += x;
+      return v.empty() ? Vec2(std::nan(""), std::nan("")) : Vec2(m / static_cast<double>(v.size()));
+    };
+    const Vec2 up = mean(e.drift30_upper), lo = mean(e.drift30_lower);
+    std::printf("%-24s drift from the first observation's point: age 10 median %.3f p95 %.3f px (%zu tracks), "
+                "age 30 median %.3f p95 %.3f px (%zu; their image motion since the first: median %.1f px; drift along it, tracks moved >= 2 px: "
+                "median %+.2f %%, mean %+.2f %%); mean signed "
+                "drift at 30, upper half (%.3f, %.3f), lower half (%.3f, %.3f) px\n",
+                e.label.c_str(), quantile(e.drift10, 0.5), quantile(e.drift10, 0.95), e.drift10.size(),
+                quantile(e.drift30, 0.5), quantile(e.drift30, 0.95), e.drift30.size(), quantile(e.motion30, 0.5),
+                100.0 * quantile(e.along30, 0.5),
+                e.along30.empty() ? std::nan("")
+                                  : 100.0 * std::accumulate(e.along30.begin(), e.along30.end(), 0.0) / e.along30.size(),
+                up.x(),
+                up.y(), lo.x(), lo.y());
   }
   for (auto& e : evals)
     if (e.coarse_finished > 0)
