@@ -98,6 +98,8 @@ struct Eval {
   std::vector<double> drift10, drift30;
   std::vector<double> motion30;  ///< |where the first point projects - first pixel| at age 30
   std::vector<double> along30;   ///< drift along that motion / its length (< 0: the track lags behind)
+  std::map<std::int64_t, bool> first_on_edge;  ///< --depth-edges: the first pixel sat on a depth edge
+  std::vector<double> along30_edge, along30_flat;  ///< along30 split by it
   std::vector<Vec2> drift30_upper, drift30_lower;  ///< signed (tracked - truth), by image half
   std::vector<double> errors;
   std::vector<double> errors_after_nuc;  // the subset on the first frame after a NUC freeze
@@ -282,6 +284,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         auto first = e.first_obs.find(o.id);
         if (first == e.first_obs.end()) {
           e.first_obs.emplace(o.id, std::make_pair(o.uv, f.T_w_c_seen));
+          if (a.depth_edges) e.first_on_edge[o.id] = onDepthEdge(simulator, f.T_w_c_seen, o.uv);
         } else if (o.track_length == 10 || o.track_length == 30) {
           if (const auto p = simulator.correspondence(first->second.second, first->second.first, f.T_w_c_seen)) {
             const Vec2 d = o.uv - *p;
@@ -290,7 +293,10 @@ int runBenchTracking(const BenchTrackingArgs& a) {
               (o.uv.y() < 0.5 * cam.camera.height() ? e.drift30_upper : e.drift30_lower).push_back(d);
               const Vec2 m = *p - first->second.first;
               e.motion30.push_back(m.norm());
-              if (m.norm() >= 2.0) e.along30.push_back(d.dot(m) / m.squaredNorm());
+              if (m.norm() >= 2.0) {
+                e.along30.push_back(d.dot(m) / m.squaredNorm());
+                if (a.depth_edges) (e.first_on_edge[o.id] ? e.along30_edge : e.along30_flat).push_back(e.along30.back());
+              }
             }
           }
         }
@@ -421,6 +427,12 @@ int runBenchTracking(const BenchTrackingArgs& a) {
                 up.x(),
                 up.y(), lo.x(), lo.y());
   }
+  if (a.depth_edges)
+    for (auto& e : evals)
+      std::printf("%-24s drift along the motion at age 30, median: tracks born on a depth edge %+.2f %% (%zu), "
+                  "elsewhere %+.2f %% (%zu)\n",
+                  e.label.c_str(), 100.0 * quantile(e.along30_edge, 0.5), e.along30_edge.size(),
+                  100.0 * quantile(e.along30_flat, 0.5), e.along30_flat.size());
   for (auto& e : evals)
     if (e.coarse_finished > 0)
       std::printf("%-24s patches finished at level 1 (weak texture only, klt.coarse_finish_std_px): %.1f per frame, in %ld of %ld frames\n",
