@@ -63,11 +63,10 @@ cv::Mat thermalFrame(cv::Point2f shift, unsigned seed) {
 
 /// The kFeatures strongest Shi-Tomasi corners at least 16 px apart and 40 px from the border.
 std::vector<Eigen::Vector2f> corners(const cv::Mat& image16) {
-  cv::Mat f, r;
+  cv::Mat f;
   image16.convertTo(f, CV_32F);
-  minEigenResponse(f, 5, r);
   std::vector<cv::Point2f> pts;
-  cv::Mat mask = cv::Mat::zeros(r.size(), CV_8U);
+  cv::Mat mask = cv::Mat::zeros(f.size(), CV_8U);
   mask(cv::Rect(40, 40, kWidth - 80, kHeight - 80)).setTo(255);
   cv::goodFeaturesToTrack(f, pts, kFeatures, 1e-4, 16, mask, 5);
   std::vector<Eigen::Vector2f> out;

@@ -73,6 +73,10 @@ double threadCpuMs() {
   return 1e3 * ts.tv_sec + 1e-6 * ts.tv_nsec;
 }
 
+double mean(const std::vector<double>& v) {
+  return v.empty() ? std::nan("") : std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
+}
+
 double quantile(std::vector<double> v, double q) {
   if (v.empty()) return std::nan("");
   const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5));
@@ -87,20 +91,22 @@ struct Eval {
   SE3 prev_T_w_c;  // the view the previous image shows (lag-compensated, SimFrame::T_w_c_seen)
   bool have_prev = false;
   std::map<std::int64_t, int> final_length;
-  /// Per track id: frames seen before its first step off the truth by more than --outlier-px
-  /// (steps the ray casting cannot score neither count nor end it).
-  std::map<std::int64_t, int> correct_length;
-  std::map<std::int64_t, bool> correct_ended;
-  /// Per track id: its first pixel and the view it was seen from; drift = distance at ages 10
-  /// and 30 between the track and where that first point projects (the estimator assumes each
-  /// track stays on one surface point; per-step errors do not show a slow slide).
-  std::map<std::int64_t, std::pair<Vec2, SE3>> first_obs;
-  std::vector<double> drift10, drift30;
-  std::vector<double> motion30;  ///< |where the first point projects - first pixel| at age 30
-  std::vector<double> along30;   ///< drift along that motion / its length (< 0: the track lags behind)
-  std::map<std::int64_t, bool> first_on_edge;  ///< --depth-edges: the first pixel sat on a depth edge
-  std::vector<double> along30_edge, along30_flat;  ///< along30 split by it
-  std::vector<Vec2> drift30_upper, drift30_lower;  ///< signed (tracked - truth), by image half
+  /// Per track id, against the truth: where it began, and how long it stayed right.
+  struct TrackTruth {
+    Vec2 first_uv;  ///< its first pixel ...
+    SE3 first_T_w_c;  ///< ... and the view it was seen from (drift: where that point projects now)
+    bool born_on_edge = false;  ///< --depth-edges: the first pixel sat on a depth edge
+    /// Frames seen before its first step off the truth by more than --outlier-px (steps the ray
+    /// casting cannot score neither count nor end it); -1 once ended (the count is in correct_lengths).
+    int correct_length = 1;
+  };
+  std::map<std::int64_t, TrackTruth> truth_of;
+  std::vector<double> correct_lengths;  ///< of the tracks whose correct run ended, then of all at the end
+  // Drift at ages 10 and 30: the distance between a track and where the surface point seen at its
+  // first pixel projects (the estimator assumes each track stays on one surface point; per-step
+  // errors do not show a slow slide); at 30 also that point's image motion and the drift along it
+  // per length of it (< 0: the track lags behind), split by born_on_edge.
+  std::vector<double> drift10, drift30, motion30, along30, along30_edge, along30_flat;
   std::vector<double> errors;
   std::vector<double> errors_after_nuc;  // the subset on the first frame after a NUC freeze
   std::vector<double> errors_other;      // ... and on all other frames
@@ -281,38 +287,37 @@ int runBenchTracking(const BenchTrackingArgs& a) {
       for (const auto& o : ff.features) {
         cur[o.id] = o.uv;
         e.final_length[o.id] = o.track_length;
-        auto first = e.first_obs.find(o.id);
-        if (first == e.first_obs.end()) {
-          e.first_obs.emplace(o.id, std::make_pair(o.uv, f.T_w_c_seen));
-          if (a.depth_edges) e.first_on_edge[o.id] = onDepthEdge(simulator, f.T_w_c_seen, o.uv);
+        auto [tt, is_new] = e.truth_of.try_emplace(o.id);
+        Eval::TrackTruth& track = tt->second;
+        if (is_new) {
+          track.first_uv = o.uv;
+          track.first_T_w_c = f.T_w_c_seen;
+          if (a.depth_edges) track.born_on_edge = onDepthEdge(simulator, f.T_w_c_seen, o.uv);
         } else if (o.track_length == 10 || o.track_length == 30) {
-          if (const auto p = simulator.correspondence(first->second.second, first->second.first, f.T_w_c_seen)) {
-            const Vec2 d = o.uv - *p;
+          if (const auto p = simulator.correspondence(track.first_T_w_c, track.first_uv, f.T_w_c_seen)) {
+            const Vec2 d = o.uv - *p, m = *p - track.first_uv;
             (o.track_length == 10 ? e.drift10 : e.drift30).push_back(d.norm());
             if (o.track_length == 30) {
-              (o.uv.y() < 0.5 * cam.camera.height() ? e.drift30_upper : e.drift30_lower).push_back(d);
-              const Vec2 m = *p - first->second.first;
               e.motion30.push_back(m.norm());
               if (m.norm() >= 2.0) {
                 e.along30.push_back(d.dot(m) / m.squaredNorm());
-                if (a.depth_edges) (e.first_on_edge[o.id] ? e.along30_edge : e.along30_flat).push_back(e.along30.back());
+                (track.born_on_edge ? e.along30_edge : e.along30_flat).push_back(e.along30.back());
               }
             }
           }
         }
         auto it = e.have_prev ? e.prev.find(o.id) : e.prev.end();
-        if (it == e.prev.end()) {
-          e.correct_length.emplace(o.id, 1);
-          continue;
-        }
+        if (it == e.prev.end()) continue;
         const auto truth = simulator.correspondence(e.prev_T_w_c, it->second, f.T_w_c_seen);
         if (!truth) continue;
         e.errors.push_back((*truth - o.uv).norm());
-        if (!e.correct_ended[o.id]) {
-          if (e.errors.back() <= a.outlier_px)
-            ++e.correct_length[o.id];
-          else
-            e.correct_ended[o.id] = true;
+        if (track.correct_length > 0) {
+          if (e.errors.back() <= a.outlier_px) {
+            ++track.correct_length;
+          } else {
+            e.correct_lengths.push_back(track.correct_length);
+            track.correct_length = -1;
+          }
         }
         if (e.errors.back() > a.outlier_px && (o.uv - it->second).norm() < 0.3) ++e.outliers_stuck;
         const Vec2 true_step = *truth - it->second;
@@ -402,31 +407,16 @@ int runBenchTracking(const BenchTrackingArgs& a) {
   }
   for (auto& e : evals) {
     // The mean is what a path length integrates; the median shows whether most steps are shrunk.
-    double mean = 0;
-    for (double x : e.flow_ratio) mean += x;
-    mean = e.flow_ratio.empty() ? std::nan("") : mean / e.flow_ratio.size();
     std::printf("%-24s tracked / true flow (steps >= 0.5 px, inliers): median %.4f, mean %.4f over %zu steps\n",
-                e.label.c_str(), quantile(e.flow_ratio, 0.5), mean, e.flow_ratio.size());
+                e.label.c_str(), quantile(e.flow_ratio, 0.5), mean(e.flow_ratio), e.flow_ratio.size());
   }
-  for (auto& e : evals) {
-    auto mean = [](const std::vector<Vec2>& v) {
-      Vec2 m = Vec2::Zero();
-      for (const auto& x : v) m += x;
-      return v.empty() ? Vec2(std::nan(""), std::nan("")) : Vec2(m / static_cast<double>(v.size()));
-    };
-    const Vec2 up = mean(e.drift30_upper), lo = mean(e.drift30_lower);
+  for (auto& e : evals)
     std::printf("%-24s drift from the first observation's point: age 10 median %.3f p95 %.3f px (%zu tracks), "
-                "age 30 median %.3f p95 %.3f px (%zu; their image motion since the first: median %.1f px; drift along it, tracks moved >= 2 px: "
-                "median %+.2f %%, mean %+.2f %%); mean signed "
-                "drift at 30, upper half (%.3f, %.3f), lower half (%.3f, %.3f) px\n",
+                "age 30 median %.3f p95 %.3f px (%zu; their image motion since the first: median %.1f px; drift "
+                "along it, tracks moved >= 2 px: median %+.2f %%, mean %+.2f %%)\n",
                 e.label.c_str(), quantile(e.drift10, 0.5), quantile(e.drift10, 0.95), e.drift10.size(),
                 quantile(e.drift30, 0.5), quantile(e.drift30, 0.95), e.drift30.size(), quantile(e.motion30, 0.5),
-                100.0 * quantile(e.along30, 0.5),
-                e.along30.empty() ? std::nan("")
-                                  : 100.0 * std::accumulate(e.along30.begin(), e.along30.end(), 0.0) / e.along30.size(),
-                up.x(),
-                up.y(), lo.x(), lo.y());
-  }
+                100.0 * quantile(e.along30, 0.5), 100.0 * mean(e.along30));
   if (a.depth_edges)
     for (auto& e : evals)
       std::printf("%-24s drift along the motion at age 30, median: tracks born on a depth edge %+.2f %% (%zu), "
@@ -481,9 +471,9 @@ int runBenchTracking(const BenchTrackingArgs& a) {
   std::vector<double> correct_lens;
   double lk_correct = std::nan("");
   for (auto& e : evals) {
-    double sum = 0;
-    for (const auto& kv : e.correct_length) sum += kv.second;
-    correct_lens.push_back(e.correct_length.empty() ? 0.0 : sum / e.correct_length.size());
+    for (const auto& kv : e.truth_of)
+      if (kv.second.correct_length > 0) e.correct_lengths.push_back(kv.second.correct_length);
+    correct_lens.push_back(e.correct_lengths.empty() ? 0.0 : mean(e.correct_lengths));
     if (e.label == "opencv-lk") lk_correct = correct_lens.back();
   }
   if (!std::isnan(lk_len) && lk_len > 0) {
