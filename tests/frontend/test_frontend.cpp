@@ -378,9 +378,10 @@ TEST(Frontend, NoRedetectionWhereFreshTracksJustFailed) {
     long born_in_region = 0;    // new ids inside the region, frames 4..11
     long outside_before = 0, outside_continued = 0;
   };
-  auto run = [&](int cooldown, bool grid = false) {
+  auto run = [&](int cooldown, bool grid = false, int min_tracks = 0) {
     FrontendConfig cfg;
     cfg.cooldown_frames = cooldown;
+    cfg.cooldown_min_tracks = min_tracks;
     cfg.detection_grid_cols = grid ? 8 : 0;  // the grid alone also caps the region's share
     cfg.detection_grid_rows = 6;
     auto fe = makeFrontend("radiometric", rig.camera(), SE3(), cfg);
@@ -410,6 +411,10 @@ TEST(Frontend, NoRedetectionWhereFreshTracksJustFailed) {
   EXPECT_GE(on.outside_continued, 0.98 * on.outside_before);
   // Without it the region's strong corners take the whole budget and starve the rest of the image.
   EXPECT_GT(on.outside_before, 2 * off.outside_before);
+  // Below its track floor the cool-down stays off (where tracks are few every candidate counts).
+  const Result floor = run(30, false, 1000);
+  EXPECT_EQ(floor.born_in_region, off.born_in_region);
+  EXPECT_EQ(floor.outside_before, off.outside_before);
   // The detection grid (an option) caps the region's cells at their share of the budget, so
   // the rest of the image is not starved even without the cool-down.
   const Result grid = run(0, true);

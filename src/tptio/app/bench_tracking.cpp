@@ -540,6 +540,8 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
       ->capture_default_str();
   sub->add_option("--cooldown-age", a->frontend.cooldown_max_age, "young = seen in at most this many frames")
       ->capture_default_str();
+  sub->add_option("--cooldown-min-tracks", a->frontend.cooldown_min_tracks, "cool-down only while the frame has at least this many tracks")
+      ->capture_default_str();
   sub->add_flag("--no-retry", a->no_retry, "no second attempt from the neighbours' flow");
   sub->add_option("--retry-min-offset", a->frontend.retry_min_offset_px, "second attempt when the neighbours' residual is at least this, px")
       ->capture_default_str();

@@ -95,13 +95,21 @@ struct FrontendConfig {
   float pinned_min_rotation_px = 3.0f;
   int pinned_mask_frames = 300;
   /// No detections for this many frames where a young track failed (0: off; config keys
-  /// frontend.cooldown_frames / cooldown_max_age). bench tracking nuc_storm 10 s, 30 frames:
-  /// mean track length 13.7 -> 23.8 (LK 28.2), outliers 3.8 -> 2.4 %, NUC survival 79 -> 82 %;
-  /// low_contrast_hall unchanged. But the odometry is worse (20 s suite, 12 scenarios x 2 seeds,
-  /// `tptio run`): median 0.38 -> 0.46 % of the path, geometric mean 0.41 -> 0.45 %, worst 3.6 ->
-  /// 6.0 % (fast_rotation seed 2; corridors 0.39-0.58 -> 0.48-0.81 %); age 4: 0.42 / 0.44 / 6.7 %. Off.
-  int cooldown_frames = 0;
+  /// frontend.cooldown_frames / cooldown_max_age / cooldown_min_tracks), while the frame has at
+  /// least cooldown_min_tracks tracks. The detector likes occlusion corners (T-junctions of depth
+  /// edges), which slide as the camera translates: on nuc_storm 96 % of the tracks lost by the
+  /// forward-backward and convergence checks sit on a depth edge, half of them one frame after
+  /// their detection, and the detector picks the same corner again next frame (`tptio bench
+  /// tracking --scenario nuc_storm --duration 10 --depth-edges`). Where tracks are few every
+  /// candidate counts (corridors, ~34 per frame: the cool-down everywhere cost 10 % of them and
+  /// doubled some ATEs), hence the floor. Session 16, bench tracking nuc_storm 10 s seed 1, off ->
+  /// 30 frames with floor 60: mean track length 30.6 -> 51.3 (LK 28.2), outliers 1.45 -> 0.80 %,
+  /// features per frame 85.4 -> 83.2; 72-run odometry suite (`tptio run`, 12 scenarios x seeds
+  /// 1-6, 20 s): median 0.265 -> 0.275 %, geometric mean 0.319 -> 0.315 %, worst 3.90 % (hall)
+  /// unchanged; floor 100: 0.275 / 0.314 / 3.90 (track length 45.7); no floor: 0.315 / 0.334 / 4.52.
+  int cooldown_frames = 30;
   int cooldown_max_age = 2;            ///< "young": seen in at most this many frames
+  int cooldown_min_tracks = 60;        ///< cool-down only while the frame has this many tracks (0: always)
   /// Detection gate (radiometric frontends): a new detection is kept only if the tracker can
   /// localize its patch to this std (px) under the frame's pixel noise (noise sigma x
   /// PatchTemplates::positionStdPerNoise of its level-0 template). Weak corners on smooth

@@ -114,6 +114,7 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"klt_coarse_finish_std_px", num(&fe.klt.coarse_finish_std_px, "KLT: patches whose level-0 alignment std under the frame noise exceeds this (px) are aligned down to level 1 only (0: off)")},
       {"cooldown_frames", num(&fe.cooldown_frames, "radiometric: no detections for this many frames where a young track failed (0: off)")},
       {"cooldown_max_age", num(&fe.cooldown_max_age, "... young: seen in at most this many frames")},
+      {"cooldown_min_tracks", num(&fe.cooldown_min_tracks, "... applied only while the frame has at least this many tracks (0: always)")},
       {"fpn_correction", num(&fe.fpn_correction.enabled, "radiometric: subtract a scene-based estimate of the fixed-pattern noise before tracking")},
       {"fpn_highpass_radius", num(&fe.fpn_correction.highpass_radius, "fpn correction: box half-width of the local mean removed, px")},
       {"fpn_time_constant_frames", num(&fe.fpn_correction.time_constant_frames, "fpn correction: exponential averaging over about this many moving frames")},
