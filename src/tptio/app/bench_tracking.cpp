@@ -21,7 +21,9 @@
 //    it (< 0: the track lags behind its point, e.g. a corner formed by an edge in front of a
 //    farther background);
 //  * NUC survival: tracks alive at the last frame before each NUC freeze that are still alive at
-//    the first frame after it; gain-jump survival likewise across the injected gain jump
+//    the first frame after it, of all and of those whose point is still in view then (not out
+//    of the image, not occluded: the target is judged on these); gain-jump survival likewise
+//    across the injected gain jump
 //    (--gain-jump: counts -> C_ref + (1 + g)(counts - C_ref) from --gain-jump-at on);
 //  * median ms per frame of each stage; "track ms" is everything except detection;
 //  * with --compare-reference, "radiometric" once more on the scalar reference kernels, and the
@@ -501,9 +503,12 @@ int runBenchTracking(const BenchTrackingArgs& a) {
                 feat > 0 ? quantile(e.t_track, 0.5) * 160.0 / feat : std::nan(""), med, a.noise_free ? 0.1 : 0.3,
                 med <= (a.noise_free ? 0.1 : 0.3) ? "yes" : "NO");
     if (e.nuc_before > 0)
-      std::printf("; NUC survival %.1f%% >= 90%%: %s (%.1f%% of the %ld still in view)", 100.0 * e.nuc_survived / e.nuc_before,
-                  e.nuc_survived >= 0.9 * e.nuc_before ? "yes" : "NO",
-                  e.nuc_in_view ? 100.0 * e.nuc_in_view_survived / e.nuc_in_view : std::nan(""), e.nuc_in_view);
+      // Judged on the tracks whose point is still in view after the freeze: a point that left the
+      // image (or went behind something) while the frames were frozen cannot be continued.
+      std::printf("; NUC survival of the %ld still in view %.1f%% >= 90%%: %s (%.1f%% of all %ld)", e.nuc_in_view,
+                  e.nuc_in_view ? 100.0 * e.nuc_in_view_survived / e.nuc_in_view : std::nan(""),
+                  e.nuc_in_view > 0 && e.nuc_in_view_survived >= 0.9 * e.nuc_in_view ? "yes" : "NO",
+                  100.0 * e.nuc_survived / e.nuc_before, e.nuc_before);
     if (e.gain_before > 0)
       std::printf("; gain-jump survival %.1f%% >= 90%%: %s", 100.0 * e.gain_survived / e.gain_before,
                   e.gain_survived >= 0.9 * e.gain_before ? "yes" : "NO");
