@@ -60,15 +60,16 @@ void RadiometricFrontend::detectNew(const cv::Mat& image) {
   if (cool || !pinned_.empty()) {
     mask->copyTo(mask_cooldown_);
     const int r = std::max(1, config_.nms_radius);
-    for (const auto* spots : {&cooldown_, &pinned_}) {
-      if (spots == &cooldown_ && !cool) continue;
-      for (const auto& sp : *spots) {
+    auto block = [&](const std::vector<CooldownSpot>& spots) {
+      for (const auto& sp : spots) {
         const int x = static_cast<int>(std::lround(sp.uv.x())), y = static_cast<int>(std::lround(sp.uv.y()));
         const int x0 = std::max(0, x - r), x1 = std::min(image.cols - 1, x + r);
         const int y0 = std::max(0, y - r), y1 = std::min(image.rows - 1, y + r);
         if (x0 <= x1 && y0 <= y1) mask_cooldown_(cv::Range(y0, y1 + 1), cv::Range(x0, x1 + 1)).setTo(0);
       }
-    }
+    };
+    if (cool) block(cooldown_);
+    block(pinned_);
     mask = &mask_cooldown_;
   }
   const bool grid = config_.detection_grid_cols > 0 && config_.detection_grid_rows > 0;
