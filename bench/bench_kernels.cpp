@@ -102,6 +102,20 @@ void BM_FpnUpdate(benchmark::State& state) {
 }
 BENCHMARK(BM_FpnUpdate)->Unit(benchmark::kMillisecond);
 
+void BM_FrozenFrameCheck(benchmark::State& state) {
+  const cv::Mat a = thermalFrame({0, 0}, 1), b = thermalFrame({1.5f, 0.5f}, 2);
+  FrozenFrameDetector frozen;
+  std::size_t k = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(frozen.update((k++ & 1) ? a : b));
+}
+BENCHMARK(BM_FrozenFrameCheck)->Unit(benchmark::kMillisecond);
+
+void BM_NoiseEstimate(benchmark::State& state) {
+  const cv::Mat img = thermalFrame({0, 0}, 1);
+  for (auto _ : state) benchmark::DoNotOptimize(estimateNoiseSigma(img, 8));
+}
+BENCHMARK(BM_NoiseEstimate)->Unit(benchmark::kMillisecond);
+
 void BM_PyramidBuild(benchmark::State& state) {
   const cv::Mat img = thermalFrame({0, 0}, 1);
   ImagePyramid pyr;

@@ -197,6 +197,31 @@ TEST(FrozenFrameDetector, IdenticalFramesAreFrozenNoisyNewFramesAreNot) {
   EXPECT_FALSE(d.update(test::to16(tex, 8.0, 3)));
 }
 
+TEST(FrozenFrameDetector, NoiseEstimateOf16BitImagesIsExactAndUnbiased) {
+  // The 16-bit path runs in integers (vectorized); the float path is the reference. Odd sizes
+  // exercise the scalar tails; the smooth texture leaves the noise as the only second difference.
+  for (const cv::Size size : {cv::Size(640, 512), cv::Size(37, 11), cv::Size(3, 3)}) {
+    const cv::Mat img = test::to16(test::makeTexture(size.width, size.height, 7), 6.0, 4);
+    cv::Mat f;
+    img.convertTo(f, CV_32F);
+    for (int step : {1, 8}) EXPECT_EQ(estimateNoiseSigma(img, step), estimateNoiseSigma(f, step)) << size << " step " << step;
+  }
+  cv::Mat flat(512, 640, CV_16UC1, cv::Scalar(30000)), noise(512, 640, CV_32F);
+  cv::RNG rng(3);
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, 20.0);
+  cv::Mat noisy;
+  cv::Mat(noise + 30000.0).convertTo(noisy, CV_16U);
+  EXPECT_NEAR(estimateNoiseSigma(noisy, 8), 20.0, 0.5);
+  // Saturated extremes (|kernel response| = 16 x 65535 per pixel) do not overflow.
+  cv::Mat checker(64, 640, CV_16UC1);
+  for (int y = 0; y < checker.rows; ++y)
+    for (int x = 0; x < checker.cols; ++x) checker.at<std::uint16_t>(y, x) = ((x + y) & 1) ? 65535 : 0;
+  cv::Mat cf;
+  checker.convertTo(cf, CV_32F);
+  EXPECT_EQ(estimateNoiseSigma(checker, 1), estimateNoiseSigma(cf, 1));
+  EXPECT_GT(estimateNoiseSigma(checker, 1), 1e5);
+}
+
 TEST(Frontend, TracksSurviveANucLikeGainAndOffsetJump) {
   RotatingRig rig(24);
   const Mat3 R1 = so3::exp(Vec3(0.003, 0.012, 0.002)), R2 = so3::exp(Vec3(0.006, 0.024, 0.004));
