@@ -249,7 +249,7 @@ TPTIO_AVX2_FN inline double hsumd(__m256d v) {
 /// False for a flat patch.
 TPTIO_AVX2_FN bool normalizeTemplateAvx2(const float* a, const float* G0, const float* G1, const float* G2, int n,
                                          int padded, bool affine, float* v, float* J0, float* J1, float* J2,
-                                         double h[6], double* norm) {
+                                         double h[6], double* norm, float sums[6]) {
   __m256d sum_d = _mm256_setzero_pd();
   __m256 g0 = _mm256_setzero_ps(), g1 = _mm256_setzero_ps(), g2 = _mm256_setzero_ps();
   for (int k = 0; k < padded; k += 8) {
@@ -307,8 +307,17 @@ TPTIO_AVX2_FN bool normalizeTemplateAvx2(const float* a, const float* G0, const 
   }
   __m256d hd[6];
   for (auto& x : hd) x = _mm256_setzero_pd();
+  __m256 sj0 = _mm256_setzero_ps(), sj1 = _mm256_setzero_ps(), sj2 = _mm256_setzero_ps();
+  __m256 sv0 = _mm256_setzero_ps(), sv1 = _mm256_setzero_ps(), sv2 = _mm256_setzero_ps();
   for (int k = 0; k < padded; k += 8) {
     const __m256 j0 = _mm256_loadu_ps(J0 + k), j1 = _mm256_loadu_ps(J1 + k), j2 = _mm256_loadu_ps(J2 + k);
+    const __m256 t = _mm256_loadu_ps(v + k);  // J and v are zero in the padding
+    sj0 = _mm256_add_ps(sj0, j0);
+    sj1 = _mm256_add_ps(sj1, j1);
+    sj2 = _mm256_add_ps(sj2, j2);
+    sv0 = _mm256_fmadd_ps(j0, t, sv0);
+    sv1 = _mm256_fmadd_ps(j1, t, sv1);
+    sv2 = _mm256_fmadd_ps(j2, t, sv2);
     for (int half = 0; half < 2; ++half) {
       const __m256d x0 = half ? highToDouble(j0) : lowToDouble(j0);
       const __m256d x1 = half ? highToDouble(j1) : lowToDouble(j1);
@@ -322,6 +331,47 @@ TPTIO_AVX2_FN bool normalizeTemplateAvx2(const float* a, const float* G0, const 
     }
   }
   for (int e = 0; e < 6; ++e) h[e] = hsumd(hd[e]);
+  sums[0] = hsum(sj0);
+  sums[1] = hsum(sj1);
+  sums[2] = hsum(sj2);
+  sums[3] = hsum(sv0);
+  sums[4] = hsum(sv1);
+  sums[5] = hsum(sv2);
+  return true;
+}
+
+/// The final check's ZNCC of the warped pattern against the template values tv (zero in the
+/// padding), sampling and summing in one pass (the reference samples, then sums in a scalar
+/// loop): with d_i = a_i - a_0 and e_i = t_i - t_0, cov = sum d e - (sum d)(sum e) / n etc.
+/// False when a point leaves [0, xmax] x [0, ymax].
+TPTIO_AVX2_FN bool sampleZnccAvx2(const float* data, int stride, float xmax, float ymax, const float* px,
+                                  const float* py, int n, int padded, float c, float s, float tx, float ty,
+                                  const float* tv, float* zncc) {
+  const __m256 vc = _mm256_set1_ps(c), vs = _mm256_set1_ps(s), vtx = _mm256_set1_ps(tx), vty = _mm256_set1_ps(ty);
+  const __m256 vxmax = _mm256_set1_ps(xmax), vymax = _mm256_set1_ps(ymax);
+  __m256 sd = _mm256_setzero_ps(), sdd = _mm256_setzero_ps(), sdt = _mm256_setzero_ps();
+  __m256 st = _mm256_setzero_ps(), stt = _mm256_setzero_ps(), vref = _mm256_setzero_ps();
+  const __m256 tref = _mm256_set1_ps(tv[0]);  // mean-normalized values are ~1: one-pass sums need a reference
+  for (int k = 0; k < padded; k += 8) {
+    __m256 v;
+    if (!sampleWarped8(data, stride, vxmax, vymax, px + k, py + k, vc, vs, vtx, vty, &v)) return false;
+    if (k == 0) vref = _mm256_permutevar8x32_ps(v, _mm256_setzero_si256());
+    __m256 d = _mm256_sub_ps(v, vref);
+    __m256 t = _mm256_sub_ps(_mm256_loadu_ps(tv + k), tref);
+    if (k + 8 > n) {
+      const __m256 m = laneMask(k, n);
+      d = _mm256_and_ps(d, m);
+      t = _mm256_and_ps(t, m);
+    }
+    sd = _mm256_add_ps(sd, d);
+    sdd = _mm256_fmadd_ps(d, d, sdd);
+    sdt = _mm256_fmadd_ps(d, t, sdt);
+    st = _mm256_add_ps(st, t);
+    stt = _mm256_fmadd_ps(t, t, stt);
+  }
+  const float S = hsum(sd), T = hsum(st);
+  const float saa = hsum(sdd) - S * S / n, stt_c = hsum(stt) - T * T / n, sat = hsum(sdt) - S * T / n;
+  *zncc = (saa > 0 && stt_c > 0) ? sat / std::sqrt(saa * stt_c) : 0.f;
   return true;
 }
 #endif
@@ -470,11 +520,12 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
     float* J2 = J1 + np;
     double h00 = 0, h01 = 0, h02 = 0, h11 = 0, h12 = 0, h22 = 0;
     double norm = 1;  // what the raw samples are divided by: ||a - mean|| (affine) or mean
+    float* sm = out.sums(slot, l);
 #ifdef TPTIO_KLT_AVX2
     if (simd_) {
       double h[6];
       if (!normalizeTemplateAvx2(a.data(), G0, G1, G2, n, np, config_.photometric == PhotometricModel::Affine, v, J0,
-                                 J1, J2, h, &norm))
+                                 J1, J2, h, &norm, sm))
         continue;
       h00 = h[0], h01 = h[1], h02 = h[2], h11 = h[3], h12 = h[4], h22 = h[5];
     } else
@@ -532,16 +583,15 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
         h12 += j1 * j2;
         h22 += j2 * j2;
       }
-    }
-    float* sm = out.sums(slot, l);
-    for (int k = 0; k < 6; ++k) sm[k] = 0.f;
-    for (int i = 0; i < n; ++i) {
-      sm[0] += J0[i];
-      sm[1] += J1[i];
-      sm[2] += J2[i];
-      sm[3] += J0[i] * v[i];
-      sm[4] += J1[i] * v[i];
-      sm[5] += J2[i] * v[i];
+      for (int k = 0; k < 6; ++k) sm[k] = 0.f;
+      for (int i = 0; i < n; ++i) {
+        sm[0] += J0[i];
+        sm[1] += J1[i];
+        sm[2] += J2[i];
+        sm[3] += J0[i] * v[i];
+        sm[4] += J1[i] * v[i];
+        sm[5] += J2[i] * v[i];
+      }
     }
     Eigen::Matrix3d H;
     H << h00, h01, h02, h01, h11, h12, h02, h12, h22;
@@ -736,26 +786,38 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
 
   // Final check at the finest level: ZNCC of the aligned patch against the template.
   const cv::Mat& img = target.level(fin);
-  float sum = 0;
-  if (!sample(img.ptr<float>(), static_cast<int>(img.step1()), img.cols - 1.001f, img.rows - 1.001f, &sum)) {
+  const float* tv = templates.values(slot, fin);
+  bool inside = false;
+#ifdef TPTIO_KLT_AVX2
+  if (simd_) {
+    inside = sampleZnccAvx2(img.ptr<float>(), static_cast<int>(img.step1()), img.cols - 1.001f, img.rows - 1.001f,
+                            px_.data(), py_.data(), n, np, c, s, tx, ty, tv, &res.zncc);
+  } else
+#endif
+  {
+    float sum = 0;
+    inside = sample(img.ptr<float>(), static_cast<int>(img.step1()), img.cols - 1.001f, img.rows - 1.001f, &sum);
+    if (inside) {
+      float tmean = 0;
+      if (!affine) {
+        for (int i = 0; i < n; ++i) tmean += tv[i];
+        tmean /= n;
+      }
+      const float mean = sum / n;
+      float saa = 0, stt = 0, sat = 0;
+      for (int i = 0; i < n; ++i) {
+        const float da = a[i] - mean, dt = tv[i] - tmean;
+        saa += da * da;
+        stt += dt * dt;
+        sat += da * dt;
+      }
+      res.zncc = (saa > 0 && stt > 0) ? sat / std::sqrt(saa * stt) : 0.f;
+    }
+  }
+  if (!inside) {
     res.status = TrackStatus::OutOfImage;
     return res;
   }
-  const float* tv = templates.values(slot, fin);
-  float tmean = 0;
-  if (!affine) {
-    for (int i = 0; i < n; ++i) tmean += tv[i];
-    tmean /= n;
-  }
-  const float mean = sum / n;
-  float saa = 0, stt = 0, sat = 0;
-  for (int i = 0; i < n; ++i) {
-    const float da = a[i] - mean, dt = tv[i] - tmean;
-    saa += da * da;
-    stt += dt * dt;
-    sat += da * dt;
-  }
-  res.zncc = (saa > 0 && stt > 0) ? sat / std::sqrt(saa * stt) : 0.f;
   if (!(last_step <= config_.max_final_step)) {
     res.status = TrackStatus::NotConverged;
   } else if (res.zncc < config_.min_zncc) {
