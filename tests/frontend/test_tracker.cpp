@@ -73,6 +73,35 @@ TEST(PatchPattern, SizesAndSymmetry) {
   EXPECT_LT(sum.norm(), 1e-5f);  // centered on the feature
 }
 
+TEST(PatchPattern, SparseCoarseLevelsKeepTheFootprint) {
+  KltConfig c;  // square11 at 1.5 px, sparse from level 2
+  const PatchTracker t(c);
+  EXPECT_EQ(t.numPoints(), 121);
+  EXPECT_EQ(t.numPoints(0), 121);
+  EXPECT_EQ(t.numPoints(1), 121);
+  EXPECT_EQ(t.numPoints(2), 36);  // rows and columns -5, -3, ..., 5 of the 11x11 grid
+  EXPECT_EQ(t.numPoints(3), 36);
+  c.pattern = PatchPatternType::Square9;
+  EXPECT_EQ(PatchTracker(c).numPoints(3), 25);  // -4, -2, 0, 2, 4
+  c.sparse_from_level = 0;
+  EXPECT_EQ(PatchTracker(c).numPoints(3), 81);
+}
+
+TEST(Tracker, SparseCoarseLevelsRecoverALargeShiftAsTheWholePatternDoes) {
+  // 21 px: only the coarse levels bring the patch into level 0's basin.
+  const cv::Mat tex = test::makeTexture(640, 512, 14);
+  const cv::Matx23d A(1, 0, 17.3, 0, 1, -12.6);
+  const cv::Mat img0 = test::to16(tex, 8.0, 1), img1 = test::to16(test::warp(tex, A), 8.0, 2);
+  KltConfig whole = config(WarpModel::Translation, PhotometricModel::Affine), sparse = whole;
+  whole.sparse_from_level = 0;
+  sparse.sparse_from_level = 2;
+  const auto ow = trackAll(img0, img1, A, whole), os = trackAll(img0, img1, A, sparse);
+  EXPECT_GE(ow.tracked, 0.9 * ow.total);
+  EXPECT_GE(os.tracked, ow.tracked - 2) << os.tracked << " vs " << ow.tracked << " of " << ow.total;
+  EXPECT_LT(os.median_err, 0.15);
+  EXPECT_NEAR(os.median_err, ow.median_err, 0.02);
+}
+
 TEST(ImagePyramid, LevelsAreFloatCountsAndHalveInSize) {
   const cv::Mat img = test::to16(test::makeTexture(640, 512, 3));
   ImagePyramid p;

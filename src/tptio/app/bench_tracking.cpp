@@ -576,6 +576,9 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
   sub->add_option("--detector-threshold", a->frontend.detector_threshold, "minimum detector score of a new detection (0: the detector's default)")->capture_default_str();
   sub->add_option("--pattern", a->pattern, "disc52, square9, square11")->capture_default_str();
   sub->add_option("--pattern-spacing", a->frontend.klt.pattern_spacing, "sample spacing, px")->capture_default_str();
+  sub->add_option("--sparse-from-level", a->frontend.klt.sparse_from_level,
+                  "levels from this one up sample every other row and column of the pattern (0: off)")
+      ->capture_default_str();
   sub->add_option("--ransac-px", a->frontend.ransac_threshold_px, "epipolar threshold, px")->capture_default_str();
   sub->add_option("--min-track-distance", a->frontend.min_track_distance, "merge distance, px")->capture_default_str();
   reg.push_back({sub, [a] { return runBenchTracking(*a); }});

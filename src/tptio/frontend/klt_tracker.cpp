@@ -474,29 +474,48 @@ PatchTracker::PatchTracker(const KltConfig& config) : config_(config) {
     throw std::invalid_argument("pattern too large");
   for (const auto& o : pattern_) radius_ = std::max(radius_, o.norm());
   if (config_.levels < 1) config_.levels = 1;
-  padded_ = PatchTemplates::padPoints(numPoints());
-  px_.assign(padded_, 0.f);
-  py_.assign(padded_, 0.f);
-  for (int i = 0; i < numPoints(); ++i) {
-    px_[i] = pattern_[i].x();
-    py_[i] = pattern_[i].y();
+  // The sparse lattice: grid indices k = o / spacing with k - k_max even on both axes (the
+  // outermost rows and columns stay, so the footprint is the same).
+  const float spacing = config_.pattern_spacing > 0 ? config_.pattern_spacing : 1.f;
+  int k_max = 0;
+  for (const auto& o : pattern_)
+    k_max = std::max({k_max, static_cast<int>(std::lround(std::abs(o.x()) / spacing)),
+                      static_cast<int>(std::lround(std::abs(o.y()) / spacing))});
+  std::vector<Eigen::Vector2f> sparse;
+  for (const auto& o : pattern_) {
+    const long kx = std::lround(o.x() / spacing), ky = std::lround(o.y() / spacing);
+    if ((kx - k_max) % 2 == 0 && (ky - k_max) % 2 == 0) sparse.push_back(o);
   }
+  auto fill = [](const std::vector<Eigen::Vector2f>& pts, Lattice& l) {
+    l.n = static_cast<int>(pts.size());
+    l.padded = PatchTemplates::padPoints(l.n);
+    l.px.assign(l.padded, 0.f);
+    l.py.assign(l.padded, 0.f);
+    for (int i = 0; i < l.n; ++i) {
+      l.px[i] = pts[i].x();
+      l.py[i] = pts[i].y();
+    }
+  };
+  fill(pattern_, full_);
+  fill(sparse.size() >= 8 ? sparse : pattern_, sparse_);  // too few for a 3-parameter fit: keep them all
   simd_ = config_.simd && kltSimdAvailable();
 }
 
 bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& uv,
                                 PatchTemplates& out, int slot) const {
-  const int n = numPoints();
-  const int np = padded_;
   const bool se2 = config_.warp == WarpModel::SE2;
   const int levels = std::min(pyr.levels(), out.levels());
   for (int l = 0; l < out.levels(); ++l) out.setValid(slot, l, false);
   alignas(32) std::array<float, kMaxPoints> a;
   alignas(32) std::array<float, kMaxPoints * 3> G;  // SoA: gx | gy | d/dtheta, np each
-  float* G0 = G.data();
-  float* G1 = G0 + np;
-  float* G2 = G1 + np;
   for (int l = 0; l < levels; ++l) {
+    const Lattice& lat = lattice(l);
+    const int n = lat.n, np = lat.padded;
+    const float* px = lat.px.data();
+    const float* py = lat.py.data();
+    float* G0 = G.data();
+    float* G1 = G0 + np;
+    float* G2 = G1 + np;
     const cv::Mat& img = pyr.level(l);
     const float* data = img.ptr<float>();
     const int stride = static_cast<int>(img.step1());
@@ -505,13 +524,10 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
     // Central differences of the bilinear image need one extra pixel on each side.
     const float xmax = img.cols - 2.001f, ymax = img.rows - 2.001f;
 #ifdef TPTIO_KLT_AVX2
-    const bool inside = simd_ ? sampleTemplateAvx2(data, stride, xmax, ymax, px_.data(), py_.data(), np, cx, cy,
-                                                   a.data(), G0, G1, G2)
-                              : sampleTemplateScalar(data, stride, xmax, ymax, px_.data(), py_.data(), n, cx, cy,
-                                                     a.data(), G0, G1, G2);
+    const bool inside = simd_ ? sampleTemplateAvx2(data, stride, xmax, ymax, px, py, np, cx, cy, a.data(), G0, G1, G2)
+                              : sampleTemplateScalar(data, stride, xmax, ymax, px, py, n, cx, cy, a.data(), G0, G1, G2);
 #else
-    const bool inside =
-        sampleTemplateScalar(data, stride, xmax, ymax, px_.data(), py_.data(), n, cx, cy, a.data(), G0, G1, G2);
+    const bool inside = sampleTemplateScalar(data, stride, xmax, ymax, px, py, n, cx, cy, a.data(), G0, G1, G2);
 #endif
     if (!inside) continue;
     float* v = out.values(slot, l);
@@ -658,8 +674,6 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
                                 const Eigen::Vector2f& guess_uv, float guess_angle,
                                 int coarsest_level, bool angle_prior) const {
   TrackResult res;
-  const int n = numPoints();
-  const int np = padded_;
   const bool se2 = config_.warp == WarpModel::SE2;
   const bool affine = config_.photometric == PhotometricModel::Affine;
   const bool prior = angle_prior && se2 && config_.angle_prior_weight > 0;
@@ -673,11 +687,13 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
   float tx = guess_uv.x() * s_top, ty = guess_uv.y() * s_top;
   float last_step = std::numeric_limits<float>::infinity();
   alignas(32) std::array<float, kMaxPoints> a;
-  auto sample = [&](const float* data, int stride, float xmax, float ymax, float* sum) {
+  auto sample = [&](const Lattice& lat, const float* data, int stride, float xmax, float ymax, float* sum) {
 #ifdef TPTIO_KLT_AVX2
-    if (simd_) return sampleWarpedAvx2(data, stride, xmax, ymax, px_.data(), py_.data(), n, np, c, s, tx, ty, a.data(), sum);
+    if (simd_)
+      return sampleWarpedAvx2(data, stride, xmax, ymax, lat.px.data(), lat.py.data(), lat.n, lat.padded, c, s, tx, ty,
+                              a.data(), sum);
 #endif
-    return sampleWarpedScalar(data, stride, xmax, ymax, px_.data(), py_.data(), n, c, s, tx, ty, a.data(), sum);
+    return sampleWarpedScalar(data, stride, xmax, ymax, lat.px.data(), lat.py.data(), lat.n, c, s, tx, ty, a.data(), sum);
   };
 
   for (int l = top; l >= fin; --l) {
@@ -686,6 +702,8 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
       ty *= 2.0f;
     }
     if (!templates.valid(slot, l)) continue;
+    const Lattice& lat = lattice(l);
+    const int n = lat.n, np = lat.padded;
     const cv::Mat& img = target.level(l);
     const float* data = img.ptr<float>();
     const int stride = static_cast<int>(img.step1());
@@ -705,8 +723,8 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
 #ifdef TPTIO_KLT_AVX2
       if (simd_) {
         float ref = 0, S1 = 0, S2 = 0, P[3];
-        inside = sampleAccumulateAvx2(data, stride, xmax, ymax, px_.data(), py_.data(), n, np, c, s, tx, ty, J, &ref,
-                                      &S1, &S2, P);
+        inside = sampleAccumulateAvx2(data, stride, xmax, ymax, lat.px.data(), lat.py.data(), n, np, c, s, tx, ty, J,
+                                      &ref, &S1, &S2, P);
         if (inside) {
           const float* sm = templates.sums(slot, l);
           const float mean_offset = S1 / n;
@@ -726,7 +744,7 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
 #endif
       {
         float sum = 0;
-        inside = sample(data, stride, xmax, ymax, &sum);
+        inside = sample(lat, data, stride, xmax, ymax, &sum);
         if (inside) {
           const float mean = sum / n;
           float scale = 0, offset = 0;
@@ -787,16 +805,18 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
   // Final check at the finest level: ZNCC of the aligned patch against the template.
   const cv::Mat& img = target.level(fin);
   const float* tv = templates.values(slot, fin);
+  const Lattice& lat = lattice(fin);
+  const int n = lat.n;
   bool inside = false;
 #ifdef TPTIO_KLT_AVX2
   if (simd_) {
     inside = sampleZnccAvx2(img.ptr<float>(), static_cast<int>(img.step1()), img.cols - 1.001f, img.rows - 1.001f,
-                            px_.data(), py_.data(), n, np, c, s, tx, ty, tv, &res.zncc);
+                            lat.px.data(), lat.py.data(), n, lat.padded, c, s, tx, ty, tv, &res.zncc);
   } else
 #endif
   {
     float sum = 0;
-    inside = sample(img.ptr<float>(), static_cast<int>(img.step1()), img.cols - 1.001f, img.rows - 1.001f, &sum);
+    inside = sample(lat, img.ptr<float>(), static_cast<int>(img.step1()), img.cols - 1.001f, img.rows - 1.001f, &sum);
     if (inside) {
       float tmean = 0;
       if (!affine) {

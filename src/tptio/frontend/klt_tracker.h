@@ -67,6 +67,18 @@ struct KltConfig {
   /// hall went 2.14 / 3.25 / 0.82 -> 3.58 / 1.55 / 3.14 % (six-seed mean 2.15 -> 2.10 %: the
   /// odometry's gain is within the seeds' spread; the tracking's is not).
   float coarse_finish_std_px = 0.05f;
+  /// Levels from this one up sample a sparse sub-lattice of the pattern (every other row and
+  /// column, the outer ones kept: square11 -> 6x6 = 36 samples over the same 15x15 px of the
+  /// level). A coarse level only has to bring the patch into the next finer level's basin, and
+  /// its image is already 4x / 8x averaged; the samples cost per Gauss-Newton iteration and
+  /// per template (a track runs ~1.9 iterations at each of levels 2 and 3 of ~9.5 sample passes).
+  /// Session 17, off -> 2: bench_kernels KltMakeTemplates 305 -> 231 us, KltTrack 278 -> 234 us
+  /// per 160 patches; `tptio bench tracking` demo 10 s tracking stage 0.75 -> 0.63 ms, track
+  /// length 56.1 -> 53.4, outliers 0.85 -> 0.82 %; nuc_storm seeds 1-3 NUC survival in view
+  /// 93.5 / 81.0 / 78.9 -> 92.9 / 81.9 / 76.9 %; 72-run suite (`tptio run`, 12 scenarios x
+  /// seeds 1-6, 20 s): median 0.275 -> 0.250 %, geometric mean 0.316 -> 0.305 %, worst 5.38 ->
+  /// 2.91 % (the hall, which swings by 2x on rounding alone). 0: every level the whole pattern.
+  int sparse_from_level = 2;
   int levels = 4;                ///< pyramid levels (0 = full resolution); 640x512 -> 80x64 at level 3
   int max_iterations = 10;       ///< Gauss-Newton iterations per level
   float step_tolerance = 0.01f;  ///< the finest level: converged when an update moves the patch less (px of that level)
@@ -160,6 +172,8 @@ class PatchTracker {
   explicit PatchTracker(const KltConfig& config);
   const KltConfig& config() const { return config_; }
   int numPoints() const { return static_cast<int>(pattern_.size()); }
+  /// Samples of the pattern used at `level` (KltConfig::sparse_from_level).
+  int numPoints(int level) const { return lattice(level).n; }
   /// Pattern radius (max |o_i|) in level pixels.
   float patternRadius() const { return radius_; }
   /// Whether the AVX2 kernels run (config().simd and the CPU has them).
@@ -183,10 +197,19 @@ class PatchTracker {
                     bool angle_prior = false) const;
 
  private:
+  /// A sampling pattern as the kernels take it: offsets padded with zeros (the center) to a
+  /// multiple of 8.
+  struct Lattice {
+    std::vector<float> px, py;
+    int n = 0, padded = 0;
+  };
+  const Lattice& lattice(int level) const {
+    return config_.sparse_from_level > 0 && level >= config_.sparse_from_level ? sparse_ : full_;
+  }
+
   KltConfig config_;
   std::vector<Eigen::Vector2f> pattern_;
-  std::vector<float> px_, py_;  ///< pattern offsets, padded with zeros (the center) to a multiple of 8
-  int padded_ = 0;
+  Lattice full_, sparse_;
   float radius_ = 0;
   bool simd_ = false;
 };

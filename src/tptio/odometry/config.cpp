@@ -110,6 +110,7 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"klt_warp", enumField<WarpModel>(&fe.klt.warp, parseWarpModel, toString, "KLT warp of frontend 'radiometric': translation (the angle is the gyro's) | se2 (the paper's)")},
       {"klt_photometric", enumField<PhotometricModel>(&fe.klt.photometric, parsePhotometricModel, toString, "KLT photometric model of frontend 'radiometric': affine (gain + offset) | mean-normalized (the paper's, gain)")},
       {"klt_pattern_spacing", num(&fe.klt.pattern_spacing, "KLT sample spacing, px of each pyramid level")},
+      {"klt_sparse_from_level", num(&fe.klt.sparse_from_level, "KLT: levels from this one up sample every other row and column of the pattern (0: all levels the whole pattern)")},
       {"klt_angle_prior_weight", num(&fe.klt.angle_prior_weight, "SE2 KLT: weight of the gyro's in-plane rotation as a prior, relative to the patch's own (0: free angle)")},
       {"klt_coarse_finish_std_px", num(&fe.klt.coarse_finish_std_px, "KLT: patches whose level-0 alignment std under the frame noise exceeds this (px) are aligned down to level 1 only (0: off)")},
       {"cooldown_frames", num(&fe.cooldown_frames, "radiometric: no detections for this many frames where a young track failed (0: off)")},
