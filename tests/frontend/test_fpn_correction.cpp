@@ -99,6 +99,38 @@ TEST(FpnCorrection, CorrectionRoundsAndSaturates) {
   }
 }
 
+TEST(FpnCorrection, FloatCorrectionIsTheUnroundedOne) {
+  // correctToFloat: image - w * estimate in float counts, the 16-bit correction before its
+  // rounding (and without its clipping); 35 columns exercise the scalar tail; a copy as float
+  // without an estimate; the same in row bands.
+  cv::Mat img(16, 35, CV_16UC1), out16, outf;
+  cv::randu(img, 1000, 1400);
+  FpnCorrectionConfig cfg;
+  cfg.gate_sigmas = 0;
+  cfg.confidence_frames = 1;
+  FpnCorrector fpn(cfg);
+  fpn.correctToFloat(img, outf);
+  ASSERT_EQ(outf.type(), CV_32FC1);
+  cv::Mat imgf;
+  img.convertTo(imgf, CV_32F);
+  EXPECT_EQ(cv::norm(outf, imgf, cv::NORM_INF), 0) << "no estimate yet: the image as float";
+  fpn.update(img, 1.0);
+  cv::Mat next(16, 35, CV_16UC1);
+  cv::randu(next, 1000, 1400);
+  fpn.correct(next, out16);
+  fpn.correctToFloat(next, outf);
+  for (int y = 0; y < next.rows; ++y)
+    for (int x = 0; x < next.cols; ++x) {
+      const float want = static_cast<float>(next.at<std::uint16_t>(y, x)) - 0.5f * fpn.estimate().at<float>(y, x);
+      ASSERT_EQ(outf.at<float>(y, x), want) << x << "," << y;
+      ASSERT_LE(std::abs(out16.at<std::uint16_t>(y, x) - want), 0.5f + 1e-3f) << x << "," << y;
+    }
+  WorkerPool pool(3);
+  cv::Mat banded;
+  fpn.correctToFloat(next, banded, &pool);
+  EXPECT_EQ(cv::norm(banded, outf, cv::NORM_INF), 0);
+}
+
 // A weak scene (std 3 counts) moving over the sensor, a fixed pattern of the same strength and
 // noise of 2 counts: the estimate converges to the pattern's high-pass, and the corrected frames
 // carry a fraction of it.

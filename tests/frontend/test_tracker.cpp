@@ -115,6 +115,19 @@ TEST(ImagePyramid, LevelsAreFloatCountsAndHalveInSize) {
   EXPECT_NEAR(cv::mean(p.level(2))[0], cv::mean(img)[0], 5.0);
 }
 
+TEST(ImagePyramid, AFloatBaseWrittenInPlaceGivesTheSamePyramid) {
+  const cv::Mat img = test::to16(test::makeTexture(640, 512, 4), 5.0, 1);
+  ImagePyramid a, b;
+  a.build(img, 4);
+  img.convertTo(b.base(), CV_32F);
+  b.buildFromBase(4);
+  ASSERT_EQ(b.levels(), 4);
+  for (int l = 0; l < 4; ++l) EXPECT_EQ(cv::norm(a.level(l), b.level(l), cv::NORM_INF), 0) << "level " << l;
+  ImagePyramid c;
+  c.base() = cv::Mat(8, 8, CV_16UC1, cv::Scalar(1));
+  EXPECT_THROW(c.buildFromBase(4), std::invalid_argument);
+}
+
 class ShiftRecovery : public ::testing::TestWithParam<std::tuple<WarpModel, PhotometricModel>> {};
 
 TEST_P(ShiftRecovery, SubPixelShiftNoiseFree) {

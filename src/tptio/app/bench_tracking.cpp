@@ -568,6 +568,11 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
                   "patches whose level-0 std under the noise exceeds this (px) end at level 1 (0: off)")
       ->capture_default_str();
   sub->add_option("--klt-iterations", a->frontend.klt.max_iterations, "GN iterations per level")->capture_default_str();
+  sub->add_option("--step-tolerance", a->frontend.klt.step_tolerance, "converged when an update moves less, px of the finest level")
+      ->capture_default_str();
+  sub->add_option("--coarse-step-tolerance", a->frontend.klt.coarse_step_tolerance,
+                  "the same at the coarser levels, px of that level")
+      ->capture_default_str();
   sub->add_option("--fb-levels", a->frontend.fb_levels, "levels of the backward pass (0: all)")->capture_default_str();
   sub->add_option("--threads", a->frontend.threads, "threads of the radiometric frontends (FrontendConfig::threads)")->capture_default_str();
   sub->add_option("--max-detection-std", a->frontend.max_detection_std_px, "new detections need a predicted localization std below this, px (0: off)")->capture_default_str();

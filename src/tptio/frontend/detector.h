@@ -24,10 +24,14 @@ class Detector {
  public:
   virtual ~Detector() = default;
   virtual std::string name() const = 0;
-  /// image: CV_16UC1 or CV_8UC1. mask: empty, or CV_8UC1 where 0 forbids detections.
-  /// Returns keypoints best first, at most opts.max_keypoints, spaced by opts.nms_radius.
+  /// image: CV_16UC1 or CV_8UC1 (CV_32FC1 counts too where takesFloat()). mask: empty, or
+  /// CV_8UC1 where 0 forbids detections. Returns keypoints best first, at most
+  /// opts.max_keypoints, spaced by opts.nms_radius.
   virtual std::vector<Keypoint> detect(const cv::Mat& image, const cv::Mat& mask,
                                        const DetectorOptions& opts) = 0;
+  /// Whether detect() takes a CV_32FC1 image of counts: the radiometric frontend then gives it
+  /// the tracker's float level 0 and makes no 16-bit copy of the corrected frame.
+  virtual bool takesFloat() const { return false; }
 };
 
 /// Greedy NMS by score: keeps a candidate when no kept one is within `radius` pixels

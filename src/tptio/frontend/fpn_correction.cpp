@@ -10,17 +10,19 @@
 namespace tptio {
 namespace {
 
-// OpenCV's universal intrinsics for the 16-bit path (the one thermal cameras use): the plain loops
-// do not auto-vectorize (float -> unsigned conversion and the gate are branches to GCC), and the
-// scalar versions cost ~1.5 ms per 640x512 frame. Scalar tails and 8-bit images round the same way
-// (to nearest even).
-template <typename T>
+// out = image - w * estimate, rows [y0, y1): of the input's type (O = T), rounded to nearest even
+// and clipped to its range, or float counts (O = float), neither. OpenCV's universal intrinsics
+// for the 16-bit path (the one thermal cameras use): the plain loops do not auto-vectorize
+// (float -> unsigned conversion and the gate are branches to GCC), and the scalar versions cost
+// ~1.5 ms per 640x512 frame. Scalar tails and 8-bit images round the same way.
+template <typename T, typename O>
 void subtractScaled(const cv::Mat& image, const cv::Mat& estimate, float w, cv::Mat& out, int y0, int y1) {
+  constexpr bool to_float = std::is_same_v<O, float>;
   constexpr float hi = static_cast<float>(std::numeric_limits<T>::max());
   for (int y = y0; y < y1; ++y) {
     const T* __restrict in = image.ptr<T>(y);
     const float* __restrict f = estimate.ptr<float>(y);
-    T* __restrict o = out.ptr<T>(y);
+    O* __restrict o = out.ptr<O>(y);
     int x = 0;
 #if CV_SIMD128
     if constexpr (std::is_same_v<T, std::uint16_t>) {
@@ -30,14 +32,24 @@ void subtractScaled(const cv::Mat& image, const cv::Mat& estimate, float w, cv::
         cv::v_expand(cv::v_load(in + x), p0, p1);
         cv::v_float32x4 a = cv::v_cvt_f32(cv::v_reinterpret_as_s32(p0)) - vw * cv::v_load(f + x);
         cv::v_float32x4 b = cv::v_cvt_f32(cv::v_reinterpret_as_s32(p1)) - vw * cv::v_load(f + x + 4);
-        a = cv::v_min(cv::v_max(a, vzero), vhi);
-        b = cv::v_min(cv::v_max(b, vzero), vhi);
-        cv::v_store(o + x, cv::v_pack_u(cv::v_round(a), cv::v_round(b)));
+        if constexpr (to_float) {
+          cv::v_store(o + x, a);
+          cv::v_store(o + x + 4, b);
+        } else {
+          a = cv::v_min(cv::v_max(a, vzero), vhi);
+          b = cv::v_min(cv::v_max(b, vzero), vhi);
+          cv::v_store(o + x, cv::v_pack_u(cv::v_round(a), cv::v_round(b)));
+        }
       }
     }
 #endif
-    for (; x < image.cols; ++x)
-      o[x] = static_cast<T>(std::nearbyint(std::min(std::max(static_cast<float>(in[x]) - w * f[x], 0.0f), hi)));
+    for (; x < image.cols; ++x) {
+      const float v = static_cast<float>(in[x]) - w * f[x];
+      if constexpr (to_float)
+        o[x] = v;
+      else
+        o[x] = static_cast<T>(std::nearbyint(std::min(std::max(v, 0.0f), hi)));
+    }
   }
 }
 
@@ -104,19 +116,35 @@ void FpnCorrector::update(const cv::Mat& image, double noise_sigma) {
 }
 
 void FpnCorrector::correct(const cv::Mat& image, cv::Mat& out, WorkerPool* pool) const {
+  apply(image, out, false, pool);
+}
+
+void FpnCorrector::correctToFloat(const cv::Mat& image, cv::Mat& out, WorkerPool* pool) const {
+  apply(image, out, true, pool);
+}
+
+void FpnCorrector::apply(const cv::Mat& image, cv::Mat& out, bool to_float, WorkerPool* pool) const {
   const double w = confidence();
   if (estimate_.empty() || estimate_.size() != image.size() || w <= 0.0 || image.channels() != 1 ||
       (image.depth() != CV_16U && image.depth() != CV_8U)) {
-    image.copyTo(out);
+    if (to_float)
+      image.convertTo(out, CV_32F);
+    else
+      image.copyTo(out);
     return;
   }
-  out.create(image.size(), image.type());
+  out.create(image.size(), to_float ? CV_32FC1 : image.type());
   const float wf = static_cast<float>(w);
+  const bool u16 = image.depth() == CV_16U;
   parallelBands(pool, image.rows, [&](int y0, int y1) {
-    if (image.depth() == CV_16U)
-      subtractScaled<std::uint16_t>(image, estimate_, wf, out, y0, y1);
+    if (u16 && to_float)
+      subtractScaled<std::uint16_t, float>(image, estimate_, wf, out, y0, y1);
+    else if (u16)
+      subtractScaled<std::uint16_t, std::uint16_t>(image, estimate_, wf, out, y0, y1);
+    else if (to_float)
+      subtractScaled<std::uint8_t, float>(image, estimate_, wf, out, y0, y1);
     else
-      subtractScaled<std::uint8_t>(image, estimate_, wf, out, y0, y1);
+      subtractScaled<std::uint8_t, std::uint8_t>(image, estimate_, wf, out, y0, y1);
   });
 }
 

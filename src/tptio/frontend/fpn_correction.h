@@ -14,7 +14,7 @@
 // confidence n / (n + confidence_frames) after n updates: a young estimate is mostly the last
 // frames' scene. Updates stop while the image does not move (the scene would become the pattern),
 // and the estimate restarts after a NUC (the camera replaces its offset table).
-// The output stays 16-bit (rounded): the tracker works on the corrected raw counts.
+// The output is 16-bit (rounded), or float counts for the tracker's pyramid (correctToFloat).
 #include <opencv2/core.hpp>
 
 #include "tptio/core/worker_pool.h"
@@ -48,6 +48,9 @@ class FpnCorrector {
   /// Without an estimate (or of another size) a copy. `out` may not alias `image`. pool: in row
   /// bands on its threads (same output).
   void correct(const cv::Mat& image, cv::Mat& out, WorkerPool* pool = nullptr) const;
+  /// The same as float counts (CV_32FC1), neither rounded nor clipped: the tracker's level 0 in
+  /// one pass (correct() + a conversion read and wrote the frame twice more).
+  void correctToFloat(const cv::Mat& image, cv::Mat& out, WorkerPool* pool = nullptr) const;
   void reset();
 
   int updates() const { return updates_; }
@@ -56,6 +59,8 @@ class FpnCorrector {
   const cv::Mat& estimate() const { return estimate_; }
 
  private:
+  void apply(const cv::Mat& image, cv::Mat& out, bool to_float, WorkerPool* pool) const;
+
   FpnCorrectionConfig config_;
   cv::Mat estimate_;                    // CV_32F
   cv::Mat mean_;                        // scratch: the local box mean, CV_32F

@@ -12,6 +12,19 @@ void ImagePyramid::build(const cv::Mat& image, int levels) {
     throw std::invalid_argument("ImagePyramid: expected a CV_16UC1, CV_8UC1 or CV_32FC1 image, got type " +
                                 std::to_string(image.type()));
   }
+  image.convertTo(base(), CV_32F);
+  buildFromBase(levels);
+}
+
+cv::Mat& ImagePyramid::base() {
+  if (levels_.empty()) levels_.resize(1);
+  return levels_[0];
+}
+
+void ImagePyramid::buildFromBase(int levels) {
+  const cv::Mat& image = base();
+  if (image.empty() || image.type() != CV_32FC1)
+    throw std::invalid_argument("ImagePyramid: the base level must be CV_32FC1, got type " + std::to_string(image.type()));
   if (levels < 1) levels = 1;
   // Stop before a level gets smaller than a patch can use.
   int usable = 1;
@@ -21,7 +34,6 @@ void ImagePyramid::build(const cv::Mat& image, int levels) {
   }
   num_levels_ = usable;
   if (static_cast<int>(levels_.size()) < num_levels_) levels_.resize(num_levels_);
-  image.convertTo(levels_[0], CV_32F);
   for (int l = 1; l < num_levels_; ++l) cv::pyrDown(levels_[l - 1], levels_[l]);
 }
 

@@ -15,6 +15,10 @@ class ImagePyramid {
  public:
   /// image: CV_16UC1, CV_8UC1 or CV_32FC1. Buffers are reused between calls of the same size.
   void build(const cv::Mat& image, int levels);
+  /// Level 0 for the caller to write (CV_32FC1 counts, e.g. FpnCorrector::correctToFloat), then
+  /// buildFromBase() makes the coarser levels from it.
+  cv::Mat& base();
+  void buildFromBase(int levels);
   int levels() const { return num_levels_; }
   /// CV_32FC1, continuous.
   const cv::Mat& level(int l) const { return levels_[l]; }

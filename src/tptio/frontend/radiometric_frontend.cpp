@@ -210,13 +210,23 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   }
   last_.fpn_confidence = 0;
   const cv::Mat* uncorrected = input;
+  // A detector that takes float counts gets the pyramid's level 0; else a 16-bit corrected copy.
+  const bool float_detector = detector_->takesFloat();
   if (config_.fpn_correction.enabled) {
     if (after_freeze_ && config_.fpn_correction.reset_after_freeze) fpn_.reset();  // a NUC: a new offset table
-    fpn_.correct(*input, fpn_corrected_, &pool_);
     last_.fpn_confidence = fpn_.confidence();
-    input = &fpn_corrected_;
+    if (float_detector) {
+      fpn_.correctToFloat(*input, pyr_cur_.base(), &pool_);
+      pyr_cur_.buildFromBase(levels);
+    } else {
+      fpn_.correct(*input, fpn_corrected_, &pool_);
+      input = &fpn_corrected_;
+      pyr_cur_.build(*input, levels);
+    }
+  } else {
+    pyr_cur_.build(*input, levels);
   }
-  pyr_cur_.build(*input, levels);
+  if (float_detector) input = &pyr_cur_.level(0);
   tm.pyramid = lapMs(&clock);
   const int n_points = tracker_.numPoints();
   // Slots are handed out in order: to every track that passes the alignment (some are dropped

@@ -208,7 +208,10 @@ void ShiTomasiDetector::noiseAwareResponse() {
 std::vector<Keypoint> ShiTomasiDetector::detect(const cv::Mat& image, const cv::Mat& mask,
                                                 const DetectorOptions& opts) {
   if (image.empty()) return {};
-  image.convertTo(f_, CV_32F);
+  if (image.type() == CV_32FC1)
+    f_ = image;  // read only below
+  else
+    image.convertTo(f_, CV_32F);
   const bool noise_aware = config_.noise_aware;
   if (noise_aware) {
     noiseAwareResponse();

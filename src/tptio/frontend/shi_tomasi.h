@@ -69,6 +69,7 @@ class ShiTomasiDetector : public Detector {
   /// when noise_aware), local 3x3 maxima only.
   std::vector<Keypoint> detect(const cv::Mat& image, const cv::Mat& mask,
                                const DetectorOptions& opts) override;
+  bool takesFloat() const override { return true; }
   /// Noise energy per window (mean of the two axes) of the last detect(); 0 in plain mode.
   double noiseEnergy() const { return noise_energy_; }
 
