@@ -135,14 +135,14 @@ void BM_ImagePreparation(benchmark::State& state) {
   FrozenFrameDetector frozen;
   FpnCorrector fpn;
   ImagePyramid pyr;
-  cv::Mat corrected, fpn_corrected, scratch;
+  cv::Mat corrected, scratch;
   std::size_t k = 0;
   for (auto _ : state) {
     const cv::Mat& img = frames[k++ % frames.size()];
     benchmark::DoNotOptimize(frozen.update(img));
     correctDefectivePixels(img, corrected, {}, &scratch);
-    fpn.correct(corrected, fpn_corrected);
-    pyr.build(fpn_corrected, 4);
+    fpn.correctToFloat(corrected, pyr.base());  // the Shi-Tomasi path: float level 0 directly
+    pyr.buildFromBase(4);
     fpn.update(corrected, 8.0);
     benchmark::DoNotOptimize(pyr.level(3).data);
   }

@@ -54,6 +54,9 @@ TEST(FpnCorrection, FirstUpdateIsTheGatedHighPass) {
   for (int y = 0; y < img.rows; ++y)
     for (int x = 0; x < img.cols; ++x) {
       const float d = hp.at<float>(y, x);
+      // On the gate itself (integer counts: the high-pass is a multiple of 1/49) either answer
+      // is right: the box mean's last bit decides.
+      if (std::abs(std::abs(d) - 6.0f) < 1e-3f) continue;
       const float want = std::abs(d) <= 6.0f ? d : 0.0f;
       gated += want == 0.0f && d != 0.0f;
       ASSERT_NEAR(fpn.estimate().at<float>(y, x), want, 1e-3) << "at " << x << "," << y;
@@ -97,6 +100,47 @@ TEST(FpnCorrection, CorrectionRoundsAndSaturates) {
     fpn.correct(img, banded, &pool);
     EXPECT_EQ(cv::norm(banded, out, cv::NORM_INF), 0) << threads << " threads";
   }
+}
+
+TEST(FpnCorrection, FusedUpdateEqualsTheBoxFilterThenUpdate) {
+  // The 16-bit update with its box mean made in the same pass (AVX2; elsewhere both are the
+  // reference path) against cv::boxFilter + the update, over frames of odd sizes (scalar tails,
+  // reflected borders) and radii 1-4: without the gate the same estimate up to float rounding
+  // after 4 updates; with it (one update: the estimate is the gated high-pass) they differ only
+  // where the innovation sits on the gate, where the means' last bit decides.
+  for (const cv::Size size : {cv::Size(645, 37), cv::Size(9, 7), cv::Size(640, 512)})
+    for (int radius : {1, 3, 4}) {
+      FpnCorrectionConfig fused, plain;
+      fused.highpass_radius = plain.highpass_radius = radius;
+      fused.gate_sigmas = plain.gate_sigmas = 0;
+      plain.fused_update = false;
+      FpnCorrector a(fused), b(plain);
+      for (unsigned k = 0; k < 4; ++k) {
+        const cv::Mat img = test::to16(test::makeTexture(size.width, size.height, 11 + k, 6.0, 0.7), 2.0, 20 + k);
+        a.update(img, 2.0);
+        b.update(img, 2.0);
+      }
+      EXPECT_GT(cv::norm(a.estimate(), cv::NORM_INF), 1.0);
+      EXPECT_LT(cv::norm(a.estimate(), b.estimate(), cv::NORM_INF), 1e-3) << size << " radius " << radius;
+
+      fused.gate_sigmas = plain.gate_sigmas = 3.0;  // gate 6 counts
+      FpnCorrector g(fused), h(plain);
+      const cv::Mat img = test::to16(test::makeTexture(size.width, size.height, 5, 6.0, 0.7), 2.0, 9);
+      g.update(img, 2.0);
+      h.update(img, 2.0);
+      cv::Mat img_f;
+      img.convertTo(img_f, CV_32F);
+      const cv::Mat hp = highPass(img_f, radius);
+      int gated = 0;
+      for (int y = 0; y < img.rows; ++y)
+        for (int x = 0; x < img.cols; ++x) {
+          const float d = hp.at<float>(y, x);
+          gated += std::abs(d) > 6.1f;
+          if (std::abs(g.estimate().at<float>(y, x) - h.estimate().at<float>(y, x)) > 1e-3f)
+            ASSERT_NEAR(std::abs(d), 6.0f, 1e-3f) << size << " radius " << radius << " at " << x << "," << y;
+        }
+      if (size.area() > 1000) EXPECT_GT(gated, 0) << "the gate must bite";
+    }
 }
 
 TEST(FpnCorrection, FloatCorrectionIsTheUnroundedOne) {

@@ -352,9 +352,9 @@ TEST(Tracker, OnlyPatchesTheNoiseDoesNotLetLocalizeFinishAtLevelOne) {
     ASSERT_TRUE(tracker.makeTemplate(p, {160.f, 128.f}, tpl, 0));
     EXPECT_EQ(tpl.finestLevel(0), 0);
     const double std_px = 6.0 * tpl.positionStdPerNoise(0, 0);  // under 6 counts of noise
-    EXPECT_EQ(tracker.chooseFinestLevel(tpl, 0, 6.0), std_px > cfg.coarse_finish_std_px) << std_px;
+    EXPECT_EQ(tracker.chooseFinestLevel(p, {160.f, 128.f}, tpl, 0, 6.0), std_px > cfg.coarse_finish_std_px) << std_px;
     EXPECT_EQ(tpl.finestLevel(0), std_px > cfg.coarse_finish_std_px ? 1 : 0);
-    EXPECT_FALSE(tracker.chooseFinestLevel(tpl, 0, 0.0));  // noise unknown: level 0
+    EXPECT_FALSE(tracker.chooseFinestLevel(p, {160.f, 128.f}, tpl, 0, 0.0));  // noise unknown: level 0
     if (img == &weak) {
       EXPECT_GT(std_px, cfg.coarse_finish_std_px);
     } else {

@@ -6,6 +6,11 @@
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 #include <type_traits>
+#include <vector>
+#include <cstdint>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
 namespace tptio {
 namespace {
@@ -85,6 +90,78 @@ void accumulate(const cv::Mat& image, const cv::Mat& mean, cv::Mat& estimate, fl
   }
 }
 
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define TPTIO_FPN_AVX2 1
+#define TPTIO_FPN_AVX2_FN __attribute__((target("avx2,fma")))
+
+/// col += in (or -= in), int32 += uint16.
+TPTIO_FPN_AVX2_FN void addRowAvx2(const std::uint16_t* in, int W, std::int32_t* col, bool subtract) {
+  int x = 0;
+  for (; x + 8 <= W; x += 8) {
+    const __m256i v = _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(in + x)));
+    __m256i* c = reinterpret_cast<__m256i*>(col + x);
+    const __m256i old = _mm256_loadu_si256(c);
+    _mm256_storeu_si256(c, subtract ? _mm256_sub_epi32(old, v) : _mm256_add_epi32(old, v));
+  }
+  for (; x < W; ++x) col[x] += subtract ? -static_cast<std::int32_t>(in[x]) : static_cast<std::int32_t>(in[x]);
+}
+
+/// accumulate() on a 16-bit frame with its (2r+1)^2 box mean (BORDER_REFLECT, as cv::boxFilter
+/// normalized) made on the fly: running column sums in int32 (exact) advanced one row at a time,
+/// the row's horizontal window summed from them, the innovation gated and added, all in one pass
+/// over the frame. cv::boxFilter into a float image and then accumulate() took ~0.24 ms per
+/// 640x512 frame, of which the box filter 0.15 ms. The mean is exact up to one float rounding
+/// (sum * (1 / k^2)); cv::boxFilter's rounds differently in the last bit, which can flip the gate
+/// of a pixel whose innovation sits on it.
+TPTIO_FPN_AVX2_FN void accumulateBoxedAvx2(const cv::Mat& image, int r, cv::Mat& estimate, float rate, float gate,
+                                           std::vector<std::int32_t>& col, std::vector<std::int32_t>& row) {
+  const int W = image.cols, H = image.rows, k = 2 * r + 1;
+  const float inv = 1.0f / static_cast<float>(k * k);
+  const auto reflect = [](int i, int n) {
+    while (i < 0 || i >= n) i = i < 0 ? -i - 1 : 2 * n - i - 1;
+    return i;
+  };
+  col.assign(W, 0);
+  row.assign(W + 2 * r, 0);
+  for (int dy = -r; dy <= r; ++dy) addRowAvx2(image.ptr<std::uint16_t>(reflect(dy, H)), W, col.data(), false);
+  const __m256 vinv = _mm256_set1_ps(inv), vrate = _mm256_set1_ps(rate), vgate = _mm256_set1_ps(gate);
+  const __m256 vabs = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff));
+  for (int y = 0; y < H; ++y) {
+    // The row of column sums with r reflected entries on each side.
+    std::copy(col.begin(), col.end(), row.begin() + r);
+    for (int j = 0; j < r; ++j) {
+      row[r - 1 - j] = col[reflect(j, W)];
+      row[r + W + j] = col[reflect(W - 1 - j, W)];
+    }
+    const std::uint16_t* in = image.ptr<std::uint16_t>(y);
+    float* f = estimate.ptr<float>(y);
+    int x = 0;
+    for (; x + 8 <= W; x += 8) {
+      __m256i sum = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row.data() + x));
+      for (int j = 1; j < k; ++j)
+        sum = _mm256_add_epi32(sum, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row.data() + x + j)));
+      const __m256 mean = _mm256_mul_ps(_mm256_cvtepi32_ps(sum), vinv);
+      const __m256 v =
+          _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(in + x))));
+      const __m256 fv = _mm256_loadu_ps(f + x);
+      const __m256 d = _mm256_sub_ps(_mm256_sub_ps(v, mean), fv);
+      const __m256 keep = _mm256_cmp_ps(_mm256_and_ps(d, vabs), vgate, _CMP_LE_OQ);
+      _mm256_storeu_ps(f + x, _mm256_add_ps(fv, _mm256_and_ps(keep, _mm256_mul_ps(d, vrate))));
+    }
+    for (; x < W; ++x) {
+      std::int32_t sum = 0;
+      for (int j = 0; j < k; ++j) sum += row[x + j];
+      const float d = static_cast<float>(in[x]) - static_cast<float>(sum) * inv - f[x];
+      if (std::abs(d) <= gate) f[x] += rate * d;
+    }
+    if (y + 1 < H) {
+      addRowAvx2(image.ptr<std::uint16_t>(reflect(y + 1 + r, H)), W, col.data(), false);
+      addRowAvx2(image.ptr<std::uint16_t>(reflect(y - r, H)), W, col.data(), true);
+    }
+  }
+}
+#endif
+
 }  // namespace
 
 void FpnCorrector::reset() {
@@ -101,14 +178,22 @@ void FpnCorrector::update(const cv::Mat& image, double noise_sigma) {
   if (image.empty() || image.channels() != 1 || (image.depth() != CV_16U && image.depth() != CV_8U)) return;
   if (estimate_.size() != image.size()) reset();
   if (estimate_.empty()) estimate_ = cv::Mat::zeros(image.size(), CV_32F);
-  const int k = 2 * std::max(1, config_.highpass_radius) + 1;
-  cv::boxFilter(image, mean_, CV_32F, cv::Size(k, k), cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+  const int r = std::max(1, config_.highpass_radius), k = 2 * r + 1;
   const double sigma = std::max(0.0, noise_sigma);
   constexpr float inf = std::numeric_limits<float>::infinity();
   const float gate = config_.gate_sigmas > 0
                          ? static_cast<float>(std::max(config_.min_gate_counts, config_.gate_sigmas * sigma)) : inf;
   ++updates_;
   const float rate = static_cast<float>(std::max(1.0 / updates_, 1.0 / std::max(1.0, config_.time_constant_frames)));
+#ifdef TPTIO_FPN_AVX2
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  // (r < rows and cols: the reflection then needs one bounce, as cv::boxFilter's)
+  if (image.depth() == CV_16U && avx2 && config_.fused_update && r < image.rows && r < image.cols) {
+    accumulateBoxedAvx2(image, r, estimate_, rate, gate, col_sums_, row_sums_);
+    return;
+  }
+#endif
+  cv::boxFilter(image, mean_, CV_32F, cv::Size(k, k), cv::Point(-1, -1), true, cv::BORDER_REFLECT);
   if (image.depth() == CV_16U)
     accumulate<std::uint16_t>(image, mean_, estimate_, rate, gate);
   else

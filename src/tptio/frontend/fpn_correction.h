@@ -15,7 +15,9 @@
 // frames' scene. Updates stop while the image does not move (the scene would become the pattern),
 // and the estimate restarts after a NUC (the camera replaces its offset table).
 // The output is 16-bit (rounded), or float counts for the tracker's pyramid (correctToFloat).
+#include <cstdint>
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "tptio/core/worker_pool.h"
 
@@ -35,6 +37,9 @@ struct FpnCorrectionConfig {
   /// gyro's rotation at the principal point, or the median tracked step (translation).
   double min_motion_px = 0.5;
   bool reset_after_freeze = true;      ///< restart after a NUC (frozen frames)
+  /// 16-bit frames on an AVX2 CPU: the box mean made inside the update's pass (the same
+  /// estimate up to float rounding; false: cv::boxFilter, then the update).
+  bool fused_update = true;
 };
 
 class FpnCorrector {
@@ -64,6 +69,7 @@ class FpnCorrector {
   FpnCorrectionConfig config_;
   cv::Mat estimate_;                    // CV_32F
   cv::Mat mean_;                        // scratch: the local box mean, CV_32F
+  std::vector<std::int32_t> col_sums_, row_sums_;  // scratch of the fused 16-bit update
   int updates_ = 0;
 };
 

@@ -503,13 +503,20 @@ PatchTracker::PatchTracker(const KltConfig& config) : config_(config) {
 
 bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& uv,
                                 PatchTemplates& out, int slot) const {
-  const bool se2 = config_.warp == WarpModel::SE2;
   const int levels = std::min(pyr.levels(), out.levels());
   for (int l = 0; l < out.levels(); ++l) out.setValid(slot, l, false);
+  for (int l = 0; l < levels; ++l) makeLevel(pyr, uv, out, slot, l, lattice(l, 0));
+  out.setFinestLevel(slot, 0);
+  return out.valid(slot, 0);
+}
+
+bool PatchTracker::makeLevel(const ImagePyramid& pyr, const Eigen::Vector2f& uv, PatchTemplates& out, int slot,
+                             int l, const Lattice& lat) const {
+  const bool se2 = config_.warp == WarpModel::SE2;
+  out.setValid(slot, l, false);
   alignas(32) std::array<float, kMaxPoints> a;
   alignas(32) std::array<float, kMaxPoints * 3> G;  // SoA: gx | gy | d/dtheta, np each
-  for (int l = 0; l < levels; ++l) {
-    const Lattice& lat = lattice(l);
+  {
     const int n = lat.n, np = lat.padded;
     const float* px = lat.px.data();
     const float* py = lat.py.data();
@@ -529,7 +536,7 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
 #else
     const bool inside = sampleTemplateScalar(data, stride, xmax, ymax, px, py, n, cx, cy, a.data(), G0, G1, G2);
 #endif
-    if (!inside) continue;
+    if (!inside) return false;
     float* v = out.values(slot, l);
     float* J0 = out.jacobian(slot, l);
     float* J1 = J0 + np;
@@ -542,7 +549,7 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
       double h[6];
       if (!normalizeTemplateAvx2(a.data(), G0, G1, G2, n, np, config_.photometric == PhotometricModel::Affine, v, J0,
                                  J1, J2, h, &norm, sm))
-        continue;
+        return false;
       h00 = h[0], h01 = h[1], h02 = h[2], h11 = h[3], h12 = h[4], h22 = h[5];
     } else
 #endif
@@ -560,7 +567,7 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
       if (config_.photometric == PhotometricModel::Affine) {
         double var = 0;
         for (int i = 0; i < n; ++i) var += double(a[i] - mean) * double(a[i] - mean);
-        if (var < 1e-6 * n) continue;  // flat patch (counts are >= 1 apart when textured)
+        if (var < 1e-6 * n) return false;  // flat patch (counts are >= 1 apart when textured)
         norm = std::sqrt(var);
         const float inv_norm = static_cast<float>(1.0 / std::sqrt(var));
         float tg[3] = {0, 0, 0};
@@ -577,7 +584,7 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
           J2[i] = (G2[i] - gbar[2] - v[i] * tg[2]) * inv_norm;
         }
       } else {
-        if (!(mean > 1e-6f)) continue;
+        if (!(mean > 1e-6f)) return false;
         norm = mean;
         const float inv_mean = 1.0f / mean;
         // t_i = a_i / m:  d t_i = dG_i / m - t_i dGbar / m.
@@ -636,7 +643,7 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
       else
         es.compute(Hs, Eigen::EigenvaluesOnly);
       const auto ev = es.eigenvalues();
-      if (!(ev(0) > 1e-4 * ev(2)) || !(ev(2) > 0)) continue;
+      if (!(ev(0) > 1e-4 * ev(2)) || !(ev(2) > 0)) return false;
       Hi = H.inverse().cast<float>();
       if (config_.angle_prior_weight > 0) {
         // The guess angle as a prior, weighted relative to the patch's own rotation information.
@@ -654,18 +661,20 @@ bool PatchTracker::makeTemplate(const ImagePyramid& pyr, const Eigen::Vector2f& 
       else
         es.compute(H2, Eigen::EigenvaluesOnly);
       const auto ev = es.eigenvalues();
-      if (!(ev(0) > 1e-4 * ev(1)) || !(ev(1) > 0)) continue;
+      if (!(ev(0) > 1e-4 * ev(1)) || !(ev(1) > 0)) return false;
       Hi.topLeftCorner<2, 2>() = H2.inverse().cast<float>();
     }
     out.setValid(slot, l, true);
   }
-  out.setFinestLevel(slot, 0);
-  return out.valid(slot, 0);
+  return true;
 }
 
-bool PatchTracker::chooseFinestLevel(PatchTemplates& out, int slot, double noise_sigma) const {
-  const bool weak = config_.coarse_finish_std_px > 0 && noise_sigma > 0 && out.levels() > 1 && out.valid(slot, 1) &&
-                    !(noise_sigma * out.positionStdPerNoise(slot, 0) <= config_.coarse_finish_std_px);
+bool PatchTracker::chooseFinestLevel(const ImagePyramid& pyr, const Eigen::Vector2f& uv, PatchTemplates& out,
+                                     int slot, double noise_sigma) const {
+  bool weak = config_.coarse_finish_std_px > 0 && noise_sigma > 0 && out.levels() > 1 && out.valid(slot, 1) &&
+              !(noise_sigma * out.positionStdPerNoise(slot, 0) <= config_.coarse_finish_std_px);
+  // Level 1 was made as an intermediate level; as the finest one it samples the whole pattern.
+  if (weak && &lattice(1, 1) != &lattice(1, 0)) weak = makeLevel(pyr, uv, out, slot, 1, lattice(1, 1));
   out.setFinestLevel(slot, weak ? 1 : 0);
   return weak;
 }
@@ -702,7 +711,7 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
       ty *= 2.0f;
     }
     if (!templates.valid(slot, l)) continue;
-    const Lattice& lat = lattice(l);
+    const Lattice& lat = lattice(l, fin);
     const int n = lat.n, np = lat.padded;
     const cv::Mat& img = target.level(l);
     const float* data = img.ptr<float>();
@@ -805,7 +814,7 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
   // Final check at the finest level: ZNCC of the aligned patch against the template.
   const cv::Mat& img = target.level(fin);
   const float* tv = templates.values(slot, fin);
-  const Lattice& lat = lattice(fin);
+  const Lattice& lat = lattice(fin, fin);
   const int n = lat.n;
   bool inside = false;
 #ifdef TPTIO_KLT_AVX2

@@ -173,7 +173,7 @@ class PatchTracker {
   const KltConfig& config() const { return config_; }
   int numPoints() const { return static_cast<int>(pattern_.size()); }
   /// Samples of the pattern used at `level` (KltConfig::sparse_from_level).
-  int numPoints(int level) const { return lattice(level).n; }
+  int numPoints(int level) const { return lattice(level, 0).n; }
   /// Pattern radius (max |o_i|) in level pixels.
   float patternRadius() const { return radius_; }
   /// Whether the AVX2 kernels run (config().simd and the CPU has them).
@@ -185,7 +185,10 @@ class PatchTracker {
                     int slot) const;
   /// Sets the finest level of the patch in `slot` by KltConfig::coarse_finish_std_px under the
   /// pixel noise `noise_sigma` (counts; 0: level 0). Returns whether it is level 1.
-  bool chooseFinestLevel(PatchTemplates& out, int slot, double noise_sigma) const;
+  /// A weak patch's level 1 is remade on the whole pattern (KltConfig::sparse_from_level 1); pyr
+  /// and uv: those given to makeTemplate.
+  bool chooseFinestLevel(const ImagePyramid& pyr, const Eigen::Vector2f& uv, PatchTemplates& out, int slot,
+                         double noise_sigma) const;
 
   /// Aligns the template in `slot` to `target`, starting from the level-0 guess (uv, angle) at
   /// level `coarsest_level` (clamped to the pyramid) and refining down to the slot's finest
@@ -203,9 +206,14 @@ class PatchTracker {
     std::vector<float> px, py;
     int n = 0, padded = 0;
   };
-  const Lattice& lattice(int level) const {
-    return config_.sparse_from_level > 0 && level >= config_.sparse_from_level ? sparse_ : full_;
+  /// The lattice of `level` in a patch whose finest level is `finest`: sparse on the levels that
+  /// only lead to a finer one.
+  const Lattice& lattice(int level, int finest) const {
+    return config_.sparse_from_level > 0 && level >= config_.sparse_from_level && level > finest ? sparse_ : full_;
   }
+  /// One level of makeTemplate on `lat`; false (and the level invalid) for a flat or border patch.
+  bool makeLevel(const ImagePyramid& pyr, const Eigen::Vector2f& uv, PatchTemplates& out, int slot, int level,
+                 const Lattice& lat) const;
 
   KltConfig config_;
   std::vector<Eigen::Vector2f> pattern_;

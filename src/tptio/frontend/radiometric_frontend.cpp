@@ -107,7 +107,8 @@ void RadiometricFrontend::detectNew(const cv::Mat& image) {
   const double coarse_noise = coarseFinishNoise(sigma);
   if (coarse_noise > 0)
     for (const auto& tr : manager_.tracks())
-      if (tr.slot >= first_new_slot) last_.coarse_finished += tracker_.chooseFinestLevel(tmpl_cur_, tr.slot, coarse_noise);
+      if (tr.slot >= first_new_slot)
+        last_.coarse_finished += tracker_.chooseFinestLevel(pyr_cur_, tr.uv, tmpl_cur_, tr.slot, coarse_noise);
 }
 
 double RadiometricFrontend::coarseFinishNoise(double noise_sigma) const {
@@ -332,7 +333,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
         at.why = LossReason::BadTemplate;
         return at;
       }
-      at.coarse = tracker_.chooseFinestLevel(tmpl_cur_, slot, coarse_noise);
+      at.coarse = tracker_.chooseFinestLevel(pyr_cur_, r.uv, tmpl_cur_, slot, coarse_noise);
       if (config_.forward_backward) {
         // The backward guess comes from the prior (and the same offset, reversed), not from the
         // forward answer, so the check is an independent second alignment.
