@@ -148,7 +148,23 @@ TEST(ImageNormalization, PercentilesAreLowerNearestRankAndClipped) {
   cv::Mat flat(8, 8, CV_16U, cv::Scalar(7000));
   cv::minMaxLoc(normalizeForNetwork(flat), &mn, &mx);
   EXPECT_EQ(mx, 0);
-  EXPECT_THROW(normalizeForNetwork(cv::Mat(4, 4, CV_32F)), InputError);
+  EXPECT_THROW(normalizeForNetwork(cv::Mat(4, 4, CV_64F)), InputError);
+  // Float counts (the frontend's corrected level 0): the percentiles of their 16-bit rounding,
+  // the values themselves unrounded.
+  cv::Mat fc(im.size(), CV_32F);
+  cv::randu(fc, -20.0, 65560.0);  // some to clip
+  fc.at<float>(0, 0) = 7000.5f;   // a tie: rounds to even
+  cv::Mat r16;
+  fc.convertTo(r16, CV_16U);  // saturate_cast: nearest (even on ties), clipped
+  const auto bf = robustPercentiles(fc), b16 = robustPercentiles(r16);
+  EXPECT_EQ(bf.lo, b16.lo);
+  EXPECT_EQ(bf.hi, b16.hi);
+  const cv::Mat nf = normalizeForNetwork(fc);
+  for (int y = 0; y < fc.rows; ++y)
+    for (int x = 0; x < fc.cols; ++x) {
+      const float want = std::clamp((fc.at<float>(y, x) - float(bf.lo)) * float(1.0 / (bf.hi - bf.lo)), 0.f, 1.f);
+      ASSERT_EQ(nf.at<float>(y, x), want);
+    }
 }
 
 /// Low-contrast 16-bit image with squares (4 corners each) on a smooth gradient, blurred.

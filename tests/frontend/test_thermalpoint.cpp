@@ -136,6 +136,24 @@ TEST(ThermalPoint, DetectsOnAnySizeWithHalfResolutionAndLandsOnCorners) {
   // 8-bit input works through the same normalization
   ThermalPointDetector det(modelConfig());
   EXPECT_FALSE(det.detect(to8BitStretch(im), cv::Mat(), DetectorOptions{}).empty());
+  // Float counts (the frontend's float level 0, Detector::takesFloat): the keypoints of their
+  // 16-bit rounding, the scores within the normalization's half-count difference.
+  ASSERT_TRUE(det.takesFloat());
+  cv::Mat counts;
+  im.convertTo(counts, CV_32F);
+  counts += 0.3;  // sub-count offsets the 16-bit copy would round away
+  DetectorOptions o;
+  o.max_keypoints = 40;
+  const auto k16 = det.detect(im, cv::Mat(), o), kf = det.detect(counts, cv::Mat(), o);
+  ASSERT_EQ(k16.size(), kf.size());
+  int same = 0;  // the same pixel, with nearly the same score (the order of near ties may swap)
+  for (const auto& a : kf)
+    for (const auto& b : k16)
+      if (a.x == b.x && a.y == b.y) {
+        ++same;
+        EXPECT_NEAR(a.score, b.score, 0.02);
+      }
+  EXPECT_GE(same, int(k16.size()) - 2);
 }
 
 /// Real 16-bit frames when ../shared is present, else none (the synthetic image still runs).
@@ -262,7 +280,8 @@ TEST(ThermalPoint, BadInputGivesInputError) {
   c.model_path = kModels + "does_not_exist.onnx";
   EXPECT_THROW(ThermalPointDetector{c}, InputError);
   ThermalPointDetector det(modelConfig());
-  EXPECT_THROW(det.detect(cv::Mat(16, 16, CV_32F), cv::Mat(), DetectorOptions{}), InputError);
+  EXPECT_THROW(det.detect(cv::Mat(16, 16, CV_64F), cv::Mat(), DetectorOptions{}), InputError);
+  EXPECT_THROW(det.detect(cv::Mat(16, 16, CV_32FC3), cv::Mat(), DetectorOptions{}), InputError);
   EXPECT_THROW(det.detect(cv::Mat(), cv::Mat(), DetectorOptions{}), InputError);
   // the factory hook offers it by name
   DetectorFactoryOptions fo;

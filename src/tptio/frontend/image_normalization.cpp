@@ -9,14 +9,23 @@
 namespace tptio {
 
 PercentileBounds robustPercentiles(const cv::Mat& image, double low, double high) {
-  if (image.empty() || image.channels() != 1 || (image.depth() != CV_16U && image.depth() != CV_8U))
-    throw InputError("robustPercentiles: expected a non-empty CV_16UC1 or CV_8UC1 image");
-  const int bins = image.depth() == CV_16U ? 65536 : 256;
+  if (image.empty() || image.channels() != 1 ||
+      (image.depth() != CV_16U && image.depth() != CV_8U && image.depth() != CV_32F))
+    throw InputError("robustPercentiles: expected a non-empty CV_16UC1, CV_8UC1 or CV_32FC1 image");
+  const int bins = image.depth() == CV_8U ? 256 : 65536;
   std::vector<size_t> hist(bins, 0);
   for (int r = 0; r < image.rows; ++r) {
     if (image.depth() == CV_16U) {
       const auto* p = image.ptr<uint16_t>(r);
       for (int c = 0; c < image.cols; ++c) ++hist[p[c]];
+    } else if (image.depth() == CV_32F) {
+      // Float counts: the bin of the 16-bit value they round to (nearest even, clipped), i.e.
+      // the percentiles of the 16-bit image that correction would have written.
+      const auto* p = image.ptr<float>(r);
+      for (int c = 0; c < image.cols; ++c) {
+        const float v = std::nearbyint(std::min(65535.f, std::max(0.f, p[c])));
+        ++hist[v == v ? static_cast<int>(v) : 0];
+      }
     } else {
       const auto* p = image.ptr<uint8_t>(r);
       for (int c = 0; c < image.cols; ++c) ++hist[p[c]];
@@ -62,6 +71,7 @@ void normalizeForNetwork(const cv::Mat& image, cv::Mat* out) {
   const float scale = static_cast<float>(1.0 / std::max(b.hi - b.lo, 1.0));
   out->create(image.size(), CV_32FC1);
   if (image.depth() == CV_16U) normalizeRows<uint16_t>(image, lo, scale, out);
+  else if (image.depth() == CV_32F) normalizeRows<float>(image, lo, scale, out);
   else normalizeRows<uint8_t>(image, lo, scale, out);
 }
 

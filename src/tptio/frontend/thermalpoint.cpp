@@ -394,8 +394,9 @@ cv::Mat cellLogitsToHeatmap(const cv::Mat& logits) {
 }
 
 cv::Mat ThermalPointDetector::networkInput(const cv::Mat& image, cv::Size* valid) {
-  if (image.empty() || image.channels() != 1 || (image.depth() != CV_16U && image.depth() != CV_8U))
-    throw InputError("ThermalPoint: expected a CV_16UC1 or CV_8UC1 image");
+  if (image.empty() || image.channels() != 1 ||
+      (image.depth() != CV_16U && image.depth() != CV_8U && image.depth() != CV_32F))
+    throw InputError("ThermalPoint: expected a CV_16UC1, CV_8UC1 or CV_32FC1 (counts) image");
   cv::Mat src = image;
   if (config_.half_resolution) {
     cv::resize(image, half_, cv::Size(image.cols / 2, image.rows / 2), 0, 0, cv::INTER_AREA);

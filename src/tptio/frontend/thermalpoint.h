@@ -63,10 +63,12 @@ class ThermalPointDetector : public Detector {
   explicit ThermalPointDetector(const ThermalPointConfig& config = {});
   std::string name() const override { return "thermalpoint"; }
 
-  /// image: CV_16UC1 or CV_8UC1, any size (padded to a multiple of 8 internally).
+  /// image: CV_16UC1 or CV_8UC1, or CV_32FC1 counts (normalized as normalizeForNetwork does),
+  /// any size (padded to a multiple of 8 internally).
   /// Score = pixel probability in [0, 1]. opts.threshold is a minimum probability.
   std::vector<Keypoint> detect(const cv::Mat& image, const cv::Mat& mask,
                                const DetectorOptions& opts) override;
+  bool takesFloat() const override { return true; }
 
   /// Raw network output for a normalized CV_32FC1 input whose size is a multiple of 8:
   /// a 3-d CV_32F blob 65 x H/8 x W/8.
