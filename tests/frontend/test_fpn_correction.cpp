@@ -10,6 +10,7 @@
 
 #include "rotating_rig.h"
 #include "synthetic_images.h"
+#include "tptio/core/simd.h"
 #include "tptio/frontend/fpn_correction.h"
 #include "tptio/frontend/frontend.h"
 #include "tptio/frontend/gyro_prior.h"
@@ -103,8 +104,9 @@ TEST(FpnCorrection, CorrectionRoundsAndSaturates) {
 }
 
 TEST(FpnCorrection, FusedUpdateEqualsTheBoxFilterThenUpdate) {
-  // The 16-bit update with its box mean made in the same pass (AVX2; elsewhere both are the
-  // reference path) against cv::boxFilter + the update, over frames of odd sizes (scalar tails,
+  if (!cpuHasAvx2Fma()) GTEST_SKIP() << "no AVX2/FMA on this CPU: both are the reference path";
+  // The 16-bit update with its box mean made in the same pass (AVX2) against cv::boxFilter + the
+  // update, over frames of odd sizes (scalar tails,
   // reflected borders) and radii 1-4: without the gate the same estimate up to float rounding
   // after 4 updates; with it (one update: the estimate is the gated high-pass) they differ only
   // where the innovation sits on the gate, where the means' last bit decides.
@@ -136,10 +138,13 @@ TEST(FpnCorrection, FusedUpdateEqualsTheBoxFilterThenUpdate) {
         for (int x = 0; x < img.cols; ++x) {
           const float d = hp.at<float>(y, x);
           gated += std::abs(d) > 6.1f;
-          if (std::abs(g.estimate().at<float>(y, x) - h.estimate().at<float>(y, x)) > 1e-3f)
+          if (std::abs(g.estimate().at<float>(y, x) - h.estimate().at<float>(y, x)) > 1e-3f) {
             ASSERT_NEAR(std::abs(d), 6.0f, 1e-3f) << size << " radius " << radius << " at " << x << "," << y;
+          }
         }
-      if (size.area() > 1000) EXPECT_GT(gated, 0) << "the gate must bite";
+      if (size.area() > 1000) {
+        EXPECT_GT(gated, 0) << "the gate must bite";
+      }
     }
 }
 

@@ -5,12 +5,11 @@
 #include <limits>
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
+#include <cstdint>
 #include <type_traits>
 #include <vector>
-#include <cstdint>
-#if defined(__x86_64__)
-#include <immintrin.h>
-#endif
+
+#include "tptio/core/simd.h"
 
 namespace tptio {
 namespace {
@@ -90,12 +89,10 @@ void accumulate(const cv::Mat& image, const cv::Mat& mean, cv::Mat& estimate, fl
   }
 }
 
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-#define TPTIO_FPN_AVX2 1
-#define TPTIO_FPN_AVX2_FN __attribute__((target("avx2,fma")))
+#ifdef TPTIO_AVX2_DISPATCH
 
 /// col += in (or -= in), int32 += uint16.
-TPTIO_FPN_AVX2_FN void addRowAvx2(const std::uint16_t* in, int W, std::int32_t* col, bool subtract) {
+TPTIO_AVX2_FN void addRowAvx2(const std::uint16_t* in, int W, std::int32_t* col, bool subtract) {
   int x = 0;
   for (; x + 8 <= W; x += 8) {
     const __m256i v = _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(in + x)));
@@ -113,7 +110,7 @@ TPTIO_FPN_AVX2_FN void addRowAvx2(const std::uint16_t* in, int W, std::int32_t* 
 /// 640x512 frame, of which the box filter 0.15 ms. The mean is exact up to one float rounding
 /// (sum * (1 / k^2)); cv::boxFilter's rounds differently in the last bit, which can flip the gate
 /// of a pixel whose innovation sits on it.
-TPTIO_FPN_AVX2_FN void accumulateBoxedAvx2(const cv::Mat& image, int r, cv::Mat& estimate, float rate, float gate,
+TPTIO_AVX2_FN void accumulateBoxedAvx2(const cv::Mat& image, int r, cv::Mat& estimate, float rate, float gate,
                                            std::vector<std::int32_t>& col, std::vector<std::int32_t>& row) {
   const int W = image.cols, H = image.rows, k = 2 * r + 1;
   const float inv = 1.0f / static_cast<float>(k * k);
@@ -185,10 +182,9 @@ void FpnCorrector::update(const cv::Mat& image, double noise_sigma) {
                          ? static_cast<float>(std::max(config_.min_gate_counts, config_.gate_sigmas * sigma)) : inf;
   ++updates_;
   const float rate = static_cast<float>(std::max(1.0 / updates_, 1.0 / std::max(1.0, config_.time_constant_frames)));
-#ifdef TPTIO_FPN_AVX2
-  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+#ifdef TPTIO_AVX2_DISPATCH
   // (r < rows and cols: the reflection then needs one bounce, as cv::boxFilter's)
-  if (image.depth() == CV_16U && avx2 && config_.fused_update && r < image.rows && r < image.cols) {
+  if (image.depth() == CV_16U && cpuHasAvx2Fma() && config_.fused_update && r < image.rows && r < image.cols) {
     accumulateBoxedAvx2(image, r, estimate_, rate, gate, col_sums_, row_sums_);
     return;
   }

@@ -7,9 +7,7 @@
 #include <limits>
 #include <stdexcept>
 
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-#include <immintrin.h>
-#endif
+#include "tptio/core/simd.h"
 
 namespace tptio {
 
@@ -78,9 +76,8 @@ float sumSquaredDeviationScalar(const float* a, int n, float mean) {
   return var;
 }
 
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#ifdef TPTIO_AVX2_DISPATCH
 #define TPTIO_KLT_AVX2 1
-#define TPTIO_AVX2_FN __attribute__((target("avx2,fma")))
 
 TPTIO_AVX2_FN inline float hsum(__m256 v) {
   __m128 lo = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps(v, 1));
@@ -378,14 +375,7 @@ TPTIO_AVX2_FN bool sampleZnccAvx2(const float* data, int stride, float xmax, flo
 
 }  // namespace
 
-bool kltSimdAvailable() {
-#ifdef TPTIO_KLT_AVX2
-  static const bool available = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  return available;
-#else
-  return false;
-#endif
-}
+bool kltSimdAvailable() { return cpuHasAvx2Fma(); }
 
 PatchPatternType parsePatchPattern(const std::string& name) {
   if (name == "disc52") return PatchPatternType::Disc52;
@@ -516,156 +506,154 @@ bool PatchTracker::makeLevel(const ImagePyramid& pyr, const Eigen::Vector2f& uv,
   out.setValid(slot, l, false);
   alignas(32) std::array<float, kMaxPoints> a;
   alignas(32) std::array<float, kMaxPoints * 3> G;  // SoA: gx | gy | d/dtheta, np each
-  {
-    const int n = lat.n, np = lat.padded;
-    const float* px = lat.px.data();
-    const float* py = lat.py.data();
-    float* G0 = G.data();
-    float* G1 = G0 + np;
-    float* G2 = G1 + np;
-    const cv::Mat& img = pyr.level(l);
-    const float* data = img.ptr<float>();
-    const int stride = static_cast<int>(img.step1());
-    const float s = ImagePyramid::levelScale(l);
-    const float cx = uv.x() * s, cy = uv.y() * s;
-    // Central differences of the bilinear image need one extra pixel on each side.
-    const float xmax = img.cols - 2.001f, ymax = img.rows - 2.001f;
+  const int n = lat.n, np = lat.padded;
+  const float* px = lat.px.data();
+  const float* py = lat.py.data();
+  float* G0 = G.data();
+  float* G1 = G0 + np;
+  float* G2 = G1 + np;
+  const cv::Mat& img = pyr.level(l);
+  const float* data = img.ptr<float>();
+  const int stride = static_cast<int>(img.step1());
+  const float s = ImagePyramid::levelScale(l);
+  const float cx = uv.x() * s, cy = uv.y() * s;
+  // Central differences of the bilinear image need one extra pixel on each side.
+  const float xmax = img.cols - 2.001f, ymax = img.rows - 2.001f;
 #ifdef TPTIO_KLT_AVX2
-    const bool inside = simd_ ? sampleTemplateAvx2(data, stride, xmax, ymax, px, py, np, cx, cy, a.data(), G0, G1, G2)
-                              : sampleTemplateScalar(data, stride, xmax, ymax, px, py, n, cx, cy, a.data(), G0, G1, G2);
+  const bool inside = simd_ ? sampleTemplateAvx2(data, stride, xmax, ymax, px, py, np, cx, cy, a.data(), G0, G1, G2)
+                            : sampleTemplateScalar(data, stride, xmax, ymax, px, py, n, cx, cy, a.data(), G0, G1, G2);
 #else
-    const bool inside = sampleTemplateScalar(data, stride, xmax, ymax, px, py, n, cx, cy, a.data(), G0, G1, G2);
+  const bool inside = sampleTemplateScalar(data, stride, xmax, ymax, px, py, n, cx, cy, a.data(), G0, G1, G2);
 #endif
-    if (!inside) return false;
-    float* v = out.values(slot, l);
-    float* J0 = out.jacobian(slot, l);
-    float* J1 = J0 + np;
-    float* J2 = J1 + np;
-    double h00 = 0, h01 = 0, h02 = 0, h11 = 0, h12 = 0, h22 = 0;
-    double norm = 1;  // what the raw samples are divided by: ||a - mean|| (affine) or mean
-    float* sm = out.sums(slot, l);
+  if (!inside) return false;
+  float* v = out.values(slot, l);
+  float* J0 = out.jacobian(slot, l);
+  float* J1 = J0 + np;
+  float* J2 = J1 + np;
+  double h00 = 0, h01 = 0, h02 = 0, h11 = 0, h12 = 0, h22 = 0;
+  double norm = 1;  // what the raw samples are divided by: ||a - mean|| (affine) or mean
+  float* sm = out.sums(slot, l);
 #ifdef TPTIO_KLT_AVX2
-    if (simd_) {
-      double h[6];
-      if (!normalizeTemplateAvx2(a.data(), G0, G1, G2, n, np, config_.photometric == PhotometricModel::Affine, v, J0,
-                                 J1, J2, h, &norm, sm))
-        return false;
-      h00 = h[0], h01 = h[1], h02 = h[2], h11 = h[3], h12 = h[4], h22 = h[5];
-    } else
+  if (simd_) {
+    double h[6];
+    if (!normalizeTemplateAvx2(a.data(), G0, G1, G2, n, np, config_.photometric == PhotometricModel::Affine, v, J0,
+                               J1, J2, h, &norm, sm))
+      return false;
+    h00 = h[0], h01 = h[1], h02 = h[2], h11 = h[3], h12 = h[4], h22 = h[5];
+  } else
 #endif
-    {
-      double sum = 0;
-      float gsum[3] = {0, 0, 0};
-      for (int i = 0; i < n; ++i) {
-        sum += a[i];
-        gsum[0] += G0[i];
-        gsum[1] += G1[i];
-        gsum[2] += G2[i];
-      }
-      const float mean = static_cast<float>(sum / n);
-      const float gbar[3] = {gsum[0] / n, gsum[1] / n, gsum[2] / n};
-      if (config_.photometric == PhotometricModel::Affine) {
-        double var = 0;
-        for (int i = 0; i < n; ++i) var += double(a[i] - mean) * double(a[i] - mean);
-        if (var < 1e-6 * n) return false;  // flat patch (counts are >= 1 apart when textured)
-        norm = std::sqrt(var);
-        const float inv_norm = static_cast<float>(1.0 / std::sqrt(var));
-        float tg[3] = {0, 0, 0};
-        for (int i = 0; i < n; ++i) {
-          v[i] = (a[i] - mean) * inv_norm;
-          tg[0] += v[i] * G0[i];
-          tg[1] += v[i] * G1[i];
-          tg[2] += v[i] * G2[i];
-        }
-        // d t_i = (dG_i - dGbar)/s - t_i (sum_j t_j dG_j)/s.
-        for (int i = 0; i < n; ++i) {
-          J0[i] = (G0[i] - gbar[0] - v[i] * tg[0]) * inv_norm;
-          J1[i] = (G1[i] - gbar[1] - v[i] * tg[1]) * inv_norm;
-          J2[i] = (G2[i] - gbar[2] - v[i] * tg[2]) * inv_norm;
-        }
-      } else {
-        if (!(mean > 1e-6f)) return false;
-        norm = mean;
-        const float inv_mean = 1.0f / mean;
-        // t_i = a_i / m:  d t_i = dG_i / m - t_i dGbar / m.
-        for (int i = 0; i < n; ++i) {
-          v[i] = a[i] * inv_mean;
-          J0[i] = (G0[i] - v[i] * gbar[0]) * inv_mean;
-          J1[i] = (G1[i] - v[i] * gbar[1]) * inv_mean;
-          J2[i] = (G2[i] - v[i] * gbar[2]) * inv_mean;
-        }
-      }
-      for (int i = n; i < np; ++i) v[i] = J0[i] = J1[i] = J2[i] = 0.f;  // the kernels rely on zero padding
-      // Gauss-Newton Hessian in double (the 6 distinct entries).
-      for (int i = 0; i < n; ++i) {
-        const double j0 = J0[i], j1 = J1[i], j2 = J2[i];
-        h00 += j0 * j0;
-        h01 += j0 * j1;
-        h02 += j0 * j2;
-        h11 += j1 * j1;
-        h12 += j1 * j2;
-        h22 += j2 * j2;
-      }
-      for (int k = 0; k < 6; ++k) sm[k] = 0.f;
-      for (int i = 0; i < n; ++i) {
-        sm[0] += J0[i];
-        sm[1] += J1[i];
-        sm[2] += J2[i];
-        sm[3] += J0[i] * v[i];
-        sm[4] += J1[i] * v[i];
-        sm[5] += J2[i] * v[i];
-      }
+  {
+    double sum = 0;
+    float gsum[3] = {0, 0, 0};
+    for (int i = 0; i < n; ++i) {
+      sum += a[i];
+      gsum[0] += G0[i];
+      gsum[1] += G1[i];
+      gsum[2] += G2[i];
     }
-    Eigen::Matrix3d H;
-    H << h00, h01, h02, h01, h11, h12, h02, h12, h22;
-    float* hi = out.hessianInverse(slot, l);
-    Eigen::Map<Eigen::Matrix<float, 3, 3, Eigen::RowMajor>> Hi(hi);
-    Hi.setZero();
-    Eigen::Map<Eigen::Matrix<float, 3, 3, Eigen::RowMajor>> Hp(out.hessianInversePrior(slot, l));
-    Hp.setZero();
-    out.setAnglePrior(slot, l, 0.f);
-    {
-      // Translation std per unit of pixel noise: noise sigma on a raw sample is sigma / norm on
-      // the normalized one, so cov(t) = (sigma / norm)^2 H_tt^-1 (the angle given, as the gyro gives it).
-      const double lmin = 0.5 * (h00 + h11) - std::sqrt(0.25 * (h00 - h11) * (h00 - h11) + h01 * h01);
-      out.setPositionStdPerNoise(slot, l, lmin > 0 ? static_cast<float>(1.0 / (norm * std::sqrt(lmin)))
-                                                   : std::numeric_limits<float>::infinity());
-    }
-    if (se2) {
-      // Scale the rotation column by the pattern radius so that the conditioning test compares
-      // like units (pixels of motion at the patch rim).
-      Eigen::Matrix3d D = Eigen::Vector3d(1, 1, radius_).asDiagonal();
-      const Eigen::Matrix3d Hs = D.inverse() * H * D.inverse();
-      // Conditioning only: the fast path takes the closed-form eigenvalues (Eigen's computeDirect).
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-      if (simd_)
-        es.computeDirect(Hs, Eigen::EigenvaluesOnly);
-      else
-        es.compute(Hs, Eigen::EigenvaluesOnly);
-      const auto ev = es.eigenvalues();
-      if (!(ev(0) > 1e-4 * ev(2)) || !(ev(2) > 0)) return false;
-      Hi = H.inverse().cast<float>();
-      if (config_.angle_prior_weight > 0) {
-        // The guess angle as a prior, weighted relative to the patch's own rotation information.
-        const double lambda = config_.angle_prior_weight * h22;
-        Eigen::Matrix3d Hprior = H;
-        Hprior(2, 2) += lambda;
-        Hp = Hprior.inverse().cast<float>();
-        out.setAnglePrior(slot, l, static_cast<float>(lambda));
+    const float mean = static_cast<float>(sum / n);
+    const float gbar[3] = {gsum[0] / n, gsum[1] / n, gsum[2] / n};
+    if (config_.photometric == PhotometricModel::Affine) {
+      double var = 0;
+      for (int i = 0; i < n; ++i) var += double(a[i] - mean) * double(a[i] - mean);
+      if (var < 1e-6 * n) return false;  // flat patch (counts are >= 1 apart when textured)
+      norm = std::sqrt(var);
+      const float inv_norm = static_cast<float>(1.0 / std::sqrt(var));
+      float tg[3] = {0, 0, 0};
+      for (int i = 0; i < n; ++i) {
+        v[i] = (a[i] - mean) * inv_norm;
+        tg[0] += v[i] * G0[i];
+        tg[1] += v[i] * G1[i];
+        tg[2] += v[i] * G2[i];
+      }
+      // d t_i = (dG_i - dGbar)/s - t_i (sum_j t_j dG_j)/s.
+      for (int i = 0; i < n; ++i) {
+        J0[i] = (G0[i] - gbar[0] - v[i] * tg[0]) * inv_norm;
+        J1[i] = (G1[i] - gbar[1] - v[i] * tg[1]) * inv_norm;
+        J2[i] = (G2[i] - gbar[2] - v[i] * tg[2]) * inv_norm;
       }
     } else {
-      const Eigen::Matrix2d H2 = H.topLeftCorner<2, 2>();
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es;
-      if (simd_)
-        es.computeDirect(H2, Eigen::EigenvaluesOnly);
-      else
-        es.compute(H2, Eigen::EigenvaluesOnly);
-      const auto ev = es.eigenvalues();
-      if (!(ev(0) > 1e-4 * ev(1)) || !(ev(1) > 0)) return false;
-      Hi.topLeftCorner<2, 2>() = H2.inverse().cast<float>();
+      if (!(mean > 1e-6f)) return false;
+      norm = mean;
+      const float inv_mean = 1.0f / mean;
+      // t_i = a_i / m:  d t_i = dG_i / m - t_i dGbar / m.
+      for (int i = 0; i < n; ++i) {
+        v[i] = a[i] * inv_mean;
+        J0[i] = (G0[i] - v[i] * gbar[0]) * inv_mean;
+        J1[i] = (G1[i] - v[i] * gbar[1]) * inv_mean;
+        J2[i] = (G2[i] - v[i] * gbar[2]) * inv_mean;
+      }
     }
-    out.setValid(slot, l, true);
+    for (int i = n; i < np; ++i) v[i] = J0[i] = J1[i] = J2[i] = 0.f;  // the kernels rely on zero padding
+    // Gauss-Newton Hessian in double (the 6 distinct entries).
+    for (int i = 0; i < n; ++i) {
+      const double j0 = J0[i], j1 = J1[i], j2 = J2[i];
+      h00 += j0 * j0;
+      h01 += j0 * j1;
+      h02 += j0 * j2;
+      h11 += j1 * j1;
+      h12 += j1 * j2;
+      h22 += j2 * j2;
+    }
+    for (int k = 0; k < 6; ++k) sm[k] = 0.f;
+    for (int i = 0; i < n; ++i) {
+      sm[0] += J0[i];
+      sm[1] += J1[i];
+      sm[2] += J2[i];
+      sm[3] += J0[i] * v[i];
+      sm[4] += J1[i] * v[i];
+      sm[5] += J2[i] * v[i];
+    }
   }
+  Eigen::Matrix3d H;
+  H << h00, h01, h02, h01, h11, h12, h02, h12, h22;
+  float* hi = out.hessianInverse(slot, l);
+  Eigen::Map<Eigen::Matrix<float, 3, 3, Eigen::RowMajor>> Hi(hi);
+  Hi.setZero();
+  Eigen::Map<Eigen::Matrix<float, 3, 3, Eigen::RowMajor>> Hp(out.hessianInversePrior(slot, l));
+  Hp.setZero();
+  out.setAnglePrior(slot, l, 0.f);
+  {
+    // Translation std per unit of pixel noise: noise sigma on a raw sample is sigma / norm on
+    // the normalized one, so cov(t) = (sigma / norm)^2 H_tt^-1 (the angle given, as the gyro gives it).
+    const double lmin = 0.5 * (h00 + h11) - std::sqrt(0.25 * (h00 - h11) * (h00 - h11) + h01 * h01);
+    out.setPositionStdPerNoise(slot, l, lmin > 0 ? static_cast<float>(1.0 / (norm * std::sqrt(lmin)))
+                                                 : std::numeric_limits<float>::infinity());
+  }
+  if (se2) {
+    // Scale the rotation column by the pattern radius so that the conditioning test compares
+    // like units (pixels of motion at the patch rim).
+    Eigen::Matrix3d D = Eigen::Vector3d(1, 1, radius_).asDiagonal();
+    const Eigen::Matrix3d Hs = D.inverse() * H * D.inverse();
+    // Conditioning only: the fast path takes the closed-form eigenvalues (Eigen's computeDirect).
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+    if (simd_)
+      es.computeDirect(Hs, Eigen::EigenvaluesOnly);
+    else
+      es.compute(Hs, Eigen::EigenvaluesOnly);
+    const auto ev = es.eigenvalues();
+    if (!(ev(0) > 1e-4 * ev(2)) || !(ev(2) > 0)) return false;
+    Hi = H.inverse().cast<float>();
+    if (config_.angle_prior_weight > 0) {
+      // The guess angle as a prior, weighted relative to the patch's own rotation information.
+      const double lambda = config_.angle_prior_weight * h22;
+      Eigen::Matrix3d Hprior = H;
+      Hprior(2, 2) += lambda;
+      Hp = Hprior.inverse().cast<float>();
+      out.setAnglePrior(slot, l, static_cast<float>(lambda));
+    }
+  } else {
+    const Eigen::Matrix2d H2 = H.topLeftCorner<2, 2>();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es;
+    if (simd_)
+      es.computeDirect(H2, Eigen::EigenvaluesOnly);
+    else
+      es.compute(H2, Eigen::EigenvaluesOnly);
+    const auto ev = es.eigenvalues();
+    if (!(ev(0) > 1e-4 * ev(1)) || !(ev(1) > 0)) return false;
+    Hi.topLeftCorner<2, 2>() = H2.inverse().cast<float>();
+  }
+  out.setValid(slot, l, true);
   return true;
 }
 

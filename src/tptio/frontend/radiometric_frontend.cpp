@@ -213,18 +213,19 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   const cv::Mat* uncorrected = input;
   // A detector that takes float counts gets the pyramid's level 0; else a 16-bit corrected copy.
   const bool float_detector = detector_->takesFloat();
-  if (config_.fpn_correction.enabled) {
+  const bool fpn = config_.fpn_correction.enabled;
+  if (fpn) {
     if (after_freeze_ && config_.fpn_correction.reset_after_freeze) fpn_.reset();  // a NUC: a new offset table
     last_.fpn_confidence = fpn_.confidence();
-    if (float_detector) {
-      fpn_.correctToFloat(*input, pyr_cur_.base(), &pool_);
-      pyr_cur_.buildFromBase(levels);
-    } else {
+  }
+  if (fpn && float_detector) {
+    fpn_.correctToFloat(*input, pyr_cur_.base(), &pool_);
+    pyr_cur_.buildFromBase(levels);
+  } else {
+    if (fpn) {
       fpn_.correct(*input, fpn_corrected_, &pool_);
       input = &fpn_corrected_;
-      pyr_cur_.build(*input, levels);
     }
-  } else {
     pyr_cur_.build(*input, levels);
   }
   if (float_detector) input = &pyr_cur_.level(0);
