@@ -95,35 +95,29 @@ TEST(Tracker, Square15SimdAgreesWithTheScalarReference) {
   }
 }
 
-TEST(Tracker, PredictedPositionStdMatchesTheScatterUnderNoise) {
-  // A noise-free template, a target shifted by a known whole-pixel amount with white noise of
-  // sigma counts, many noise draws: the scatter of the estimate is what the template's
-  // Gauss-Newton Hessian predicts (sigma x positionStdPerNoise). Spacing 1 and a whole-pixel
-  // shift put the samples on pixels: bilinear interpolation between pixels would average the
-  // noise down (to 0.5-0.7 of the prediction at fractional positions).
+/// Median over a dozen corners of (measured scatter of the estimate) / (sigma x the template's
+/// positionStdPerNoise): a noise-free template, a target shifted by (sx, sy) with white noise of
+/// sigma counts, 40 noise draws; levels 0 smoothed (ImagePyramid::smoothBase) when `smooth`.
+double scatterOverPredictedStd(const KltConfig& cfg, double sx, double sy, bool smooth) {
   const double sigma = 6.0;
   const cv::Mat tex = test::makeTexture(320, 256, 41, 60.0, 1.5);  // low contrast: std 60 counts
-  const cv::Matx23d A(1, 0, 3, 0, 1, -2);
   const cv::Mat img0 = test::to16(tex);
-  const cv::Mat warped = test::warp(tex, A);
-  KltConfig cfg;
-  cfg.warp = WarpModel::Translation;
-  cfg.pattern_spacing = 1.0f;
+  const cv::Mat warped = test::warp(tex, cv::Matx23d(1, 0, sx, 0, 1, sy));
   ImagePyramid p0;
-  p0.build(img0, cfg.levels);
+  p0.build(img0, cfg.levels, smooth);
   const auto kps = corners(img0, 12, 30);
-  ASSERT_GE(kps.size(), 10u);
+  EXPECT_GE(kps.size(), 10u);
   PatchTracker tracker(cfg);
   PatchTemplates tpl;
   tpl.reset(static_cast<int>(kps.size()), p0.levels(), tracker.numPoints());
-  for (std::size_t i = 0; i < kps.size(); ++i) ASSERT_TRUE(tracker.makeTemplate(p0, kps[i], tpl, static_cast<int>(i)));
+  for (std::size_t i = 0; i < kps.size(); ++i) EXPECT_TRUE(tracker.makeTemplate(p0, kps[i], tpl, static_cast<int>(i)));
   const int draws = 40;
   std::vector<std::vector<double>> dx(kps.size()), dy(kps.size());
   for (int d = 0; d < draws; ++d) {
     ImagePyramid p1;
-    p1.build(test::to16(warped, sigma, 100 + d), cfg.levels);
+    p1.build(test::to16(warped, sigma, 100 + d), cfg.levels, smooth);
     for (std::size_t i = 0; i < kps.size(); ++i) {
-      const Eigen::Vector2f truth(kps[i].x() + 3.f, kps[i].y() - 2.f);
+      const Eigen::Vector2f truth(kps[i].x() + static_cast<float>(sx), kps[i].y() + static_cast<float>(sy));
       const auto r = tracker.track(p1, tpl, static_cast<int>(i), truth + Eigen::Vector2f(0.4f, 0.3f), 0.f, 0);
       if (r.status != TrackStatus::Ok) continue;
       dx[i].push_back(r.uv.x() - truth.x());
@@ -144,9 +138,21 @@ TEST(Tracker, PredictedPositionStdMatchesTheScatterUnderNoise) {
     const double measured = std::sqrt(std::max(var(dx[i]), var(dy[i])));
     ratios.push_back(measured / (sigma * tpl.positionStdPerNoise(static_cast<int>(i), 0)));
   }
-  ASSERT_GE(ratios.size(), 8u);
+  EXPECT_GE(ratios.size(), 8u);
   const double med = median(ratios);
-  std::printf("measured / predicted std: median %.2f over %zu patches\n", med, ratios.size());
+  std::printf("measured / predicted std%s: median %.2f over %zu patches\n", smooth ? " (smoothed)" : "", med,
+              ratios.size());
+  return med;
+}
+
+TEST(Tracker, PredictedPositionStdMatchesTheScatterUnderNoise) {
+  // The scatter of the estimate is what the template's Gauss-Newton Hessian predicts. Spacing 1
+  // and a whole-pixel shift put the samples on pixels: bilinear interpolation between pixels
+  // would average the noise down (to 0.5-0.7 of the prediction at fractional positions).
+  KltConfig cfg;
+  cfg.warp = WarpModel::Translation;
+  cfg.pattern_spacing = 1.0f;
+  const double med = scatterOverPredictedStd(cfg, 3, -2, false);
   EXPECT_GT(med, 0.75) << "predicted std above the scatter";
   EXPECT_LT(med, 1.25) << "predicted std below the scatter";
 }
@@ -364,4 +370,100 @@ TEST(Tracker, OnlyPatchesTheNoiseDoesNotLetLocalizeFinishAtLevelOne) {
 }
 
 }  // namespace
+
+TEST(ImagePyramid, SmoothBaseIsTheBinomial) {
+  // An impulse spreads to the 3x3 binomial (1 2 1)^T (1 2 1) / 16; a plane stays as it is (the
+  // kernel is symmetric and sums to 1), the border replicated.
+  cv::Mat img = cv::Mat::zeros(9, 11, CV_32F);
+  img.at<float>(4, 5) = 16.f;
+  ImagePyramid p;
+  p.setBase(img);
+  p.smoothBase();
+  const float expect[3][3] = {{1, 2, 1}, {2, 4, 2}, {1, 2, 1}};
+  for (int dy = -1; dy <= 1; ++dy)
+    for (int dx = -1; dx <= 1; ++dx) EXPECT_FLOAT_EQ(p.level(0).at<float>(4 + dy, 5 + dx), expect[dy + 1][dx + 1]);
+  EXPECT_FLOAT_EQ(cv::sum(p.level(0))[0], 16.f);
+  cv::Mat plane(9, 11, CV_32F);
+  for (int y = 0; y < plane.rows; ++y)
+    for (int x = 0; x < plane.cols; ++x) plane.at<float>(y, x) = 1000.f + 3.f * x - 2.f * y;
+  p.setBase(plane);
+  p.smoothBase();
+  for (int y = 1; y + 1 < plane.rows; ++y)
+    for (int x = 1; x + 1 < plane.cols; ++x) EXPECT_NEAR(p.level(0).at<float>(y, x), plane.at<float>(y, x), 1e-3f);
+  // build(..., smooth) = setBase + smoothBase + buildFromBase.
+  ImagePyramid a, b;
+  a.build(plane, 3, true);
+  b.setBase(plane);
+  b.smoothBase();
+  b.buildFromBase(3);
+  ASSERT_EQ(a.levels(), b.levels());
+  for (int l = 0; l < a.levels(); ++l) EXPECT_EQ(cv::norm(a.level(l), b.level(l), cv::NORM_INF), 0.0) << l;
+}
+
+TEST(Tracker, PresmoothingHalvesTheErrorOnAliasedTexture) {
+  // A texture evaluated exactly at pixel positions shifted by fractions of a pixel, no noise (16-bit
+  // rounding only), with content up to 0.8 cycles / px: what lies above the Nyquist frequency
+  // (0.5) aliases, and aliased content does not move with the scene, so no sub-pixel alignment of
+  // the raw pixels is exact. A sensor sees such content (a fine scene texture on the pixel grid;
+  // the simulator's renders show it: noise-free demo, median step error 0.069 -> 0.042 px). The
+  // binomial on level 0 takes out most of the band where the aliased content sits.
+  cv::RNG rng(44);
+  struct Wave { double fx, fy, phase, amp; };
+  std::vector<Wave> waves;
+  for (int k = 0; k < 80; ++k) {
+    const double f = rng.uniform(0.03, 0.8), dir = rng.uniform(0.0, CV_PI);
+    waves.push_back({f * std::cos(dir), f * std::sin(dir), rng.uniform(0.0, 2 * CV_PI), 60.0 / (1.0 + 10.0 * f)});
+  }
+  auto render = [&](double sx, double sy) {  // the texture moved by (sx, sy) px
+    cv::Mat img(256, 320, CV_32F);
+    for (int y = 0; y < img.rows; ++y)
+      for (int x = 0; x < img.cols; ++x) {
+        double v = 8000.0;
+        for (const Wave& w : waves) v += w.amp * std::cos(2 * CV_PI * (w.fx * (x - sx) + w.fy * (y - sy)) + w.phase);
+        img.at<float>(y, x) = static_cast<float>(v);
+      }
+    return test::to16(img);
+  };
+  const cv::Mat img0 = render(0, 0);
+  const auto kps = corners(img0, 40, 30);
+  ASSERT_GE(kps.size(), 30u);
+  KltConfig cfg;  // the defaults: translation, affine photometric, 11x11 at spacing 1.5
+  PatchTracker tracker(cfg);
+  const std::vector<Eigen::Vector2d> shifts = {{0.37, -0.21}, {-0.55, 0.48}, {1.26, 0.71}};
+  std::vector<cv::Mat> moved;
+  for (const auto& sh : shifts) moved.push_back(render(sh.x(), sh.y()));
+  auto median_error = [&](bool smooth) {
+    ImagePyramid p0;
+    p0.build(img0, cfg.levels, smooth);
+    PatchTemplates tpl;
+    tpl.reset(static_cast<int>(kps.size()), p0.levels(), tracker.numPoints());
+    for (std::size_t i = 0; i < kps.size(); ++i) EXPECT_TRUE(tracker.makeTemplate(p0, kps[i], tpl, static_cast<int>(i)));
+    std::vector<double> errs;
+    for (std::size_t j = 0; j < shifts.size(); ++j) {
+      ImagePyramid p1;
+      p1.build(moved[j], cfg.levels, smooth);
+      for (std::size_t i = 0; i < kps.size(); ++i) {
+        const Eigen::Vector2f truth = kps[i] + shifts[j].cast<float>();
+        const auto r = tracker.track(p1, tpl, static_cast<int>(i), truth + Eigen::Vector2f(0.3f, -0.2f), 0.f, 0);
+        if (r.status == TrackStatus::Ok) errs.push_back((r.uv - truth).norm());
+      }
+    }
+    EXPECT_GE(errs.size(), 3 * kps.size() - 6);
+    return median(errs);
+  };
+  const double raw = median_error(false), smoothed = median_error(true);
+  std::printf("median error on an aliased texture: %.4f px raw, %.4f px smoothed\n", raw, smoothed);
+  EXPECT_LT(smoothed, 0.6 * raw);
+}
+
+TEST(Tracker, PredictedPositionStdBoundsTheScatterOnASmoothedImage) {
+  // The defaults (spacing 1.5), smoothed levels 0 and the frame's raw noise sigma (what the
+  // frontend's detection gate uses): the smoothing averages the noise down, so the prediction
+  // is an upper bound, of the right order, and the gate lets no weaker corner through than
+  // without the smoothing.
+  const double med = scatterOverPredictedStd(KltConfig(), 3.3, -2.6, true);
+  EXPECT_GT(med, 0.3);
+  EXPECT_LT(med, 1.0);
+}
+
 }  // namespace tptio

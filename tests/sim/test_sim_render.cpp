@@ -253,11 +253,13 @@ TEST(Sensor, LagSmearsFastMotion) {
   EXPECT_LT(energy(0.010), 0.85 * energy(0.0));
 }
 
-TEST(Sensor, LagTrailsTowardsWherePointsWere) {
-  // A hot spot seen by a panning camera: the lagged image's blob lies between where the spot is
-  // now and where it was 2 tau ago, closer to now (the exponential's mean is tau: half way).
+/// A lagged view of a hot spot 3 m ahead by a camera panned about y from -pan/2 (2 tau before the
+/// frame) to +pan/2 (now), no optical blur: the centroid of the counts above the uniform 294 K
+/// background (above 294 + threshold) as the fraction of the way from the spot's pixel now to
+/// its pixel 2 tau ago, and that distance in px.
+std::pair<double, double> lagCentroidFraction(int width, double pan_rad, double threshold_K) {
   SimCameraConfig cc;
-  cc.width = 160;
+  cc.width = width;
   cc.height = 128;
   cc.distortion = Distortion::None;
   const CameraModel cam = buildCamera(cc);
@@ -266,14 +268,13 @@ TEST(Sensor, LagTrailsTowardsWherePointsWere) {
   hot.base_K = 330.0f;
   hot.low_amp_K = hot.fine_amp_K = 0;
   hot.emissivity = 1.0f;
-  s.addSphere(Vec3f(0, 0, 3), 0.05f, s.addMaterial(hot), "hot spot");
+  s.addSphere(Vec3f(0, 0, 3), width > 160 ? 0.04f : 0.05f, s.addMaterial(hot), "hot spot");
   ThermalSensorConfig sc;
   sc.blur_sigma_px = 0;
   ThermalSensor sensor(sc, cam.width(), cam.height(), 1, 10.0);
-  const double ref = sensor.lagReference();
-  ASSERT_NEAR(ref, 0.02, 1e-12);
-  const SE3 now(so3::exp(Vec3(0, 0.08, 0)), Vec3::Zero());  // camera panned by 0.08 rad about y
-  const SE3 past = SE3::Identity();                          // 2 tau earlier
+  EXPECT_NEAR(sensor.lagReference(), 0.02, 1e-12);
+  const SE3 now(so3::exp(Vec3(0, 0.5 * pan_rad, 0)), Vec3::Zero());
+  const SE3 past(so3::exp(Vec3(0, -0.5 * pan_rad, 0)), Vec3::Zero());
   Renderer r(&s, cam, 2);
   RenderOptions opt;
   opt.vignetting = 0;
@@ -281,24 +282,38 @@ TEST(Sensor, LagTrailsTowardsWherePointsWere) {
   r.render(now, &past, opt, &buf);
   std::vector<float> irr;
   sensor.optics(buf, &irr);
-  auto centroid = [&](const std::vector<float>& T) {
-    double sw = 0, su = 0;
-    for (int y = 0; y < cam.height(); ++y)
-      for (int x = 0; x < cam.width(); ++x) {
-        const double w = std::max(0.0, T[y * cam.width() + x] - 294.5);
-        sw += w;
-        su += w * x;
-      }
-    return su / sw;
-  };
+  double sw = 0, su = 0;
+  for (int y = 0; y < cam.height(); ++y)
+    for (int x = 0; x < cam.width(); ++x) {
+      const double w = std::max(0.0, irr[y * cam.width() + x] - 294.0 - threshold_K);
+      sw += w;
+      su += w * x;
+    }
   Vec2 uv_now, uv_past;
-  ASSERT_TRUE(cam.project(now.inverse() * Vec3(0, 0, 3), &uv_now));
-  ASSERT_TRUE(cam.project(past.inverse() * Vec3(0, 0, 3), &uv_past));
-  const double c = centroid(irr);
-  ASSERT_GT(std::abs(uv_now.x() - uv_past.x()), 5.0);
-  // Position along now -> past: 0 = now, 1 = 2 tau ago; the kernel's mean time is tau -> ~0.5
-  // (the first-moment of the truncated quantile samples is a bit less).
-  const double frac = (c - uv_now.x()) / (uv_past.x() - uv_now.x());
+  EXPECT_TRUE(cam.project(now.inverse() * Vec3(0, 0, 3), &uv_now));
+  EXPECT_TRUE(cam.project(past.inverse() * Vec3(0, 0, 3), &uv_past));
+  return {(su / sw - uv_now.x()) / (uv_past.x() - uv_now.x()), (uv_past - uv_now).norm()};
+}
+
+TEST(Sensor, LagTrailsTowardsWherePointsWere) {
+  // A hot spot seen by a panning camera: the lagged image's blob lies between where the spot is
+  // now and where it was 2 tau ago, closer to now (the exponential's mean is tau: half way; the
+  // threshold cuts off some of the faint tail).
+  const auto [frac, dist_px] = lagCentroidFraction(160, 0.08, 0.5);
+  ASSERT_GT(dist_px, 5.0);
   EXPECT_GT(frac, 0.3);
   EXPECT_LT(frac, 0.6);
+}
+
+TEST(Sensor, LagDelaysTheImageByTauAtEverySpeed) {
+  // Without a threshold the centroid sits where the spot was the kernel's mean delay ago: tau,
+  // half way to 2 tau ago, whatever the speed (the speed chooses 4, 8, 16 or 32 kernel samples;
+  // samples at the bins' medians instead of their means put it 0.46-0.49 of the way: 0.916-0.989
+  // tau). SimFrame::T_w_c_seen is taken at this delay. Speeds where the smear's pixels all take
+  // the same number of samples (between these a few pixels of the trail take the next count,
+  // which moves the centroid by a few %).
+  for (double pan_rad : {0.02, 0.03, 0.05, 0.2}) {
+    const auto [frac, dist_px] = lagCentroidFraction(240, pan_rad, 0.0);
+    EXPECT_NEAR(frac, 0.5, 0.01) << "pan " << pan_rad << " rad over 2 tau, " << dist_px << " px";
+  }
 }

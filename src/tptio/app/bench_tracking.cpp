@@ -63,7 +63,7 @@ struct BenchTrackingArgs {
   double outlier_px = 1.0;
   FrontendConfig frontend;  // tuning overrides (defaults = FrontendConfig{})
   std::string pattern = toString(KltConfig{}.pattern);  // the tracker's default
-  bool no_fb = false, no_defects = false, no_retry = false;
+  bool no_fb = false, no_defects = false, no_retry = false, no_presmooth = false, presmooth = false;
   bool per_frame = false;
   bool compare_reference = false;  // also run "radiometric" on the scalar reference kernels (in-process speed ratio)
   bool depth_edges = false;  // classify lost tracks by whether they sat on a depth discontinuity  // print a line per frame and frontend (tracked, new, lost by reason)
@@ -109,6 +109,8 @@ struct Eval {
   // errors do not show a slow slide); at 30 also that point's image motion and the drift along it
   // per length of it (< 0: the track lags behind), split by born_on_edge.
   std::vector<double> drift10, drift30, motion30, along30, along30_edge, along30_flat;
+  std::vector<double> errors_edge, errors_flat;  ///< --depth-edges: step errors by born_on_edge
+  std::vector<double> errors_by_step[4];          ///< --depth-edges: by true step < 1, 1-3, 3-10, >= 10 px
   std::vector<double> errors;
   std::vector<double> errors_after_nuc;  // the subset on the first frame after a NUC freeze
   std::vector<double> errors_other;      // ... and on all other frames
@@ -176,6 +178,8 @@ int runBenchTracking(const BenchTrackingArgs& a) {
   fcfg.klt.pattern = parsePatchPattern(a.pattern);
   fcfg.forward_backward = !a.no_fb;
   fcfg.retry_from_neighbours = !a.no_retry;
+  if (a.presmooth) fcfg.klt_presmooth = true;
+  if (a.no_presmooth) fcfg.klt_presmooth = fcfg.klt_presmooth_weak_texture = false;
   fcfg.defect_pixels.enabled = !a.no_defects;
   fcfg.max_features = a.max_features;
   fcfg.detector = a.detector;
@@ -313,6 +317,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         const auto truth = simulator.correspondence(e.prev_T_w_c, it->second, f.T_w_c_seen);
         if (!truth) continue;
         e.errors.push_back((*truth - o.uv).norm());
+        if (a.depth_edges) (track.born_on_edge ? e.errors_edge : e.errors_flat).push_back(e.errors.back());
         if (track.correct_length > 0) {
           if (e.errors.back() <= a.outlier_px) {
             ++track.correct_length;
@@ -323,6 +328,10 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         }
         if (e.errors.back() > a.outlier_px && (o.uv - it->second).norm() < 0.3) ++e.outliers_stuck;
         const Vec2 true_step = *truth - it->second;
+        if (a.depth_edges) {
+          const double n = true_step.norm();
+          e.errors_by_step[n < 1 ? 0 : n < 3 ? 1 : n < 10 ? 2 : 3].push_back(e.errors.back());
+        }
         if (true_step.norm() >= 0.5 && e.errors.back() <= a.outlier_px)
           e.flow_ratio.push_back((o.uv - it->second).dot(true_step) / true_step.squaredNorm());
         (nuc_ended ? e.errors_after_nuc : e.errors_other).push_back(e.errors.back());
@@ -425,6 +434,19 @@ int runBenchTracking(const BenchTrackingArgs& a) {
                   "elsewhere %+.2f %% (%zu)\n",
                   e.label.c_str(), 100.0 * quantile(e.along30_edge, 0.5), e.along30_edge.size(),
                   100.0 * quantile(e.along30_flat, 0.5), e.along30_flat.size());
+  if (a.depth_edges)
+    for (auto& e : evals)
+      std::printf("%-24s step error, median / p95: tracks born on a depth edge %.3f / %.3f px (%zu steps), "
+                  "elsewhere %.3f / %.3f px (%zu)\n",
+                  e.label.c_str(), quantile(e.errors_edge, 0.5), quantile(e.errors_edge, 0.95), e.errors_edge.size(),
+                  quantile(e.errors_flat, 0.5), quantile(e.errors_flat, 0.95), e.errors_flat.size());
+  if (a.depth_edges)
+    for (auto& e : evals)
+      std::printf("%-24s step error median by the true step, < 1 / 1-3 / 3-10 / >= 10 px: %.3f (%zu) / %.3f (%zu) / "
+                  "%.3f (%zu) / %.3f (%zu)\n",
+                  e.label.c_str(), quantile(e.errors_by_step[0], 0.5), e.errors_by_step[0].size(),
+                  quantile(e.errors_by_step[1], 0.5), e.errors_by_step[1].size(), quantile(e.errors_by_step[2], 0.5),
+                  e.errors_by_step[2].size(), quantile(e.errors_by_step[3], 0.5), e.errors_by_step[3].size());
   for (auto& e : evals)
     if (e.coarse_finished > 0)
       std::printf("%-24s patches finished at level 1 (weak texture only, klt.coarse_finish_std_px): %.1f per frame, in %ld of %ld frames\n",
@@ -576,6 +598,8 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
   sub->add_option("--fb-levels", a->frontend.fb_levels, "levels of the backward pass (0: all)")->capture_default_str();
   sub->add_option("--threads", a->frontend.threads, "threads of the radiometric frontends (FrontendConfig::threads)")->capture_default_str();
   sub->add_option("--max-detection-std", a->frontend.max_detection_std_px, "new detections need a predicted localization std below this, px (0: off)")->capture_default_str();
+  sub->add_flag("--presmooth", a->presmooth, "radiometric: 3x3 binomial on pyramid level 0 in every frame");
+  sub->add_flag("--no-presmooth", a->no_presmooth, "radiometric: no 3x3 binomial on pyramid level 0 (by default: after weak-texture frames)");
   sub->add_option("--gate-min-features", a->frontend.detection_gate_min_features, "with --max-detection-std: refused detections fill the frame up to this many features")->capture_default_str();
   sub->add_option("--coarse-finish-max-strong", a->frontend.coarse_finish_max_strong, "with --coarse-finish-std: only while fewer tracks than this are localized within it")->capture_default_str();
   sub->add_option("--detector-threshold", a->frontend.detector_threshold, "minimum detector score of a new detection (0: the detector's default)")->capture_default_str();

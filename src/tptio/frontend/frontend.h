@@ -70,6 +70,21 @@ struct FrontendConfig {
   /// 3.3-3.8 ms but the estimator then waited ~0.9 ms for the frame: not kept). `tptio bench
   /// tracking --scenario nuc_storm` (frames in memory): 3.1 -> 1.9 ms per frame at 159 features.
   int threads = 1;
+  /// Radiometric frontends: the 3x3 binomial on pyramid level 0 before detection and tracking
+  /// (ImagePyramid::smoothBase: aliased content near the Nyquist frequency does not move with
+  /// the scene and biases sub-pixel alignment). Session 18, `tptio bench tracking` 10 s seed 1:
+  /// noise-free demo median error 0.100 -> 0.094 px (0.063 -> 0.047 without the lag), track
+  /// length 47 -> 62; nuc_storm seeds 1-3 error 0.103-0.104 -> 0.093-0.095 px, outliers
+  /// 0.61-0.73 -> 0.31-0.57 %, track length 50-52 -> 74-80; low_contrast_hall 59 -> 114.
+  /// But in every frame it costs the odometry (72-run suite, `tptio run` 12 scenarios x seeds
+  /// 1-6: median 0.270 -> 0.370 % of the path, geometric mean 0.311 -> 0.334 %; lab_loop
+  /// 0.06-0.52 -> 0.13-0.59 %; the hall 1.05-6.14 -> 0.93-2.03 %), and 0.15 ms. Off.
+  bool klt_presmooth = false;
+  /// ... only in the frames after one with too few strong tracks (coarse_finish_max_strong,
+  /// where weak patches end at level 1: a scene of weak texture only). Same suite: median
+  /// 0.270 %, geometric mean 0.313 % (0.311), the hall 1.05-6.14 -> 1.30-3.48 % (chaotic: see
+  /// README), elsewhere within 0.05 % of each run.
+  bool klt_presmooth_weak_texture = true;
   bool use_imu_prior = true;        ///< gyro rotation as the coarsest-level guess
   bool forward_backward = true;     ///< track back into the previous frame and compare
   float fb_threshold_px = 1.0f;     ///< max distance between the start and the back-tracked point

@@ -6,14 +6,26 @@
 
 namespace tptio {
 
-void ImagePyramid::build(const cv::Mat& image, int levels) {
+void ImagePyramid::build(const cv::Mat& image, int levels, bool smooth) {
+  setBase(image);
+  buildFromBase(levels, smooth);
+}
+
+void ImagePyramid::setBase(const cv::Mat& image) {
   if (image.empty() || image.channels() != 1 ||
       (image.depth() != CV_16U && image.depth() != CV_8U && image.depth() != CV_32F)) {
     throw std::invalid_argument("ImagePyramid: expected a CV_16UC1, CV_8UC1 or CV_32FC1 image, got type " +
                                 std::to_string(image.type()));
   }
   image.convertTo(base(), CV_32F);
-  buildFromBase(levels);
+}
+
+void ImagePyramid::smoothBase() {
+  cv::Mat& b = base();
+  if (b.empty()) return;
+  static const cv::Mat k = (cv::Mat_<float>(1, 3) << 0.25f, 0.5f, 0.25f);
+  cv::sepFilter2D(b, scratch_, CV_32F, k, k, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+  std::swap(b, scratch_);
 }
 
 cv::Mat& ImagePyramid::base() {
@@ -21,10 +33,11 @@ cv::Mat& ImagePyramid::base() {
   return levels_[0];
 }
 
-void ImagePyramid::buildFromBase(int levels) {
+void ImagePyramid::buildFromBase(int levels, bool smooth) {
+  if (base().empty() || base().type() != CV_32FC1)
+    throw std::invalid_argument("ImagePyramid: the base level must be CV_32FC1, got type " + std::to_string(base().type()));
+  if (smooth) smoothBase();
   const cv::Mat& image = base();
-  if (image.empty() || image.type() != CV_32FC1)
-    throw std::invalid_argument("ImagePyramid: the base level must be CV_32FC1, got type " + std::to_string(image.type()));
   if (levels < 1) levels = 1;
   // Stop before a level gets smaller than a patch can use.
   int usable = 1;

@@ -14,11 +14,22 @@ namespace tptio {
 class ImagePyramid {
  public:
   /// image: CV_16UC1, CV_8UC1 or CV_32FC1. Buffers are reused between calls of the same size.
-  void build(const cv::Mat& image, int levels);
+  /// smooth: level 0 is the input smoothed by the 3x3 binomial (see smoothBase).
+  void build(const cv::Mat& image, int levels, bool smooth = false);
+  /// Level 0 <- image (types as build()), without the coarser levels (buildFromBase()).
+  void setBase(const cv::Mat& image);
   /// Level 0 for the caller to write (CV_32FC1 counts, e.g. FpnCorrector::correctToFloat), then
-  /// buildFromBase() makes the coarser levels from it.
+  /// buildFromBase() makes the coarser levels from it (after smoothBase() when smooth).
   cv::Mat& base();
-  void buildFromBase(int levels);
+  void buildFromBase(int levels, bool smooth = false);
+  /// Level 0 <- the separable binomial [1 2 1] / 4 of it (replicated border). Sub-pixel
+  /// alignment samples level 0 bilinearly, and bilinear interpolation of a sharp image smooths
+  /// by an amount that depends on the sample's sub-pixel phase: template and target differ in
+  /// it, which biases the alignment (pixel locking). The binomial removes most of the content
+  /// near the Nyquist frequency that this error comes from; white noise keeps 0.375 of its std
+  /// (kBinomialNoiseFactor).
+  void smoothBase();
+  static constexpr double kBinomialNoiseFactor = 0.375;  ///< sum of the squared taps per axis (6/16) = the std over both
   int levels() const { return num_levels_; }
   /// CV_32FC1, continuous.
   const cv::Mat& level(int l) const { return levels_[l]; }
@@ -26,6 +37,7 @@ class ImagePyramid {
 
  private:
   std::vector<cv::Mat> levels_;
+  cv::Mat scratch_;
   int num_levels_ = 0;
 };
 

@@ -78,7 +78,7 @@ void RadiometricFrontend::detectNew(const cv::Mat& image) {
   else if (gate) opts.max_keypoints = 4 * capacity;  // room for the ones the gate refuses
   auto kps = detector_->detect(image, *mask, opts);
   // The frozen check's estimate of the pixel noise; the first frame has none yet.
-  const double sigma = last_.noise_sigma > 0 ? last_.noise_sigma : estimateNoiseSigma(image, 8);
+  const double sigma = trackingNoise(unsmoothed_noise_);
   if (gate) kps = trackableOnly(kps, sigma);
   if (grid) kps = spreadOverGrid(kps, capacity, image.cols, image.rows);
   const auto added = manager_.addDetections(kps, image.cols, image.rows);
@@ -111,6 +111,10 @@ void RadiometricFrontend::detectNew(const cv::Mat& image) {
         last_.coarse_finished += tracker_.chooseFinestLevel(pyr_cur_, tr.uv, tmpl_cur_, tr.slot, coarse_noise);
 }
 
+double RadiometricFrontend::trackingNoise(double raw_sigma) const {
+  return raw_sigma;
+}
+
 double RadiometricFrontend::coarseFinishNoise(double noise_sigma) const {
   const double limit = config_.klt.coarse_finish_std_px;
   if (!(limit > 0) || !(noise_sigma > 0)) return 0.0;
@@ -135,7 +139,10 @@ std::vector<Keypoint> RadiometricFrontend::trackableOnly(const std::vector<Keypo
     out.push_back(kp);
   }
   // A scene without a single well-localized corner (a low-contrast hall) must not leave the
-  // frontend empty: below the floor, the refused ones fill up in the detector's order.
+  // frontend empty: below the floor, the refused ones fill up in the detector's order. (Best
+  // localized first instead: corridors 0.40 -> 0.49 %, 0.45 -> 0.57 % on seed 3 with
+  // Shi-Tomasi; with ThermalPoint in corridor_smoke_light seed 1 a failure, 32 % of the path:
+  // the best localized of the refused are corners on depth edges, which slide.)
   const int have = static_cast<int>(manager_.tracks().size() + out.size());
   const int fill = std::clamp(config_.detection_gate_min_features - have, 0, static_cast<int>(refused.size()));
   out.insert(out.end(), refused.begin(), refused.begin() + fill);
@@ -220,14 +227,18 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   }
   if (fpn && float_detector) {
     fpn_.correctToFloat(*input, pyr_cur_.base(), &pool_);
-    pyr_cur_.buildFromBase(levels);
   } else {
     if (fpn) {
       fpn_.correct(*input, fpn_corrected_, &pool_);
       input = &fpn_corrected_;
     }
-    pyr_cur_.build(*input, levels);
+    pyr_cur_.setBase(*input);
   }
+  // The frozen check has no noise estimate on the first frame: one from the image the detector
+  // would see without the smoothing (which hides most of the noise).
+  unsmoothed_noise_ = last_.noise_sigma > 0 ? last_.noise_sigma : estimateNoiseSigma(pyr_cur_.base(), 8);
+  if (config_.klt_presmooth || (config_.klt_presmooth_weak_texture && weak_texture_)) pyr_cur_.smoothBase();
+  pyr_cur_.buildFromBase(levels);
   if (float_detector) input = &pyr_cur_.level(0);
   tm.pyramid = lapMs(&clock);
   const int n_points = tracker_.numPoints();
@@ -281,7 +292,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     prev_uv_.resize(n);
     for (std::size_t i = 0; i < n; ++i) prev_uv_[i] = tracks[i].uv;
     auto& lost = last_.lost;
-    const double coarse_noise = coarseFinishNoise(last_.noise_sigma);
+    const double coarse_noise = coarseFinishNoise(trackingNoise(last_.noise_sigma));
     // Counts the loss and, for the bench's diagnostics, records it (with the position the
     // tracker proposed, when there was one, so that the bench can tell right from wrong refusals).
     auto lose = [&](std::size_t i, LossReason why, const Eigen::Vector2f* candidate) {
@@ -527,6 +538,8 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   }
   tm.pyramid += lapMs(&clock);  // the estimate's update alone counts with the correction (image preparation)
 
+  // The next frame's smoothing (klt_presmooth_weak_texture): where this one's tracks are weak.
+  weak_texture_ = coarseFinishNoise(trackingNoise(unsmoothed_noise_)) > 0;
   std::swap(pyr_prev_, pyr_cur_);
   std::swap(tmpl_prev_, tmpl_cur_);
   have_prev_ = true;

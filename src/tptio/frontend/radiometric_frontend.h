@@ -35,6 +35,11 @@ class RadiometricFrontend : public Frontend {
   /// or 0 (every patch to level 0) while the frame has FrontendConfig::coarse_finish_max_strong
   /// well-localized tracks or more.
   double coarseFinishNoise(double noise_sigma) const;
+  /// The pixel noise (std) on the level the tracker samples: the frame's, less with
+  /// FrontendConfig::klt_presmooth.
+  double trackingNoise(double raw_sigma) const;
+  double unsmoothed_noise_ = 0;  ///< this frame's pixel noise std (the frozen check's, or estimated on the first frame)
+  bool weak_texture_ = false;   ///< the last frame had too few strong tracks (coarseFinishNoise > 0)
   FrameFeatures output(Timestamp t) const;
 
   std::string name_;

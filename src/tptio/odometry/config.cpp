@@ -99,6 +99,8 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"border", num(&fe.border, "px, no detections closer to the image edge")},
       {"threads", num(&fe.threads, "radiometric: threads of the frontend, its own included: alignments, image passes in row bands, fixed-pattern update beside detection (same tracks on any count)")},
       {"use_imu_prior", num(&fe.use_imu_prior, "gyro rotation as the tracker's initial guess")},
+      {"klt_presmooth", num(&fe.klt_presmooth, "radiometric: 3x3 binomial on the full-resolution level before detection and tracking")},
+      {"klt_presmooth_weak_texture", num(&fe.klt_presmooth_weak_texture, "... only after a frame with fewer strong tracks than coarse_finish_max_strong")},
       {"forward_backward", num(&fe.forward_backward, "track back and compare")},
       {"fb_threshold_px", num(&fe.fb_threshold_px, "forward-backward distance threshold, px")},
       {"reject_pinned", num(&fe.reject_pinned, "drop tracks that stay on the sensor while the camera turns (FPN corners)")},

@@ -64,10 +64,19 @@ ThermalSensor::ThermalSensor(const ThermalSensorConfig& cfg, int width, int heig
   }
   if (cfg_.time_constant_s > 0 && cfg_.lag_max_samples >= 4)
     for (int K = 4; K <= cfg_.lag_max_samples; K *= 2) {
-      // Equal-weight samples at the exponential's quantiles, as fractions of the flow's time.
+      // K equal-weight samples of the exponential, each at the mean of its 1/K of the probability
+      // (not at the bin's median: their mean is then tau exactly for every K, the delay that
+      // SimFrame::T_w_c_seen is taken at; medians gave 0.92 tau for K = 4 and 0.99 for K = 32, a
+      // delay that changed with the image speed), as fractions of the flow's time.
+      // Bin [u0, u1] of u = 1 - exp(-s / tau): mean s / tau = K * int -ln(1 - u) du
+      //   = K * [w ln w - w] from w0 = 1 - u0 to w1 = 1 - u1.
+      const auto antiderivative = [](double w) { return w > 0 ? w * std::log(w) - w : 0.0; };
       std::vector<float> tab;
-      for (int k = 0; k < K; ++k)
-        tab.push_back(static_cast<float>(-std::log(1.0 - (k + 0.5) / K) * cfg_.time_constant_s / lagReference()));
+      for (int k = 0; k < K; ++k) {
+        const double w0 = 1.0 - static_cast<double>(k) / K, w1 = 1.0 - static_cast<double>(k + 1) / K;
+        const double mean_s = K * (antiderivative(w1) - antiderivative(w0)) * cfg_.time_constant_s;
+        tab.push_back(static_cast<float>(mean_s / lagReference()));
+      }
       lag_tables_.push_back(tab);
     }
   gain_map_.assign(static_cast<size_t>(w_) * h_, 1.0f);
