@@ -292,7 +292,8 @@ struct WeakSceneOutcome {
 
 /// A view of weak texture only (std 20 counts under 6 counts of noise, no corner the gate lets
 /// through) moving 1.5 px right and 0.8 px up per frame for 12 frames, new noise in every frame.
-WeakSceneOutcome runWeakScene(float coarse_finish_std_px, double contrast = 20.0, double noise = 6.0) {
+WeakSceneOutcome runWeakScene(float coarse_finish_std_px, double contrast = 20.0, double noise = 6.0,
+                              bool presmooth_weak = true) {
   const int w = 640, h = 512, frames = 12;
   const cv::Mat view = test::makeTexture(w, h, 62, contrast, 2.0);
   const Vec2 step(1.5, -0.8);
@@ -301,6 +302,7 @@ WeakSceneOutcome runWeakScene(float coarse_finish_std_px, double contrast = 20.0
   cfg.geometric_check = GeometricCheck::None;  // a pure image shift
   cfg.shi_tomasi.quality_level = 0.001;
   cfg.klt.coarse_finish_std_px = coarse_finish_std_px;
+  cfg.klt_presmooth_weak_texture = presmooth_weak;
   auto fe = makeFrontend("radiometric", cam, SE3{}, cfg);
   std::map<std::int64_t, Vec2> start;
   WeakSceneOutcome o;
@@ -343,6 +345,24 @@ TEST(Frontend, WeakTexturePatchesFinishedAtLevelOneStayOnTheScene) {
   EXPECT_GE(coarse8.alive, 1.5 * full8.alive);
   EXPECT_LT(coarse8.median_err, 0.5 * full8.median_err);
   EXPECT_LT(coarse8.median_err, 0.5);
+}
+
+// The frames after one of weak texture only are smoothed (klt_presmooth_weak_texture): with
+// texture at or under the noise level the binomial's noise reduction keeps more tracks on the
+// scene. Measured (alive of 60 after 11 frames, median error, raw -> smoothed): texture std 4:
+// 53 -> 54 (1.02 -> 0.87 px), 5: 54 -> 56 (0.73 -> 0.66), 6: 53 -> 56 (0.62 -> 0.57), 8: 53 -> 56
+// (0.37 -> 0.36).
+TEST(Frontend, WeakTextureFramesAreSmoothed) {
+  ASSERT_TRUE(FrontendConfig{}.klt_presmooth_weak_texture) << "on by default";
+  const float coarse_std = KltConfig{}.coarse_finish_std_px;
+  for (double contrast : {4.0, 5.0, 6.0}) {
+    const WeakSceneOutcome raw = runWeakScene(coarse_std, contrast, 6.0, false);
+    const WeakSceneOutcome smoothed = runWeakScene(coarse_std, contrast, 6.0, true);
+    std::printf("texture std %.0f, noise 6: alive of %d after 11 frames (median error) raw %d (%.3f px), smoothed %d (%.3f px)\n",
+                contrast, raw.detected, raw.alive, raw.median_err, smoothed.alive, smoothed.median_err);
+    EXPECT_GE(smoothed.alive, raw.alive) << contrast;
+    EXPECT_LT(smoothed.median_err, 0.95 * raw.median_err) << contrast;
+  }
 }
 
 TEST(Tracker, OnlyPatchesTheNoiseDoesNotLetLocalizeFinishAtLevelOne) {
