@@ -78,7 +78,9 @@ struct FrontendConfig {
   /// 0.61-0.73 -> 0.31-0.57 %, track length 50-52 -> 74-80; low_contrast_hall 59 -> 114.
   /// But in every frame it costs the odometry (72-run suite, `tptio run` 12 scenarios x seeds
   /// 1-6: median 0.270 -> 0.370 % of the path, geometric mean 0.311 -> 0.334 %; lab_loop
-  /// 0.06-0.52 -> 0.13-0.59 %; the hall 1.05-6.14 -> 0.93-2.03 %), and 0.15 ms. Off.
+  /// 0.06-0.52 -> 0.13-0.59 %; the hall 1.05-6.14 -> 0.93-2.03 %), and 0.15 ms. Off. A milder
+  /// kernel (1 6 1) / 8: noise-free demo 0.097 px, suite median 0.315 %, geometric mean
+  /// 0.340 %, lab_loop_moving_start seed 3 failed (107 %, one reset).
   bool klt_presmooth = false;
   /// ... only in the frames after one with too few strong tracks (coarse_finish_max_strong,
   /// where weak patches end at level 1: a scene of weak texture only). Same suite: median

@@ -22,14 +22,11 @@ class ImagePyramid {
   /// buildFromBase() makes the coarser levels from it (after smoothBase() when smooth).
   cv::Mat& base();
   void buildFromBase(int levels, bool smooth = false);
-  /// Level 0 <- the separable binomial [1 2 1] / 4 of it (replicated border). Sub-pixel
-  /// alignment samples level 0 bilinearly, and bilinear interpolation of a sharp image smooths
-  /// by an amount that depends on the sample's sub-pixel phase: template and target differ in
-  /// it, which biases the alignment (pixel locking). The binomial removes most of the content
-  /// near the Nyquist frequency that this error comes from; white noise keeps 0.375 of its std
-  /// (kBinomialNoiseFactor).
+  /// Level 0 <- the separable binomial [1 2 1] / 4 of it (replicated border). Scene content
+  /// above the Nyquist frequency aliases on the pixel grid and does not move with the scene, so
+  /// no sub-pixel alignment of raw pixels is exact; the binomial takes out most of the band where
+  /// that content sits (and white noise keeps 0.375 of its std).
   void smoothBase();
-  static constexpr double kBinomialNoiseFactor = 0.375;  ///< sum of the squared taps per axis (6/16) = the std over both
   int levels() const { return num_levels_; }
   /// CV_32FC1, continuous.
   const cv::Mat& level(int l) const { return levels_[l]; }

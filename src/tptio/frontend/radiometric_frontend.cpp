@@ -77,8 +77,7 @@ void RadiometricFrontend::detectNew(const cv::Mat& image) {
   if (grid) opts.max_keypoints = 0;  // all candidates: the grid chooses
   else if (gate) opts.max_keypoints = 4 * capacity;  // room for the ones the gate refuses
   auto kps = detector_->detect(image, *mask, opts);
-  // The frozen check's estimate of the pixel noise; the first frame has none yet.
-  const double sigma = trackingNoise(unsmoothed_noise_);
+  const double sigma = unsmoothed_noise_;
   if (gate) kps = trackableOnly(kps, sigma);
   if (grid) kps = spreadOverGrid(kps, capacity, image.cols, image.rows);
   const auto added = manager_.addDetections(kps, image.cols, image.rows);
@@ -109,10 +108,6 @@ void RadiometricFrontend::detectNew(const cv::Mat& image) {
     for (const auto& tr : manager_.tracks())
       if (tr.slot >= first_new_slot)
         last_.coarse_finished += tracker_.chooseFinestLevel(pyr_cur_, tr.uv, tmpl_cur_, tr.slot, coarse_noise);
-}
-
-double RadiometricFrontend::trackingNoise(double raw_sigma) const {
-  return raw_sigma;
 }
 
 double RadiometricFrontend::coarseFinishNoise(double noise_sigma) const {
@@ -292,7 +287,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     prev_uv_.resize(n);
     for (std::size_t i = 0; i < n; ++i) prev_uv_[i] = tracks[i].uv;
     auto& lost = last_.lost;
-    const double coarse_noise = coarseFinishNoise(trackingNoise(last_.noise_sigma));
+    const double coarse_noise = coarseFinishNoise(last_.noise_sigma);
     // Counts the loss and, for the bench's diagnostics, records it (with the position the
     // tracker proposed, when there was one, so that the bench can tell right from wrong refusals).
     auto lose = [&](std::size_t i, LossReason why, const Eigen::Vector2f* candidate) {
@@ -539,7 +534,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   tm.pyramid += lapMs(&clock);  // the estimate's update alone counts with the correction (image preparation)
 
   // The next frame's smoothing (klt_presmooth_weak_texture): where this one's tracks are weak.
-  weak_texture_ = coarseFinishNoise(trackingNoise(unsmoothed_noise_)) > 0;
+  weak_texture_ = coarseFinishNoise(unsmoothed_noise_) > 0;
   std::swap(pyr_prev_, pyr_cur_);
   std::swap(tmpl_prev_, tmpl_cur_);
   have_prev_ = true;

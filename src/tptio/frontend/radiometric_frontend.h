@@ -35,11 +35,6 @@ class RadiometricFrontend : public Frontend {
   /// or 0 (every patch to level 0) while the frame has FrontendConfig::coarse_finish_max_strong
   /// well-localized tracks or more.
   double coarseFinishNoise(double noise_sigma) const;
-  /// The pixel noise (std) on the level the tracker samples: the frame's, less with
-  /// FrontendConfig::klt_presmooth.
-  double trackingNoise(double raw_sigma) const;
-  double unsmoothed_noise_ = 0;  ///< this frame's pixel noise std (the frozen check's, or estimated on the first frame)
-  bool weak_texture_ = false;   ///< the last frame had too few strong tracks (coarseFinishNoise > 0)
   FrameFeatures output(Timestamp t) const;
 
   std::string name_;
@@ -56,6 +51,11 @@ class RadiometricFrontend : public Frontend {
   PatchTemplates tmpl_gate_;  ///< one level-0 template: the detection gate's scratch
   bool have_prev_ = false;
   bool after_freeze_ = false;  ///< frozen frames were skipped since the previous tracked frame
+  /// This frame's pixel noise std before any smoothing (the frozen check's; on the first frame
+  /// estimated). The detection gate and the coarse finish use it also on smoothed levels: the
+  /// smoothing averages the noise down, so their predicted stds are upper bounds there.
+  double unsmoothed_noise_ = 0;
+  bool weak_texture_ = false;  ///< the last frame had too few strong tracks (coarseFinishNoise > 0)
   Timestamp t_prev_ = 0;
   int next_slot_ = 0;
   WorkerPool pool_;  ///< FrontendConfig::threads: alignments, image bands, the fixed-pattern update
