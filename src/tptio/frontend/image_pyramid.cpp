@@ -8,7 +8,8 @@ namespace tptio {
 
 void ImagePyramid::build(const cv::Mat& image, int levels, bool smooth) {
   setBase(image);
-  buildFromBase(levels, smooth);
+  if (smooth) smoothBase();
+  buildFromBase(levels);
 }
 
 void ImagePyramid::setBase(const cv::Mat& image) {
@@ -33,11 +34,10 @@ cv::Mat& ImagePyramid::base() {
   return levels_[0];
 }
 
-void ImagePyramid::buildFromBase(int levels, bool smooth) {
-  if (base().empty() || base().type() != CV_32FC1)
-    throw std::invalid_argument("ImagePyramid: the base level must be CV_32FC1, got type " + std::to_string(base().type()));
-  if (smooth) smoothBase();
+void ImagePyramid::buildFromBase(int levels) {
   const cv::Mat& image = base();
+  if (image.empty() || image.type() != CV_32FC1)
+    throw std::invalid_argument("ImagePyramid: the base level must be CV_32FC1, got type " + std::to_string(image.type()));
   if (levels < 1) levels = 1;
   // Stop before a level gets smaller than a patch can use.
   int usable = 1;

@@ -19,9 +19,9 @@ class ImagePyramid {
   /// Level 0 <- image (types as build()), without the coarser levels (buildFromBase()).
   void setBase(const cv::Mat& image);
   /// Level 0 for the caller to write (CV_32FC1 counts, e.g. FpnCorrector::correctToFloat), then
-  /// buildFromBase() makes the coarser levels from it (after smoothBase() when smooth).
+  /// buildFromBase() makes the coarser levels from it.
   cv::Mat& base();
-  void buildFromBase(int levels, bool smooth = false);
+  void buildFromBase(int levels);
   /// Level 0 <- the separable binomial [1 2 1] / 4 of it (replicated border). Scene content
   /// above the Nyquist frequency aliases on the pixel grid and does not move with the scene, so
   /// no sub-pixel alignment of raw pixels is exact; the binomial takes out most of the band where

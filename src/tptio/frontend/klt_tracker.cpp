@@ -375,6 +375,23 @@ TPTIO_AVX2_FN bool sampleZnccAvx2(const float* data, int stride, float xmax, flo
 
 }  // namespace
 
+namespace {
+
+/// The Gauss-Newton Hessian's smallest eigenvalue is positive and above 1e-4 of its largest.
+/// direct: the closed-form eigenvalues (Eigen's computeDirect), the fast path's choice.
+template <int N>
+bool wellConditioned(const Eigen::Matrix<double, N, N>& H, bool direct) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, N, N>> es;
+  if (direct)
+    es.computeDirect(H, Eigen::EigenvaluesOnly);
+  else
+    es.compute(H, Eigen::EigenvaluesOnly);
+  const auto ev = es.eigenvalues();
+  return ev(0) > 1e-4 * ev(N - 1) && ev(N - 1) > 0;
+}
+
+}  // namespace
+
 bool kltSimdAvailable() { return cpuHasAvx2Fma(); }
 
 PatchPatternType parsePatchPattern(const std::string& name) {
@@ -625,14 +642,7 @@ bool PatchTracker::makeLevel(const ImagePyramid& pyr, const Eigen::Vector2f& uv,
     // like units (pixels of motion at the patch rim).
     Eigen::Matrix3d D = Eigen::Vector3d(1, 1, radius_).asDiagonal();
     const Eigen::Matrix3d Hs = D.inverse() * H * D.inverse();
-    // Conditioning only: the fast path takes the closed-form eigenvalues (Eigen's computeDirect).
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-    if (simd_)
-      es.computeDirect(Hs, Eigen::EigenvaluesOnly);
-    else
-      es.compute(Hs, Eigen::EigenvaluesOnly);
-    const auto ev = es.eigenvalues();
-    if (!(ev(0) > 1e-4 * ev(2)) || !(ev(2) > 0)) return false;
+    if (!wellConditioned(Hs, simd_)) return false;
     Hi = H.inverse().cast<float>();
     if (config_.angle_prior_weight > 0) {
       // The guess angle as a prior, weighted relative to the patch's own rotation information.
@@ -644,13 +654,7 @@ bool PatchTracker::makeLevel(const ImagePyramid& pyr, const Eigen::Vector2f& uv,
     }
   } else {
     const Eigen::Matrix2d H2 = H.topLeftCorner<2, 2>();
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es;
-    if (simd_)
-      es.computeDirect(H2, Eigen::EigenvaluesOnly);
-    else
-      es.compute(H2, Eigen::EigenvaluesOnly);
-    const auto ev = es.eigenvalues();
-    if (!(ev(0) > 1e-4 * ev(1)) || !(ev(1) > 0)) return false;
+    if (!wellConditioned(H2, simd_)) return false;
     Hi.topLeftCorner<2, 2>() = H2.inverse().cast<float>();
   }
   out.setValid(slot, l, true);

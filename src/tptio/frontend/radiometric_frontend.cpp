@@ -46,7 +46,7 @@ RadiometricFrontend::RadiometricFrontend(std::string name, const CameraModel& ca
                    << ", " << pool_.threads() << " tracking thread(s)";
 }
 
-void RadiometricFrontend::detectNew(const cv::Mat& image) {
+void RadiometricFrontend::detectNew(const cv::Mat& image, double noise_sigma) {
   const int capacity = manager_.freeCapacity();
   if (capacity <= 0) return;
   DetectorOptions opts;
@@ -77,8 +77,7 @@ void RadiometricFrontend::detectNew(const cv::Mat& image) {
   if (grid) opts.max_keypoints = 0;  // all candidates: the grid chooses
   else if (gate) opts.max_keypoints = 4 * capacity;  // room for the ones the gate refuses
   auto kps = detector_->detect(image, *mask, opts);
-  const double sigma = unsmoothed_noise_;
-  if (gate) kps = trackableOnly(kps, sigma);
+  if (gate) kps = trackableOnly(kps, noise_sigma);
   if (grid) kps = spreadOverGrid(kps, capacity, image.cols, image.rows);
   const auto added = manager_.addDetections(kps, image.cols, image.rows);
   if (added.empty()) return;
@@ -97,13 +96,13 @@ void RadiometricFrontend::detectNew(const cv::Mat& image) {
       continue;
     }
     tr.xy = *xy;
-    tr.sigma_birth_px = static_cast<float>(sigma * tmpl_cur_.positionStdPerNoise(next_slot_, 0));
+    tr.sigma_birth_px = static_cast<float>(noise_sigma * tmpl_cur_.positionStdPerNoise(next_slot_, 0));
     tr.slot = next_slot_++;
     ++last_.detected;
   }
   manager_.keepOnly(keep_);
   // The scene's strength counts the new detections too (the first frame has no tracks yet).
-  const double coarse_noise = coarseFinishNoise(sigma);
+  const double coarse_noise = coarseFinishNoise(noise_sigma);
   if (coarse_noise > 0)
     for (const auto& tr : manager_.tracks())
       if (tr.slot >= first_new_slot)
@@ -229,10 +228,15 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     }
     pyr_cur_.setBase(*input);
   }
-  // The frozen check has no noise estimate on the first frame: one from the image the detector
-  // would see without the smoothing (which hides most of the noise).
-  unsmoothed_noise_ = last_.noise_sigma > 0 ? last_.noise_sigma : estimateNoiseSigma(pyr_cur_.base(), 8);
-  if (config_.klt_presmooth || (config_.klt_presmooth_weak_texture && weak_texture_)) pyr_cur_.smoothBase();
+  // The pixel noise for the detection gate: the frozen check has none on the first frame, so one
+  // from the image before any smoothing (which hides most of the noise). The gate and the coarse
+  // finish use the unsmoothed noise also on smoothed levels: the smoothing averages the noise
+  // down, so their predicted stds are upper bounds there.
+  const double noise = last_.noise_sigma > 0 ? last_.noise_sigma : estimateNoiseSigma(pyr_cur_.base(), 8);
+  // klt_presmooth_weak_texture: where the previous frame's tracks (still those of the manager)
+  // are weak only (no noise yet on the first frame: not smoothed).
+  const bool weak_texture = config_.klt_presmooth_weak_texture && coarseFinishNoise(last_.noise_sigma) > 0;
+  if (config_.klt_presmooth || weak_texture) pyr_cur_.smoothBase();
   pyr_cur_.buildFromBase(levels);
   if (float_detector) input = &pyr_cur_.level(0);
   tm.pyramid = lapMs(&clock);
@@ -521,20 +525,18 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   if (update_fpn && pool_.threads() > 1) {
     pool_.parallelFor(2, 1, [&](int job, int) {
       if (job == 0)
-        detectNew(*input);
+        detectNew(*input, noise);
       else
         fpn_.update(*uncorrected, last_.noise_sigma);
     });
     tm.detection = lapMs(&clock);
   } else {
-    detectNew(*input);
+    detectNew(*input, noise);
     tm.detection = lapMs(&clock);
     if (update_fpn) fpn_.update(*uncorrected, last_.noise_sigma);
   }
   tm.pyramid += lapMs(&clock);  // the estimate's update alone counts with the correction (image preparation)
 
-  // The next frame's smoothing (klt_presmooth_weak_texture): where this one's tracks are weak.
-  weak_texture_ = coarseFinishNoise(unsmoothed_noise_) > 0;
   std::swap(pyr_prev_, pyr_cur_);
   std::swap(tmpl_prev_, tmpl_cur_);
   have_prev_ = true;

@@ -24,7 +24,8 @@ class RadiometricFrontend : public Frontend {
   FrameFeatures processFrame(Timestamp t, const cv::Mat& image, bool have_imu) override;
 
  private:
-  void detectNew(const cv::Mat& image);
+  /// noise_sigma: the frame's pixel noise std (counts), for the detection gate and the coarse finish.
+  void detectNew(const cv::Mat& image, double noise_sigma);
   /// The detections to add (best first), spread over the detection grid (see FrontendConfig).
   std::vector<Keypoint> spreadOverGrid(const std::vector<Keypoint>& candidates, int capacity, int width,
                                        int height);
@@ -51,11 +52,6 @@ class RadiometricFrontend : public Frontend {
   PatchTemplates tmpl_gate_;  ///< one level-0 template: the detection gate's scratch
   bool have_prev_ = false;
   bool after_freeze_ = false;  ///< frozen frames were skipped since the previous tracked frame
-  /// This frame's pixel noise std before any smoothing (the frozen check's; on the first frame
-  /// estimated). The detection gate and the coarse finish use it also on smoothed levels: the
-  /// smoothing averages the noise down, so their predicted stds are upper bounds there.
-  double unsmoothed_noise_ = 0;
-  bool weak_texture_ = false;  ///< the last frame had too few strong tracks (coarseFinishNoise > 0)
   Timestamp t_prev_ = 0;
   int next_slot_ = 0;
   WorkerPool pool_;  ///< FrontendConfig::threads: alignments, image bands, the fixed-pattern update
