@@ -20,6 +20,9 @@
 //    estimator reads as motion), the image motion of those points and the drift along it in % of
 //    it (< 0: the track lags behind its point, e.g. a corner formed by an edge in front of a
 //    farther background);
+//  * with --depth-edges, the step errors split by tracks born on a depth edge or elsewhere, and
+//    by the true step (< 1, 1-3, 3-10, >= 10 px: a floor that does not grow with the motion is
+//    not the motion's);
 //  * NUC survival: tracks alive at the last frame before each NUC freeze that are still alive at
 //    the first frame after it, of all and of those whose point is still in view then (not out
 //    of the image, not occluded: the target is judged on these); gain-jump survival likewise
@@ -435,18 +438,17 @@ int runBenchTracking(const BenchTrackingArgs& a) {
                   e.label.c_str(), 100.0 * quantile(e.along30_edge, 0.5), e.along30_edge.size(),
                   100.0 * quantile(e.along30_flat, 0.5), e.along30_flat.size());
   if (a.depth_edges)
-    for (auto& e : evals)
+    for (auto& e : evals) {
       std::printf("%-24s step error, median / p95: tracks born on a depth edge %.3f / %.3f px (%zu steps), "
                   "elsewhere %.3f / %.3f px (%zu)\n",
                   e.label.c_str(), quantile(e.errors_edge, 0.5), quantile(e.errors_edge, 0.95), e.errors_edge.size(),
                   quantile(e.errors_flat, 0.5), quantile(e.errors_flat, 0.95), e.errors_flat.size());
-  if (a.depth_edges)
-    for (auto& e : evals)
       std::printf("%-24s step error median by the true step, < 1 / 1-3 / 3-10 / >= 10 px: %.3f (%zu) / %.3f (%zu) / "
                   "%.3f (%zu) / %.3f (%zu)\n",
                   e.label.c_str(), quantile(e.errors_by_step[0], 0.5), e.errors_by_step[0].size(),
                   quantile(e.errors_by_step[1], 0.5), e.errors_by_step[1].size(), quantile(e.errors_by_step[2], 0.5),
                   e.errors_by_step[2].size(), quantile(e.errors_by_step[3], 0.5), e.errors_by_step[3].size());
+    }
   for (auto& e : evals)
     if (e.coarse_finished > 0)
       std::printf("%-24s patches finished at level 1 (weak texture only, klt.coarse_finish_std_px): %.1f per frame, in %ld of %ld frames\n",

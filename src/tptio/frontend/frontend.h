@@ -73,9 +73,10 @@ struct FrontendConfig {
   /// Radiometric frontends: the 3x3 binomial on pyramid level 0 before detection and tracking
   /// (ImagePyramid::smoothBase: aliased content near the Nyquist frequency does not move with
   /// the scene and biases sub-pixel alignment). Session 18, `tptio bench tracking` 10 s seed 1:
-  /// noise-free demo median error 0.100 -> 0.094 px (0.063 -> 0.047 without the lag), track
+  /// noise-free demo median error 0.100 -> 0.094 px (0.063 -> 0.043 without the lag), track
   /// length 47 -> 62; nuc_storm seeds 1-3 error 0.103-0.104 -> 0.093-0.095 px, outliers
-  /// 0.61-0.73 -> 0.31-0.57 %, track length 50-52 -> 74-80; low_contrast_hall 59 -> 114.
+  /// 0.60-0.67 -> 0.31-0.56 %, track length 50-52 -> 75-81; low_contrast_hall track length
+  /// 41 -> 66, but outliers 12.6 -> 14.1 %.
   /// But in every frame it costs the odometry (72-run suite, `tptio run` 12 scenarios x seeds
   /// 1-6: median 0.270 -> 0.370 % of the path, geometric mean 0.311 -> 0.334 %; lab_loop
   /// 0.06-0.52 -> 0.13-0.59 %; the hall 1.05-6.14 -> 0.93-2.03 %), and 0.15 ms. Off. A milder
@@ -83,7 +84,8 @@ struct FrontendConfig {
   /// 0.340 %, lab_loop_moving_start seed 3 failed (107 %, one reset).
   bool klt_presmooth = false;
   /// ... only in the frames after one with too few strong tracks (coarse_finish_max_strong,
-  /// where weak patches end at level 1: a scene of weak texture only). Same suite: median
+  /// where weak patches end at level 1: a scene of weak texture only). low_contrast_hall 10 s:
+  /// track length 41 -> 61, outliers 12.6 -> 12.5 %, error 0.338 -> 0.339 px. Same suite: median
   /// 0.270 %, geometric mean 0.313 % (0.311), the hall 1.05-6.14 -> 1.30-3.48 % (chaotic: see
   /// README), elsewhere within 0.05 % of each run.
   bool klt_presmooth_weak_texture = true;
