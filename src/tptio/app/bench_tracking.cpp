@@ -25,7 +25,9 @@
 //    not the motion's);
 //  * NUC survival: tracks alive at the last frame before each NUC freeze that are still alive at
 //    the first frame after it, of all and of those whose point is still in view then (not out
-//    of the image, not occluded: the target is judged on these); gain-jump survival likewise
+//    of the image, not occluded: the target is judged on these); per event also the freeze's
+//    length, the error of the rotation-only prediction across it for the tracks kept and lost
+//    (the translation parallax the alignment must bridge) and the losses by reason; gain-jump survival likewise
 //    across the injected gain jump
 //    (--gain-jump: counts -> C_ref + (1 + g)(counts - C_ref) from --gain-jump-at on);
 //  * median ms per frame of each stage; "track ms" is everything except detection;
@@ -47,6 +49,7 @@
 #include "tptio/core/error.h"
 #include "tptio/core/log.h"
 #include "tptio/frontend/frontend.h"
+#include "tptio/frontend/gyro_prior.h"
 #include "tptio/sim/simulator.h"
 
 namespace tptio::app {
@@ -132,6 +135,8 @@ struct Eval {
   long gain_before = 0, gain_survived = 0;
   std::map<std::int64_t, Vec2> before_nuc;  // snapshot at the last frame before a freeze
   bool waiting_nuc = false;
+  int nuc_frozen_frames = 0;                // frames the current freeze lasted
+  std::vector<std::string> nuc_lines;       // one line per NUC event: what happened to the tracks in view
   // Lost tracks per reason: how many, how many had a candidate position that the simulator can
   // score, how many of those candidates were right (error <= outlier_px: a needless refusal),
   // their errors, and how old the tracks were (frames seen before the loss).
@@ -253,7 +258,9 @@ int runBenchTracking(const BenchTrackingArgs& a) {
       if (nuc_starts) {
         e.before_nuc = e.prev;
         e.waiting_nuc = true;
+        e.nuc_frozen_frames = 0;
       }
+      e.nuc_frozen_frames += f.frozen;
       const double cpu0 = threadCpuMs();
       const FrameFeatures ff = e.fe->process(t, img, batch);
       const double cpu_ms = threadCpuMs() - cpu0;
@@ -342,15 +349,37 @@ int runBenchTracking(const BenchTrackingArgs& a) {
           e.continued_depth_edge += onDepthEdge(simulator, e.prev_T_w_c, it->second);
       }
       if (e.waiting_nuc && nuc_ended) {
-        long alive = 0;
+        long alive = 0, in_view = 0, kept = 0;
+        // The gyro prior's error across the freeze (the true rotation, the rotation-only
+        // prediction against the truth: translation parallax the alignment must cover), for the
+        // tracks kept and lost; and the reasons of the losses.
+        const Mat3 R_c1_c0 = f.T_w_c_seen.R().transpose() * e.prev_T_w_c.R();
+        std::vector<double> off_kept, off_lost;
+        std::map<std::int64_t, LossReason> why;
+        for (const auto& l : st.lost_tracks) why[l.id] = l.reason;
+        std::map<LossReason, int> lost_in_view;
         for (const auto& kv : e.before_nuc) {
           alive += cur.count(kv.first);
           // Still in view (not out of the image, not occluded) from this frame's pose: could survive.
-          if (simulator.correspondence(e.prev_T_w_c, kv.second, f.T_w_c_seen)) {
+          if (const auto truth = simulator.correspondence(e.prev_T_w_c, kv.second, f.T_w_c_seen)) {
             ++e.nuc_in_view;
-            e.nuc_in_view_survived += cur.count(kv.first);
+            ++in_view;
+            const bool survived = cur.count(kv.first) > 0;
+            e.nuc_in_view_survived += survived;
+            kept += survived;
+            const auto p = predictWithRotation(cam.camera, R_c1_c0, kv.second);
+            if (p) (survived ? off_kept : off_lost).push_back((*truth - *p).norm());
+            if (!survived && why.count(kv.first)) ++lost_in_view[why[kv.first]];
           }
         }
+        std::ostringstream line;
+        char buf[200];
+        std::snprintf(buf, sizeof buf, "freeze of %2d frames: %3ld in view, %3ld kept; prior error median kept %.1f px, lost %.1f px; lost:",
+                      e.nuc_frozen_frames, in_view, kept, off_kept.empty() ? std::nan("") : quantile(off_kept, 0.5),
+                      off_lost.empty() ? std::nan("") : quantile(off_lost, 0.5));
+        line << buf;
+        for (const auto& [r, c] : lost_in_view) line << " " << toString(r) << " " << c;
+        e.nuc_lines.push_back(line.str());
         e.nuc_before += static_cast<long>(e.before_nuc.size());
         e.nuc_survived += alive;
         ++e.nuc_events;
@@ -412,6 +441,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
                 e.label.c_str(), static_cast<long>(e.errors_after_nuc.size()), quantile(e.errors_after_nuc, 0.5),
                 quantile(e.errors_after_nuc, 0.95), 100.0 * out / e.errors_after_nuc.size(),
                 quantile(e.errors_other, 0.95), e.errors_other.empty() ? 0.0 : 100.0 * out_other / e.errors_other.size());
+    for (const auto& l : e.nuc_lines) std::printf("%-24s   %s\n", "", l.c_str());
   }
   for (auto& e : evals) {
     long out = 0;
