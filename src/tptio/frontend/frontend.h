@@ -87,7 +87,7 @@ struct FrontendConfig {
   /// where weak patches end at level 1: a scene of weak texture only). low_contrast_hall 10 s:
   /// track length 41 -> 61, outliers 12.6 -> 12.5 %, error 0.338 -> 0.339 px. Same suite: median
   /// 0.270 %, geometric mean 0.313 % (0.311), the hall 1.05-6.14 -> 1.30-3.48 % (chaotic: see
-  /// README), elsewhere within 0.05 % of each run.
+  /// docs/results_log.md), elsewhere within 0.05 % of each run.
   bool klt_presmooth_weak_texture = true;
   bool use_imu_prior = true;        ///< gyro rotation as the coarsest-level guess
   bool forward_backward = true;     ///< track back into the previous frame and compare
