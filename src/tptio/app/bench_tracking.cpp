@@ -26,7 +26,8 @@
 //  * NUC survival: tracks alive at the last frame before each NUC freeze that are still alive at
 //    the first frame after it, of all and of those whose point is still in view then (not out
 //    of the image, not occluded: the target is judged on these); per event also the freeze's
-//    length, the error of the rotation-only prediction across it for the tracks kept and lost
+//    length, the tracks seen in >= 2 frames before it (not detected on the frame before) and how
+//    many of those were kept, the error of the rotation-only prediction across it for the tracks kept and lost
 //    (the translation parallax the alignment must bridge) and the losses by reason; gain-jump survival likewise
 //    across the injected gain jump
 //    (--gain-jump: counts -> C_ref + (1 + g)(counts - C_ref) from --gain-jump-at on);
@@ -132,8 +133,10 @@ struct Eval {
   // Survival across events: ids alive before the event, checked at the first frame after.
   long nuc_before = 0, nuc_survived = 0, nuc_events = 0;
   long nuc_in_view = 0, nuc_in_view_survived = 0;  // the subset whose point is still in the image after the freeze
+  long nuc_tracked = 0, nuc_tracked_survived = 0;  // ... of those, the ones seen in >= 2 frames before it (not fresh detections)
   long gain_before = 0, gain_survived = 0;
   std::map<std::int64_t, Vec2> before_nuc;  // snapshot at the last frame before a freeze
+  std::map<std::int64_t, int> before_nuc_length;  // their track lengths then
   bool waiting_nuc = false;
   int nuc_frozen_frames = 0;                // frames the current freeze lasted
   std::vector<std::string> nuc_lines;       // one line per NUC event: what happened to the tracks in view
@@ -257,6 +260,8 @@ int runBenchTracking(const BenchTrackingArgs& a) {
     for (auto& e : evals) {
       if (nuc_starts) {
         e.before_nuc = e.prev;
+        e.before_nuc_length.clear();
+        for (const auto& kv : e.prev) e.before_nuc_length[kv.first] = e.final_length[kv.first];
         e.waiting_nuc = true;
         e.nuc_frozen_frames = 0;
       }
@@ -349,7 +354,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
           e.continued_depth_edge += onDepthEdge(simulator, e.prev_T_w_c, it->second);
       }
       if (e.waiting_nuc && nuc_ended) {
-        long alive = 0, in_view = 0, kept = 0;
+        long alive = 0, in_view = 0, kept = 0, tracked = 0, tracked_kept = 0;
         // The gyro prior's error across the freeze (the true rotation, the rotation-only
         // prediction against the truth: translation parallax the alignment must cover), for the
         // tracks kept and lost; and the reasons of the losses.
@@ -367,6 +372,10 @@ int runBenchTracking(const BenchTrackingArgs& a) {
             const bool survived = cur.count(kv.first) > 0;
             e.nuc_in_view_survived += survived;
             kept += survived;
+            if (e.before_nuc_length[kv.first] >= 2) {
+              ++tracked;
+              tracked_kept += survived;
+            }
             const auto p = predictWithRotation(cam.camera, R_c1_c0, kv.second);
             if (p) (survived ? off_kept : off_lost).push_back((*truth - *p).norm());
             if (!survived && why.count(kv.first)) ++lost_in_view[why[kv.first]];
@@ -374,8 +383,11 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         }
         std::ostringstream line;
         char buf[200];
-        std::snprintf(buf, sizeof buf, "freeze of %2d frames: %3ld in view, %3ld kept; prior error median kept %.1f px, lost %.1f px; lost:",
-                      e.nuc_frozen_frames, in_view, kept, off_kept.empty() ? std::nan("") : quantile(off_kept, 0.5),
+        e.nuc_tracked += tracked;
+        e.nuc_tracked_survived += tracked_kept;
+        std::snprintf(buf, sizeof buf,
+                      "freeze of %2d frames: %3ld in view, %3ld kept (seen in >= 2 frames: %ld, %ld kept); prior error median kept %.1f px, lost %.1f px; lost:",
+                      e.nuc_frozen_frames, in_view, kept, tracked, tracked_kept, off_kept.empty() ? std::nan("") : quantile(off_kept, 0.5),
                       off_lost.empty() ? std::nan("") : quantile(off_lost, 0.5));
         line << buf;
         for (const auto& [r, c] : lost_in_view) line << " " << toString(r) << " " << c;
@@ -559,10 +571,11 @@ int runBenchTracking(const BenchTrackingArgs& a) {
     if (e.nuc_before > 0)
       // Judged on the tracks whose point is still in view after the freeze: a point that left the
       // image (or went behind something) while the frames were frozen cannot be continued.
-      std::printf("; NUC survival of the %ld still in view %.1f%% >= 90%%: %s (%.1f%% of all %ld)", e.nuc_in_view,
-                  e.nuc_in_view ? 100.0 * e.nuc_in_view_survived / e.nuc_in_view : std::nan(""),
+      std::printf("; NUC survival of the %ld still in view %.1f%% >= 90%%: %s (%.1f%% of all %ld; %.1f%% of the %ld seen in >= 2 frames)",
+                  e.nuc_in_view, e.nuc_in_view ? 100.0 * e.nuc_in_view_survived / e.nuc_in_view : std::nan(""),
                   e.nuc_in_view > 0 && e.nuc_in_view_survived >= 0.9 * e.nuc_in_view ? "yes" : "NO",
-                  100.0 * e.nuc_survived / e.nuc_before, e.nuc_before);
+                  100.0 * e.nuc_survived / e.nuc_before, e.nuc_before,
+                  e.nuc_tracked ? 100.0 * e.nuc_tracked_survived / e.nuc_tracked : std::nan(""), e.nuc_tracked);
     if (e.gain_before > 0)
       std::printf("; gain-jump survival %.1f%% >= 90%%: %s", 100.0 * e.gain_survived / e.gain_before,
                   e.gain_survived >= 0.9 * e.gain_before ? "yes" : "NO");
