@@ -52,3 +52,27 @@ TEST(Cli, MissingDatasetIsBadInputWithPath) {
   EXPECT_EQ(r.rc, 2) << r.out;
   EXPECT_NE(r.out.find("/nonexistent/dataset/dir"), std::string::npos) << r.out;
 }
+
+// The tracking bench reports each NUC freeze (length, tracks in view and kept, reasons of the
+// losses): nuc_storm's first freeze (11 frames at 4.3 s, seed 1) with its tracks surviving.
+TEST(Cli, BenchTrackingReportsEachNucFreeze) {
+  const Result r = runTptio("bench tracking --scenario nuc_storm --duration 5 --seed 1 --frontends radiometric");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  int frozen = -1;
+  ASSERT_EQ(std::sscanf(r.out.substr(r.out.find("rendered")).c_str(), "rendered %*d frames in %*f s (%d frozen", &frozen), 1)
+      << r.out;
+  const std::size_t at = r.out.find("freeze of");
+  ASSERT_NE(at, std::string::npos) << r.out;
+  int frames = 0, in_view = 0, kept = 0, tracked = 0, tracked_kept = 0;
+  ASSERT_EQ(std::sscanf(r.out.c_str() + at, "freeze of %d frames: %d in view, %d kept (seen in >= 2 frames: %d, %d kept)",
+                        &frames, &in_view, &kept, &tracked, &tracked_kept),
+            5)
+      << r.out.substr(at, 200);
+  EXPECT_EQ(frames, frozen);
+  EXPECT_EQ(r.out.find("freeze of", at + 1), std::string::npos) << "one freeze in 5 s";
+  EXPECT_GT(in_view, 50);
+  EXPECT_LE(tracked, in_view);
+  EXPECT_LE(tracked_kept, kept);
+  EXPECT_GE(kept, 0.85 * in_view) << r.out.substr(at, 300);  // 94 of 102 when written
+  EXPECT_NE(r.out.find("NUC survival of the"), std::string::npos);
+}
