@@ -11,9 +11,11 @@
 //    track's first step off the truth by more than --outlier-px (a track kept after it slid off
 //    its point, e.g. at a depth edge, is not credited for the frames after it);
 //  * error: for every feature continued from the previous output to this one, the distance (px)
-//    to where the simulator's ray casting puts the surface point seen at the previous pixel, from
-//    the camera pose at this frame's timestamp (so a zero-motion track on a frozen frame counts as
-//    an error); median and 95th percentile;
+//    to where the surface point seen at the previous pixel (by the simulator's ray casting) is
+//    in this image: moved by the difference of the centres of its lag smears
+//    (Simulator::seenCorrespondence; --delay-truth: projected from the poses tau before the
+//    exposures, exact for uniform image motion only, as before session 19), so a zero-motion
+//    track on a frozen frame counts as an error; median and 95th percentile;
 //  * outliers: fraction of those with error > 1 px;
 //  * drift: at ages 10 and 30, the distance between a track and where the surface point seen at
 //    its first pixel projects (per-step errors hide a slow slide off the point, which the
@@ -71,6 +73,7 @@ struct BenchTrackingArgs {
   FrontendConfig frontend;  // tuning overrides (defaults = FrontendConfig{})
   std::string pattern = toString(KltConfig{}.pattern);  // the tracker's default
   bool no_fb = false, no_defects = false, no_retry = false, no_presmooth = false, presmooth = false;
+  bool delay_truth = false;
   bool per_frame = false;
   bool compare_reference = false;  // also run "radiometric" on the scalar reference kernels (in-process speed ratio)
   bool depth_edges = false;  // classify lost tracks by whether they sat on a depth discontinuity  // print a line per frame and frontend (tracked, new, lost by reason)
@@ -98,12 +101,14 @@ struct Eval {
   std::string label;  // the frontend's name, "/ref" for the reference-kernel copy
   std::map<std::int64_t, Vec2> prev;  // last non-frozen output
   SE3 prev_T_w_c;  // the view the previous image shows (lag-compensated, SimFrame::T_w_c_seen)
+  Timestamp prev_t_exposure = 0;  // ... and its exposure time (SimFrame::source_t_ns)
   bool have_prev = false;
   std::map<std::int64_t, int> final_length;
   /// Per track id, against the truth: where it began, and how long it stayed right.
   struct TrackTruth {
     Vec2 first_uv;  ///< its first pixel ...
     SE3 first_T_w_c;  ///< ... and the view it was seen from (drift: where that point projects now)
+    Timestamp first_t_exposure = 0;
     bool born_on_edge = false;  ///< --depth-edges: the first pixel sat on a depth edge
     /// Frames seen before its first step off the truth by more than --outlier-px (steps the ray
     /// casting cannot score neither count nor end it); -1 once ended (the count is in correct_lengths).
@@ -257,6 +262,13 @@ int runBenchTracking(const BenchTrackingArgs& a) {
     const bool nuc_starts = f.frozen && !prev_frozen;
     const bool nuc_ended = !f.frozen && prev_frozen;
     prev_frozen = f.frozen;
+    // Where the surface point seen at uv in an earlier image (seen from T_seen, exposed at
+    // t_exp) is in this one: by default the centre of its lag smear (Simulator::
+    // seenCorrespondence), with --delay-truth the projection from this frame's T_w_c_seen.
+    const auto truthFrom = [&](const SE3& T_seen, Timestamp t_exp, const Vec2& uv) {
+      return a.delay_truth ? simulator.correspondence(T_seen, uv, f.T_w_c_seen)
+                           : simulator.seenCorrespondence(T_seen, t_exp, uv, f.T_w_c_seen, f.source_t_ns);
+    };
     for (auto& e : evals) {
       if (nuc_starts) {
         e.before_nuc = e.prev;
@@ -296,7 +308,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         ++d.lost;
         (l.length <= 1 ? d.young : l.length <= 4 ? d.middle : d.old) += 1;
         if (!l.has_candidate || !e.have_prev) continue;
-        const auto truth = simulator.correspondence(e.prev_T_w_c, l.uv_prev, f.T_w_c_seen);
+        const auto truth = truthFrom(e.prev_T_w_c, e.prev_t_exposure, l.uv_prev);
         if (!truth) continue;
         const double err = (*truth - l.uv_candidate).norm();
         if (a.depth_edges) d.depth_edge += onDepthEdge(simulator, e.prev_T_w_c, l.uv_prev);
@@ -313,9 +325,10 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         if (is_new) {
           track.first_uv = o.uv;
           track.first_T_w_c = f.T_w_c_seen;
+          track.first_t_exposure = f.source_t_ns;
           if (a.depth_edges) track.born_on_edge = onDepthEdge(simulator, f.T_w_c_seen, o.uv);
         } else if (o.track_length == 10 || o.track_length == 30) {
-          if (const auto p = simulator.correspondence(track.first_T_w_c, track.first_uv, f.T_w_c_seen)) {
+          if (const auto p = truthFrom(track.first_T_w_c, track.first_t_exposure, track.first_uv)) {
             const Vec2 d = o.uv - *p, m = *p - track.first_uv;
             (o.track_length == 10 ? e.drift10 : e.drift30).push_back(d.norm());
             if (o.track_length == 30) {
@@ -329,7 +342,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         }
         auto it = e.have_prev ? e.prev.find(o.id) : e.prev.end();
         if (it == e.prev.end()) continue;
-        const auto truth = simulator.correspondence(e.prev_T_w_c, it->second, f.T_w_c_seen);
+        const auto truth = truthFrom(e.prev_T_w_c, e.prev_t_exposure, it->second);
         if (!truth) continue;
         e.errors.push_back((*truth - o.uv).norm());
         if (a.depth_edges) (track.born_on_edge ? e.errors_edge : e.errors_flat).push_back(e.errors.back());
@@ -366,7 +379,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         for (const auto& kv : e.before_nuc) {
           alive += cur.count(kv.first);
           // Still in view (not out of the image, not occluded) from this frame's pose: could survive.
-          if (const auto truth = simulator.correspondence(e.prev_T_w_c, kv.second, f.T_w_c_seen)) {
+          if (const auto truth = truthFrom(e.prev_T_w_c, e.prev_t_exposure, kv.second)) {
             ++e.nuc_in_view;
             ++in_view;
             const bool survived = cur.count(kv.first) > 0;
@@ -406,6 +419,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
       if (!ff.frozen) {
         e.prev = std::move(cur);
         e.prev_T_w_c = f.T_w_c_seen;
+        e.prev_t_exposure = f.source_t_ns;
         e.have_prev = true;
       }
     }
@@ -643,6 +657,9 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
   sub->add_option("--fb-levels", a->frontend.fb_levels, "levels of the backward pass (0: all)")->capture_default_str();
   sub->add_option("--threads", a->frontend.threads, "threads of the radiometric frontends (FrontendConfig::threads)")->capture_default_str();
   sub->add_option("--max-detection-std", a->frontend.max_detection_std_px, "new detections need a predicted localization std below this, px (0: off)")->capture_default_str();
+  sub->add_flag("--delay-truth", a->delay_truth,
+                 "ground truth from the pose tau before each exposure (SimFrame::T_w_c_seen; before session 19) instead of the "
+                 "centre of the lag smear (exact for uniform image motion only)");
   sub->add_flag("--presmooth", a->presmooth, "radiometric: 3x3 binomial on pyramid level 0 in every frame");
   sub->add_flag("--no-presmooth", a->no_presmooth, "radiometric: no 3x3 binomial on pyramid level 0 (by default: after weak-texture frames)");
   sub->add_option("--gate-min-features", a->frontend.detection_gate_min_features, "with --max-detection-std: refused detections fill the frame up to this many features")->capture_default_str();

@@ -253,6 +253,25 @@ std::optional<Vec2> Simulator::correspondence(const SE3& T_w_ca, const Vec2& uv_
   return uv_b;
 }
 
+std::optional<Vec2> Simulator::seenPixel(const Vec3& p_w, Timestamp t_cam_ns) const {
+  Vec2 now, past;
+  if (!camera_.project(cameraPose(t_cam_ns).inverse() * p_w, &now)) return std::nullopt;
+  const double lag = sensor_->meanLagDelay() > 0 ? sensor_->lagReference() : 0.0;  // 0: no lag rendered
+  if (!(lag > 0)) return now;
+  if (!camera_.project(cameraPose(t_cam_ns - fromSeconds(lag)).inverse() * p_w, &past)) return std::nullopt;
+  return 0.5 * (now + past);
+}
+
+std::optional<Vec2> Simulator::seenCorrespondence(const SE3& T_w_ca_seen, Timestamp t_a, const Vec2& uv_a,
+                                                  const SE3& T_w_cb_seen, Timestamp t_b, double rel_tol) const {
+  if (!correspondence(T_w_ca_seen, uv_a, T_w_cb_seen, rel_tol)) return std::nullopt;  // out of view, occluded
+  const auto p = pointAt(T_w_ca_seen, uv_a);
+  if (!p) return std::nullopt;
+  const auto a = seenPixel(*p, t_a), b = seenPixel(*p, t_b);
+  if (!a || !b) return std::nullopt;
+  return uv_a + (*b - *a);
+}
+
 // ---------------------------------------------------------------------------------------------
 namespace {
 

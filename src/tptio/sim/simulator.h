@@ -36,9 +36,10 @@ struct SimFrame {
   Timestamp source_t_ns = 0;
   SE3 T_w_c;                 ///< camera pose of the exposure shown (= this frame's unless frozen)
   SE3 T_w_c_now;             ///< camera pose at this frame's timestamp
-  /// Camera pose whose view the image shows once the microbolometer lag is accounted for: the
-  /// exposure's pose meanLagDelay() earlier (= T_w_c without lag). Use it for ground-truth
-  /// image correspondences; T_w_c / T_w_c_now are the poses at the timestamps.
+  /// Camera pose whose view the image shows once the microbolometer lag is accounted for, to
+  /// first order: the exposure's pose meanLagDelay() earlier (= T_w_c without lag). Exact for
+  /// uniform motion; Simulator::seenCorrespondence() gives image correspondences that hold for
+  /// any motion. T_w_c / T_w_c_now are the poses at the timestamps.
   SE3 T_w_c_seen;
   int nuc_epoch = 0;         ///< NUCs completed before this frame
   double gain = 1.0;         ///< global gain factor of the sensor
@@ -92,6 +93,20 @@ class Simulator {
   /// from the point).
   std::optional<Vec2> correspondence(const SE3& T_w_ca, const Vec2& uv_a, const SE3& T_w_cb,
                                      double rel_tol = 0.01) const;
+  /// Pixel where the image exposed at camera time t_cam_ns shows the world point p_w. With the
+  /// microbolometer lag: the centre of the point's smear as the sensor draws it, the mean of its
+  /// projections at t and lagReference() (2 tau) before (ThermalSensor::optics smears along the
+  /// straight line between them, the kernel's mean at its middle). The projection from
+  /// SimFrame::T_w_c_seen (the pose at t - tau) equals it only for uniform image motion:
+  /// accelerating and oscillating motion (a walk's bounce) differ by a second-order term,
+  /// which shortened lab_loop's frame-to-frame flow by 2.3 % against the rendered images.
+  /// Without lag: the projection at t. nullopt when the point is behind the camera at either time.
+  std::optional<Vec2> seenPixel(const Vec3& p_w, Timestamp t_cam_ns) const;
+  /// correspondence() between the images exposed at t_a and t_b (seen from T_w_ca_seen and
+  /// T_w_cb_seen, their SimFrame::T_w_c_seen) by seenPixel(): the surface point at uv_a moves by
+  /// seenPixel(t_b) - seenPixel(t_a). nullopt as correspondence() (out of the image, occluded).
+  std::optional<Vec2> seenCorrespondence(const SE3& T_w_ca_seen, Timestamp t_a, const Vec2& uv_a,
+                                         const SE3& T_w_cb_seen, Timestamp t_b, double rel_tol = 0.01) const;
 
  private:
   void renderExposure(int k, SimFrame* f);
