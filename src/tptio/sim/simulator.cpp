@@ -244,13 +244,17 @@ std::optional<Vec2> Simulator::project(const SE3& T_w_c, const Vec3& p_w) const 
 std::optional<Vec2> Simulator::correspondence(const SE3& T_w_ca, const Vec2& uv_a, const SE3& T_w_cb, double rel_tol) const {
   const auto p = pointAt(T_w_ca, uv_a);
   if (!p) return std::nullopt;
-  const auto uv_b = project(T_w_cb, *p);
-  if (!uv_b) return std::nullopt;
-  const auto q = pointAt(T_w_cb, *uv_b);
+  return visibleAt(*p, T_w_cb, rel_tol);
+}
+
+std::optional<Vec2> Simulator::visibleAt(const Vec3& p_w, const SE3& T_w_c, double rel_tol) const {
+  const auto uv = project(T_w_c, p_w);
+  if (!uv) return std::nullopt;
+  const auto q = pointAt(T_w_c, *uv);
   if (!q) return std::nullopt;
-  const double range = (*p - T_w_cb.t).norm();
-  if ((*q - T_w_cb.t).norm() < range * (1.0 - rel_tol)) return std::nullopt;  // something in front
-  return uv_b;
+  const double range = (p_w - T_w_c.t).norm();
+  if ((*q - T_w_c.t).norm() < range * (1.0 - rel_tol)) return std::nullopt;  // something in front
+  return uv;
 }
 
 std::optional<Vec2> Simulator::seenPixel(const Vec3& p_w, Timestamp t_cam_ns) const {
@@ -264,9 +268,8 @@ std::optional<Vec2> Simulator::seenPixel(const Vec3& p_w, Timestamp t_cam_ns) co
 
 std::optional<Vec2> Simulator::seenCorrespondence(const SE3& T_w_ca_seen, Timestamp t_a, const Vec2& uv_a,
                                                   const SE3& T_w_cb_seen, Timestamp t_b, double rel_tol) const {
-  if (!correspondence(T_w_ca_seen, uv_a, T_w_cb_seen, rel_tol)) return std::nullopt;  // out of view, occluded
   const auto p = pointAt(T_w_ca_seen, uv_a);
-  if (!p) return std::nullopt;
+  if (!p || !visibleAt(*p, T_w_cb_seen, rel_tol)) return std::nullopt;  // out of view, occluded
   const auto a = seenPixel(*p, t_a), b = seenPixel(*p, t_b);
   if (!a || !b) return std::nullopt;
   return uv_a + (*b - *a);

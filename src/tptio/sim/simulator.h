@@ -109,6 +109,8 @@ class Simulator {
                                          const SE3& T_w_cb_seen, Timestamp t_b, double rel_tol = 0.01) const;
 
  private:
+  /// project() of p_w from T_w_c when nothing nearer than (1 - rel_tol) of its range is seen there.
+  std::optional<Vec2> visibleAt(const Vec3& p_w, const SE3& T_w_c, double rel_tol) const;
   void renderExposure(int k, SimFrame* f);
   SimConfig cfg_;
   CameraModel camera_;
