@@ -58,8 +58,10 @@ TEST(Cli, MissingDatasetIsBadInputWithPath) {
 TEST(Cli, BenchTrackingReportsEachNucFreeze) {
   const Result r = runTptio("bench tracking --scenario nuc_storm --duration 5 --seed 1 --frontends radiometric");
   ASSERT_EQ(r.rc, 0) << r.out;
+  const std::size_t rendered = r.out.find("rendered");
+  ASSERT_NE(rendered, std::string::npos) << r.out;
   int frozen = -1;
-  ASSERT_EQ(std::sscanf(r.out.substr(r.out.find("rendered")).c_str(), "rendered %*d frames in %*f s (%d frozen", &frozen), 1)
+  ASSERT_EQ(std::sscanf(r.out.c_str() + rendered, "rendered %*d frames in %*f s (%d frozen", &frozen), 1)
       << r.out;
   const std::size_t at = r.out.find("freeze of");
   ASSERT_NE(at, std::string::npos) << r.out;

@@ -395,7 +395,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
           }
         }
         std::ostringstream line;
-        char buf[200];
+        char buf[320];
         e.nuc_tracked += tracked;
         e.nuc_tracked_survived += tracked_kept;
         std::snprintf(buf, sizeof buf,

@@ -260,9 +260,9 @@ std::optional<Vec2> Simulator::visibleAt(const Vec3& p_w, const SE3& T_w_c, doub
 std::optional<Vec2> Simulator::seenPixel(const Vec3& p_w, Timestamp t_cam_ns) const {
   Vec2 now, past;
   if (!camera_.project(cameraPose(t_cam_ns).inverse() * p_w, &now)) return std::nullopt;
-  const double lag = sensor_->meanLagDelay() > 0 ? sensor_->lagReference() : 0.0;  // 0: no lag rendered
-  if (!(lag > 0)) return now;
-  if (!camera_.project(cameraPose(t_cam_ns - fromSeconds(lag)).inverse() * p_w, &past)) return std::nullopt;
+  if (!(sensor_->meanLagDelay() > 0)) return now;  // no lag rendered
+  if (!camera_.project(cameraPose(t_cam_ns - fromSeconds(sensor_->lagReference())).inverse() * p_w, &past))
+    return std::nullopt;
   return 0.5 * (now + past);
 }
 
