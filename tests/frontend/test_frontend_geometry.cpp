@@ -65,6 +65,48 @@ TEST(GyroPrior, PredictionMatchesProjectionOfRotatedPoints) {
   }
 }
 
+TEST(GyroPrior, ShapeIsTheLocalJacobianOfTheRotationsHomography) {
+  // Pinhole: uv1 = pi(H [uv0; 1]) with H = K R K^-1, so d uv1 / d uv0 = (H_2x2 - uv1 h_3^T) / w in
+  // closed form. A 35 deg turn: far from a rotation at the edges.
+  const CameraModel pin(640, 512, 420, 418, 321, 255, Distortion::None, {});
+  Mat3 K;
+  K << 420, 0, 321, 0, 418, 255, 0, 0, 1;
+  const Mat3 R = so3::exp(Vec3(0.1, 0.6, 0.05));
+  const Mat3 H = K * R * K.inverse();
+  int checked = 0;
+  for (double u = 40; u < 620; u += 60)
+    for (double v = 40; v < 500; v += 60) {
+      const Vec3 x = H * Vec3(u, v, 1);
+      if (x.z() <= 0) continue;
+      const Vec2 uv1 = x.head<2>() / x.z();
+      Mat2 expect;
+      for (int c = 0; c < 2; ++c) expect.col(c) = (H.block<2, 1>(0, c) - uv1 * H(2, c)) / x.z();
+      Mat2 J;
+      const auto got = predictWithRotation(pin, R, Vec2(u, v), nullptr, &J);
+      if (!got) continue;
+      EXPECT_LT((J - expect).norm(), 2e-3 * expect.norm()) << "at " << u << ", " << v;
+      ++checked;
+    }
+  EXPECT_GT(checked, 40);
+  // Distorted: against a fine numeric derivative of the prediction itself; and the angle agrees
+  // with the Jacobian's first column.
+  const CameraModel cam(640, 512, 420, 418, 321, 255, Distortion::RadTan, {-0.3, 0.09, 0.001, -0.0005});
+  for (const Vec2& uv0 : {Vec2(60, 70), Vec2(320, 250), Vec2(590, 440)}) {
+    Mat2 J, fine;
+    double angle = 0;
+    const auto p = predictWithRotation(cam, so3::exp(Vec3(0.05, -0.3, 0.1)), uv0, &angle, &J);
+    ASSERT_TRUE(p.has_value());
+    const double h = 0.01;
+    for (int c = 0; c < 2; ++c) {
+      const Vec2 d = Vec2::Unit(c) * h;
+      fine.col(c) = (*predictWithRotation(cam, so3::exp(Vec3(0.05, -0.3, 0.1)), uv0 + d) -
+                     *predictWithRotation(cam, so3::exp(Vec3(0.05, -0.3, 0.1)), uv0 - d)) / (2 * h);
+    }
+    EXPECT_LT((J - fine).norm(), 5e-3) << uv0.transpose();
+    EXPECT_NEAR(angle, std::atan2(J(1, 0), J(0, 0)), 0.01);
+  }
+}
+
 struct Scene {
   std::vector<Vec3> f0, f1;
   std::vector<int> wrong;

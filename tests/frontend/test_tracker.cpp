@@ -64,6 +64,32 @@ KltConfig config(WarpModel w, PhotometricModel m) {
   return c;
 }
 
+/// Pyramids of an image pair and the templates of img0's strongest Shi-Tomasi corners.
+struct PatchPair {
+  PatchPair(const cv::Mat& img0, const cv::Mat& img1, const KltConfig& cfg, int max_keypoints, int border)
+      : tracker(cfg) {
+    p0.build(img0, cfg.levels);
+    p1.build(img1, cfg.levels);
+    DetectorOptions opts;
+    opts.max_keypoints = max_keypoints;
+    opts.border = border;
+    kps = ShiTomasiDetector().detect(img0, cv::Mat(), opts);
+    tpl.reset(static_cast<int>(kps.size()), p0.levels(), tracker.numPoints());
+  }
+  Eigen::Vector2f uv(std::size_t i) const { return {kps[i].x, kps[i].y}; }
+  bool makeTemplate(std::size_t i) { return tracker.makeTemplate(p0, uv(i), tpl, static_cast<int>(i)); }
+  ImagePyramid p0, p1;
+  std::vector<Keypoint> kps;
+  PatchTracker tracker;
+  PatchTemplates tpl;
+};
+
+/// The image of uv under the 2x3 affine A.
+Eigen::Vector2f apply(const cv::Matx23d& A, const Eigen::Vector2f& uv) {
+  return {static_cast<float>(A(0, 0) * uv.x() + A(0, 1) * uv.y() + A(0, 2)),
+          static_cast<float>(A(1, 0) * uv.x() + A(1, 1) * uv.y() + A(1, 2))};
+}
+
 TEST(PatchPattern, SizesAndSymmetry) {
   EXPECT_EQ(makePatchPattern(PatchPatternType::Disc52, 1.f).size(), 52u);
   EXPECT_EQ(makePatchPattern(PatchPatternType::Square9, 1.f).size(), 81u);
@@ -160,30 +186,17 @@ TEST(Tracker, Se2RecoversInPlaneRotation) {
   const cv::Matx23d A = test::rotationAbout(320, 256, angle, 2.3, -1.2);
   const cv::Mat img0 = test::to16(tex), img1 = test::to16(test::warp(tex, A));
   // Start from the true position but with zero rotation: the rotation must be estimated.
-  KltConfig cfg = config(WarpModel::SE2, PhotometricModel::Affine);
-  ImagePyramid p0, p1;
-  p0.build(img0, cfg.levels);
-  p1.build(img1, cfg.levels);
-  ShiTomasiDetector det;
-  DetectorOptions opts;
-  opts.max_keypoints = 60;
-  opts.border = 60;
-  const auto kps = det.detect(img0, cv::Mat(), opts);
-  PatchTracker tracker(cfg);
-  PatchTemplates tpl;
-  tpl.reset(static_cast<int>(kps.size()), p0.levels(), tracker.numPoints());
+  PatchPair pp(img0, img1, config(WarpModel::SE2, PhotometricModel::Affine), 60, 60);
   std::vector<double> errs, angle_errs;
-  for (std::size_t i = 0; i < kps.size(); ++i) {
-    const Eigen::Vector2f uv(kps[i].x, kps[i].y);
-    ASSERT_TRUE(tracker.makeTemplate(p0, uv, tpl, static_cast<int>(i)));
-    const Eigen::Vector2f truth(static_cast<float>(A(0, 0) * uv.x() + A(0, 1) * uv.y() + A(0, 2)),
-                                static_cast<float>(A(1, 0) * uv.x() + A(1, 1) * uv.y() + A(1, 2)));
-    const auto r = tracker.track(p1, tpl, static_cast<int>(i), truth + Eigen::Vector2f(1.5f, -1.0f), 0.f, 1);
+  for (std::size_t i = 0; i < pp.kps.size(); ++i) {
+    ASSERT_TRUE(pp.makeTemplate(i));
+    const Eigen::Vector2f truth = apply(A, pp.uv(i));
+    const auto r = pp.tracker.track(pp.p1, pp.tpl, static_cast<int>(i), truth + Eigen::Vector2f(1.5f, -1.0f), 0.f, 1);
     if (r.status != TrackStatus::Ok) continue;
     errs.push_back((r.uv - truth).norm());
     angle_errs.push_back(std::abs(r.angle - angle));
   }
-  ASSERT_GE(errs.size(), 0.9 * kps.size());
+  ASSERT_GE(errs.size(), 0.9 * pp.kps.size());
   std::sort(errs.begin(), errs.end());
   std::sort(angle_errs.begin(), angle_errs.end());
   EXPECT_LT(errs[errs.size() / 2], 0.05);
@@ -197,26 +210,13 @@ TEST(Tracker, TranslationOnlyDegradesUnderRotationWithoutAngleGuess) {
   const double angle = 8.0 * M_PI / 180.0;
   const cv::Matx23d A = test::rotationAbout(320, 256, angle);
   const cv::Mat img0 = test::to16(tex), img1 = test::to16(test::warp(tex, A));
-  KltConfig cfg = config(WarpModel::Translation, PhotometricModel::Affine);
-  ImagePyramid p0, p1;
-  p0.build(img0, cfg.levels);
-  p1.build(img1, cfg.levels);
-  ShiTomasiDetector det;
-  DetectorOptions opts;
-  opts.max_keypoints = 60;
-  opts.border = 60;
-  const auto kps = det.detect(img0, cv::Mat(), opts);
-  PatchTracker tracker(cfg);
-  PatchTemplates tpl;
-  tpl.reset(static_cast<int>(kps.size()), p0.levels(), tracker.numPoints());
+  PatchPair pp(img0, img1, config(WarpModel::Translation, PhotometricModel::Affine), 60, 60);
   std::vector<double> err_no_angle, err_angle;
-  for (std::size_t i = 0; i < kps.size(); ++i) {
-    const Eigen::Vector2f uv(kps[i].x, kps[i].y);
-    ASSERT_TRUE(tracker.makeTemplate(p0, uv, tpl, static_cast<int>(i)));
-    const Eigen::Vector2f truth(static_cast<float>(A(0, 0) * uv.x() + A(0, 1) * uv.y() + A(0, 2)),
-                                static_cast<float>(A(1, 0) * uv.x() + A(1, 1) * uv.y() + A(1, 2)));
-    const auto a = tracker.track(p1, tpl, static_cast<int>(i), truth, 0.f, 0);
-    const auto b = tracker.track(p1, tpl, static_cast<int>(i), truth, static_cast<float>(angle), 0);
+  for (std::size_t i = 0; i < pp.kps.size(); ++i) {
+    ASSERT_TRUE(pp.makeTemplate(i));
+    const Eigen::Vector2f truth = apply(A, pp.uv(i));
+    const auto a = pp.tracker.track(pp.p1, pp.tpl, static_cast<int>(i), truth, 0.f, 0);
+    const auto b = pp.tracker.track(pp.p1, pp.tpl, static_cast<int>(i), truth, static_cast<float>(angle), 0);
     err_no_angle.push_back(a.status == TrackStatus::Ok ? (a.uv - truth).norm() : 10.0);
     err_angle.push_back(b.status == TrackStatus::Ok ? (b.uv - truth).norm() : 10.0);
   }
@@ -224,6 +224,40 @@ TEST(Tracker, TranslationOnlyDegradesUnderRotationWithoutAngleGuess) {
   std::sort(err_angle.begin(), err_angle.end());
   EXPECT_LT(err_angle[err_angle.size() / 2], 0.05);
   EXPECT_GT(err_no_angle[err_no_angle.size() / 2], 2.0 * err_angle[err_angle.size() / 2]);
+}
+
+TEST(Tracker, AGivenShapeTracksAScaledAndShearedPatch) {
+  // A patch seen 20 % closer and sheared (a long gap while walking, a big turn): the rigid
+  // pattern no longer fits it; given the warp's linear part (what the gyro's homography and the
+  // neighbours' flow supply) the alignment is exact again.
+  const cv::Mat tex = test::makeTexture(640, 512, 21);
+  const cv::Matx23d A(1.2, 0.08, 320 - 1.2 * 320 - 0.08 * 256 + 3.4, -0.05, 1.15, 256 + 0.05 * 320 - 1.15 * 256 - 2.2);
+  const cv::Mat img0 = test::to16(tex, 4.0, 1), img1 = test::to16(test::warp(tex, A), 4.0, 2);
+  PatchPair pp(img0, img1, config(WarpModel::Translation, PhotometricModel::Affine), 60, 80);
+  Eigen::Matrix2f shape;
+  shape << 1.2f, 0.08f, -0.05f, 1.15f;
+  std::vector<double> err_rigid, err_shape;
+  for (std::size_t i = 0; i < pp.kps.size(); ++i) {
+    ASSERT_TRUE(pp.makeTemplate(i));
+    const Eigen::Vector2f truth = apply(A, pp.uv(i)), guess = truth + Eigen::Vector2f(2.5f, -1.5f);
+    const auto a = pp.tracker.track(pp.p1, pp.tpl, static_cast<int>(i), guess, 0.f, 2);
+    const auto b = pp.tracker.track(pp.p1, pp.tpl, static_cast<int>(i), guess, 0.f, 2, false, &shape);
+    err_rigid.push_back(a.status == TrackStatus::Ok ? (a.uv - truth).norm() : 10.0);
+    err_shape.push_back(b.status == TrackStatus::Ok ? (b.uv - truth).norm() : 10.0);
+  }
+  std::sort(err_rigid.begin(), err_rigid.end());
+  std::sort(err_shape.begin(), err_shape.end());
+  const auto within = [](const std::vector<double>& e, double px) {
+    return std::count_if(e.begin(), e.end(), [&](double x) { return x < px; });
+  };
+  EXPECT_LT(err_shape[err_shape.size() / 2], 0.05);
+  EXPECT_GE(within(err_shape, 0.2), static_cast<long>(0.9 * err_shape.size()));
+  EXPECT_GT(err_rigid[err_rigid.size() / 2], 4.0 * err_shape[err_shape.size() / 2]);
+  // The identity shape is the rigid warp.
+  const Eigen::Matrix2f identity = Eigen::Matrix2f::Identity();
+  const auto r0 = pp.tracker.track(pp.p1, pp.tpl, 0, pp.uv(0), 0.f, 2);
+  const auto r1 = pp.tracker.track(pp.p1, pp.tpl, 0, pp.uv(0), 0.f, 2, false, &identity);
+  EXPECT_EQ(r0.uv, r1.uv);
 }
 
 TEST(Tracker, AffineModelIsInvariantToGainAndOffset) {

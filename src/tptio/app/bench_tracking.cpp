@@ -72,7 +72,8 @@ struct BenchTrackingArgs {
   double outlier_px = 1.0;
   FrontendConfig frontend;  // tuning overrides (defaults = FrontendConfig{})
   std::string pattern = toString(KltConfig{}.pattern);  // the tracker's default
-  bool no_fb = false, no_defects = false, no_retry = false, no_presmooth = false, presmooth = false;
+  bool no_fb = false, no_defects = false, no_retry = false, no_prior_shape = false, no_retry_shape = false;
+  bool no_presmooth = false, presmooth = false;
   bool delay_truth = false;
   bool per_frame = false;
   bool compare_reference = false;  // also run "radiometric" on the scalar reference kernels (in-process speed ratio)
@@ -194,6 +195,8 @@ int runBenchTracking(const BenchTrackingArgs& a) {
   fcfg.klt.pattern = parsePatchPattern(a.pattern);
   fcfg.forward_backward = !a.no_fb;
   fcfg.retry_from_neighbours = !a.no_retry;
+  fcfg.prior_shape = !a.no_prior_shape;
+  fcfg.retry_shape = !a.no_retry_shape;
   if (a.presmooth) fcfg.klt_presmooth = true;
   if (a.no_presmooth) fcfg.klt_presmooth = fcfg.klt_presmooth_weak_texture = false;
   fcfg.defect_pixels.enabled = !a.no_defects;
@@ -629,6 +632,9 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
   sub->add_option("--cooldown-min-tracks", a->frontend.cooldown_min_tracks, "cool-down only while the frame has at least this many tracks")
       ->capture_default_str();
   sub->add_flag("--no-retry", a->no_retry, "no second attempt from the neighbours' flow");
+  sub->add_flag("--no-prior-shape", a->no_prior_shape,
+                "the gyro prior gives each patch its in-plane angle only, not the local Jacobian of the rotation's homography");
+  sub->add_flag("--no-retry-shape", a->no_retry_shape, "the second attempt does not shape the patch by its neighbours' local affine change");
   sub->add_option("--retry-min-offset", a->frontend.retry_min_offset_px, "second attempt when the neighbours' residual is at least this, px")
       ->capture_default_str();
   sub->add_flag("--depth-edges", a->depth_edges, "diagnostics: share of lost/kept tracks on depth discontinuities");

@@ -90,6 +90,13 @@ struct FrontendConfig {
   /// docs/results_log.md), elsewhere within 0.05 % of each run.
   bool klt_presmooth_weak_texture = true;
   bool use_imu_prior = true;        ///< gyro rotation as the coarsest-level guess
+  /// The gyro prior also gives each patch its shape: the local Jacobian of the infinite
+  /// homography (rotation, scale, shear), not only its in-plane angle -- on the first frame after
+  /// a freeze and where the camera turned at least prior_shape_min_rotation_deg since the last
+  /// frame. (In every frame: demo / lab_loop / the hall 10 s, outliers 0.70 / 0.56 / 12.1 % ->
+  /// 0.68 / 0.64 / 12.4 %, and ~0.1 ms per frame.)
+  bool prior_shape = true;
+  double prior_shape_min_rotation_deg = 5.0;
   bool forward_backward = true;     ///< track back into the previous frame and compare
   float fb_threshold_px = 1.0f;     ///< max distance between the start and the back-tracked point
   int fb_levels = 0;                ///< levels for the backward pass (0: same as klt.levels)
@@ -99,6 +106,13 @@ struct FrontendConfig {
   float retry_radius_px = 80.0f;       ///< neighbours: converged tracks predicted within this distance
   float retry_min_offset_px = 4.0f;    ///< retry only when their median residual is at least this (0.5: outliers rise)
   bool retry_only_after_freeze = true; ///< only on the first frame after a NUC freeze (elsewhere outliers rise)
+  int retry_rounds = 3;                ///< rounds; each takes the neighbours the previous ones recovered
+  /// The retry also shapes the pattern by the neighbours' local affine change of the image
+  /// (least squares over their predicted -> tracked positions), forward by A and backward by
+  /// A^-1: a patch that moved along the rays or past a slanted surface over a long gap.
+  bool retry_shape = true;
+  float retry_min_shape_change = 0.05f;  ///< retry for the shape alone when ||A - I|| is at least this
+  float retry_max_stretch = 1.5f;        ///< A's singular values in [1 / this, this], or no shape
   /// Sensor-pinned tracks: a corner of the fixed-pattern noise is fixed on the sensor, so it
   /// "tracks" perfectly with zero flow while the camera moves. A track that stayed within
   /// pinned_max_motion_px of its birth pixel while the gyro rotation alone would have carried a

@@ -47,22 +47,38 @@ Mat3 cameraRotationFromGyro(const std::vector<ImuSample>& samples, Timestamp t0,
 }
 
 std::optional<Vec2> predictWithRotation(const CameraModel& camera, const Mat3& R_c1_c0, const Vec2& uv0,
-                                        double* angle) {
+                                        double* angle, Mat2* jacobian) {
   const auto f0 = camera.unproject(uv0);
   if (!f0) return std::nullopt;
   Vec2 uv1;
   if (!camera.project(R_c1_c0 * *f0, &uv1)) return std::nullopt;
+  auto map = [&](const Vec2& uv, Vec2* out) {
+    const auto f = camera.unproject(uv);
+    return f && camera.project(R_c1_c0 * *f, out);
+  };
+  bool have_jacobian = false;
+  if (jacobian) {
+    constexpr double kStep = 2.0;
+    Vec2 xp, xm, yp, ym;
+    have_jacobian = map(uv0 + Vec2(kStep, 0), &xp) && map(uv0 - Vec2(kStep, 0), &xm) &&
+                    map(uv0 + Vec2(0, kStep), &yp) && map(uv0 - Vec2(0, kStep), &ym);
+    if (have_jacobian) {
+      jacobian->col(0) = (xp - xm) / (2 * kStep);
+      jacobian->col(1) = (yp - ym) / (2 * kStep);
+    } else {
+      jacobian->setIdentity();
+    }
+  }
   if (angle) {
     // Direction of the image x axis at the feature, mapped through the rotation.
     constexpr double kStep = 4.0;
-    const auto g0 = camera.unproject(uv0 + Vec2(kStep, 0.0));
     Vec2 uv1b;
-    if (g0 && camera.project(R_c1_c0 * *g0, &uv1b)) {
-      const Vec2 d = uv1b - uv1;
-      *angle = std::atan2(d.y(), d.x());
-    } else {
+    if (have_jacobian)
+      *angle = std::atan2((*jacobian)(1, 0), (*jacobian)(0, 0));
+    else if (map(uv0 + Vec2(kStep, 0.0), &uv1b))
+      *angle = std::atan2(uv1b.y() - uv1.y(), uv1b.x() - uv1.x());
+    else
       *angle = 0.0;
-    }
   }
   return uv1;
 }

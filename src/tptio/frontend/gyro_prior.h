@@ -28,7 +28,10 @@ Mat3 cameraRotationFromGyro(const std::vector<ImuSample>& samples, Timestamp t0,
 /// pure rotation and for points at infinity). `angle` (optional): the in-plane rotation of a small
 /// patch around the pixel, in radians (image x toward image y). nullopt when the pixel cannot be
 /// unprojected or the rotated ray falls behind the camera.
+/// `jacobian` (optional): d uv1 / d uv0 there (central differences over +-2 px; the identity
+/// where a neighbour does not map): how a small patch is rotated, scaled and sheared -- under a
+/// large rotation, or toward the distorted edge, far from a rotation.
 std::optional<Vec2> predictWithRotation(const CameraModel& camera, const Mat3& R_c1_c0, const Vec2& uv0,
-                                        double* angle = nullptr);
+                                        double* angle = nullptr, Mat2* jacobian = nullptr);
 
 }  // namespace tptio

@@ -1,6 +1,7 @@
 #include "tptio/frontend/klt_tracker.h"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -24,12 +25,17 @@ constexpr int kMaxPoints = 232;  // Square15 (225) padded to a multiple of 8
 // The SIMD versions run over the padded points (padding = the center, always inside when the
 // pattern is) and exclude the padding from every sum.
 
+/// The warp of the pattern into the target: x = m00 ox + m01 oy + tx, y = m10 ox + m11 oy + ty.
+struct Warp2 {
+  float m00, m01, m10, m11, tx, ty;
+};
+
 bool sampleWarpedScalar(const float* data, int stride, float xmax, float ymax, const float* px, const float* py,
-                        int n, float c, float s, float tx, float ty, float* a, float* sum) {
+                        int n, const Warp2& w, float* a, float* sum) {
   float acc = 0;
   for (int i = 0; i < n; ++i) {
     const float ox = px[i], oy = py[i];
-    const float x = c * ox - s * oy + tx, y = s * ox + c * oy + ty;
+    const float x = w.m00 * ox + w.m01 * oy + w.tx, y = w.m10 * ox + w.m11 * oy + w.ty;
     if (!(x >= 0.f && y >= 0.f && x <= xmax && y <= ymax)) return false;
     a[i] = sampleBilinear(data, stride, x, y);
     acc += a[i];
@@ -122,11 +128,18 @@ TPTIO_AVX2_FN inline bool allInside(__m256 x, __m256 y, __m256 lo, __m256 xmax, 
 
 /// Bilinear samples of the 8 pattern points (px[0..7], py[0..7]) under the SE(2) warp
 /// x = R(c, s) o + t; false when one leaves [0, xmax] x [0, ymax].
+struct Warp2x8 {
+  __m256 m00, m01, m10, m11, tx, ty;
+  TPTIO_AVX2_FN explicit Warp2x8(const Warp2& w)
+      : m00(_mm256_set1_ps(w.m00)), m01(_mm256_set1_ps(w.m01)), m10(_mm256_set1_ps(w.m10)),
+        m11(_mm256_set1_ps(w.m11)), tx(_mm256_set1_ps(w.tx)), ty(_mm256_set1_ps(w.ty)) {}
+};
+
 TPTIO_AVX2_FN inline bool sampleWarped8(const float* data, int stride, __m256 vxmax, __m256 vymax, const float* px,
-                                        const float* py, __m256 vc, __m256 vs, __m256 vtx, __m256 vty, __m256* v) {
+                                        const float* py, const Warp2x8& w, __m256* v) {
   const __m256 ox = _mm256_loadu_ps(px), oy = _mm256_loadu_ps(py);
-  const __m256 x = _mm256_add_ps(_mm256_sub_ps(_mm256_mul_ps(vc, ox), _mm256_mul_ps(vs, oy)), vtx);
-  const __m256 y = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(vs, ox), _mm256_mul_ps(vc, oy)), vty);
+  const __m256 x = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(w.m00, ox), _mm256_mul_ps(w.m01, oy)), w.tx);
+  const __m256 y = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(w.m10, ox), _mm256_mul_ps(w.m11, oy)), w.ty);
   if (!allInside(x, y, _mm256_setzero_ps(), vxmax, vymax)) return false;
   const __m256i ix = _mm256_cvttps_epi32(x), iy = _mm256_cvttps_epi32(y);  // x, y >= 0: truncation = floor
   const __m256 fx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(ix)), fy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(iy));
@@ -144,14 +157,13 @@ TPTIO_AVX2_FN inline bool sampleWarped8(const float* data, int stride, __m256 vx
 }
 
 TPTIO_AVX2_FN bool sampleWarpedAvx2(const float* data, int stride, float xmax, float ymax, const float* px,
-                                    const float* py, int n, int padded, float c, float s, float tx, float ty, float* a,
-                                    float* sum) {
-  const __m256 vc = _mm256_set1_ps(c), vs = _mm256_set1_ps(s), vtx = _mm256_set1_ps(tx), vty = _mm256_set1_ps(ty);
+                                    const float* py, int n, int padded, const Warp2& warp, float* a, float* sum) {
+  const Warp2x8 w(warp);
   const __m256 vxmax = _mm256_set1_ps(xmax), vymax = _mm256_set1_ps(ymax);
   __m256 acc = _mm256_setzero_ps();
   for (int k = 0; k < padded; k += 8) {
     __m256 v;
-    if (!sampleWarped8(data, stride, vxmax, vymax, px + k, py + k, vc, vs, vtx, vty, &v)) return false;
+    if (!sampleWarped8(data, stride, vxmax, vymax, px + k, py + k, w, &v)) return false;
     _mm256_storeu_ps(a + k, v);
     acc = _mm256_add_ps(acc, k + 8 <= n ? v : _mm256_and_ps(v, laneMask(k, n)));
   }
@@ -205,16 +217,16 @@ TPTIO_AVX2_FN bool sampleTemplateAvx2(const float* data, int stride, float xmax,
 /// well conditioned), S1 = sum d_i, S2 = sum d_i^2 and P_k = sum_i J_ki d_i. False when a point
 /// leaves [0, xmax] x [0, ymax].
 TPTIO_AVX2_FN bool sampleAccumulateAvx2(const float* data, int stride, float xmax, float ymax, const float* px,
-                                        const float* py, int n, int padded, float c, float s, float tx, float ty,
+                                        const float* py, int n, int padded, const Warp2& warp,
                                         const float* J, float* ref_out, float* s1, float* s2, float P[3]) {
-  const __m256 vc = _mm256_set1_ps(c), vs = _mm256_set1_ps(s), vtx = _mm256_set1_ps(tx), vty = _mm256_set1_ps(ty);
+  const Warp2x8 w(warp);
   const __m256 vxmax = _mm256_set1_ps(xmax), vymax = _mm256_set1_ps(ymax);
   __m256 acc1 = _mm256_setzero_ps(), acc2 = _mm256_setzero_ps();
   __m256 p0 = _mm256_setzero_ps(), p1 = _mm256_setzero_ps(), p2 = _mm256_setzero_ps();
   __m256 vref = _mm256_setzero_ps();
   for (int k = 0; k < padded; k += 8) {
     __m256 v;
-    if (!sampleWarped8(data, stride, vxmax, vymax, px + k, py + k, vc, vs, vtx, vty, &v)) return false;
+    if (!sampleWarped8(data, stride, vxmax, vymax, px + k, py + k, w, &v)) return false;
     if (k == 0) vref = _mm256_permutevar8x32_ps(v, _mm256_setzero_si256());  // broadcast lane 0
     __m256 d = _mm256_sub_ps(v, vref);
     p0 = _mm256_fmadd_ps(_mm256_loadu_ps(J + k), d, p0);  // J = 0 in the padding
@@ -342,16 +354,16 @@ TPTIO_AVX2_FN bool normalizeTemplateAvx2(const float* a, const float* G0, const 
 /// loop): with d_i = a_i - a_0 and e_i = t_i - t_0, cov = sum d e - (sum d)(sum e) / n etc.
 /// False when a point leaves [0, xmax] x [0, ymax].
 TPTIO_AVX2_FN bool sampleZnccAvx2(const float* data, int stride, float xmax, float ymax, const float* px,
-                                  const float* py, int n, int padded, float c, float s, float tx, float ty,
+                                  const float* py, int n, int padded, const Warp2& warp,
                                   const float* tv, float* zncc) {
-  const __m256 vc = _mm256_set1_ps(c), vs = _mm256_set1_ps(s), vtx = _mm256_set1_ps(tx), vty = _mm256_set1_ps(ty);
+  const Warp2x8 w(warp);
   const __m256 vxmax = _mm256_set1_ps(xmax), vymax = _mm256_set1_ps(ymax);
   __m256 sd = _mm256_setzero_ps(), sdd = _mm256_setzero_ps(), sdt = _mm256_setzero_ps();
   __m256 st = _mm256_setzero_ps(), stt = _mm256_setzero_ps(), vref = _mm256_setzero_ps();
   const __m256 tref = _mm256_set1_ps(tv[0]);  // mean-normalized values are ~1: one-pass sums need a reference
   for (int k = 0; k < padded; k += 8) {
     __m256 v;
-    if (!sampleWarped8(data, stride, vxmax, vymax, px + k, py + k, vc, vs, vtx, vty, &v)) return false;
+    if (!sampleWarped8(data, stride, vxmax, vymax, px + k, py + k, w, &v)) return false;
     if (k == 0) vref = _mm256_permutevar8x32_ps(v, _mm256_setzero_si256());
     __m256 d = _mm256_sub_ps(v, vref);
     __m256 t = _mm256_sub_ps(_mm256_loadu_ps(tv + k), tref);
@@ -673,7 +685,7 @@ bool PatchTracker::chooseFinestLevel(const ImagePyramid& pyr, const Eigen::Vecto
 
 TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates& templates, int slot,
                                 const Eigen::Vector2f& guess_uv, float guess_angle,
-                                int coarsest_level, bool angle_prior) const {
+                                int coarsest_level, bool angle_prior, const Eigen::Matrix2f* shape) const {
   TrackResult res;
   const bool se2 = config_.warp == WarpModel::SE2;
   const bool affine = config_.photometric == PhotometricModel::Affine;
@@ -683,18 +695,32 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
   if (!templates.valid(slot, fin)) return res;  // BadTemplate
 
   float angle = guess_angle;
-  float c = std::cos(angle), s = std::sin(angle);
+  // The warp's linear part M = S R(angle - guess_angle), S the given shape or R(guess_angle); the
+  // increment composes as t <- t + M v.
+  const Eigen::Matrix2f S = shape ? *shape : Eigen::Rotation2Df(guess_angle).toRotationMatrix();
+  Warp2 W{};
+  auto setLinear = [&]() {
+    const float c = std::cos(angle - guess_angle), s = std::sin(angle - guess_angle);
+    W.m00 = S(0, 0) * c + S(0, 1) * s;
+    W.m01 = -S(0, 0) * s + S(0, 1) * c;
+    W.m10 = S(1, 0) * c + S(1, 1) * s;
+    W.m11 = -S(1, 0) * s + S(1, 1) * c;
+  };
+  setLinear();
   const float s_top = ImagePyramid::levelScale(top);
-  float tx = guess_uv.x() * s_top, ty = guess_uv.y() * s_top;
+  float& tx = W.tx;
+  float& ty = W.ty;
+  tx = guess_uv.x() * s_top;
+  ty = guess_uv.y() * s_top;
   float last_step = std::numeric_limits<float>::infinity();
   alignas(32) std::array<float, kMaxPoints> a;
   auto sample = [&](const Lattice& lat, const float* data, int stride, float xmax, float ymax, float* sum) {
 #ifdef TPTIO_KLT_AVX2
     if (simd_)
-      return sampleWarpedAvx2(data, stride, xmax, ymax, lat.px.data(), lat.py.data(), lat.n, lat.padded, c, s, tx, ty,
-                              a.data(), sum);
+      return sampleWarpedAvx2(data, stride, xmax, ymax, lat.px.data(), lat.py.data(), lat.n, lat.padded, W, a.data(),
+                              sum);
 #endif
-    return sampleWarpedScalar(data, stride, xmax, ymax, lat.px.data(), lat.py.data(), lat.n, c, s, tx, ty, a.data(), sum);
+    return sampleWarpedScalar(data, stride, xmax, ymax, lat.px.data(), lat.py.data(), lat.n, W, a.data(), sum);
   };
 
   for (int l = top; l >= fin; --l) {
@@ -724,7 +750,7 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
 #ifdef TPTIO_KLT_AVX2
       if (simd_) {
         float ref = 0, S1 = 0, S2 = 0, P[3];
-        inside = sampleAccumulateAvx2(data, stride, xmax, ymax, lat.px.data(), lat.py.data(), n, np, c, s, tx, ty, J,
+        inside = sampleAccumulateAvx2(data, stride, xmax, ymax, lat.px.data(), lat.py.data(), n, np, W, J,
                                       &ref, &S1, &S2, P);
         if (inside) {
           const float* sm = templates.sums(slot, l);
@@ -784,12 +810,11 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
         dx = A * vx - B * vy;
         dy = B * vx + A * vy;
       }
-      tx += c * dx - s * dy;
-      ty += s * dx + c * dy;
+      tx += W.m00 * dx + W.m01 * dy;
+      ty += W.m10 * dx + W.m11 * dy;
       if (se2) {
         angle += w;
-        c = std::cos(angle);
-        s = std::sin(angle);
+        setLinear();
       }
       ++res.iterations;
       last_step = std::sqrt(vx * vx + vy * vy) + std::abs(w) * radius_;
@@ -812,7 +837,7 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
 #ifdef TPTIO_KLT_AVX2
   if (simd_) {
     inside = sampleZnccAvx2(img.ptr<float>(), static_cast<int>(img.step1()), img.cols - 1.001f, img.rows - 1.001f,
-                            lat.px.data(), lat.py.data(), n, lat.padded, c, s, tx, ty, tv, &res.zncc);
+                            lat.px.data(), lat.py.data(), n, lat.padded, W, tv, &res.zncc);
   } else
 #endif
   {

@@ -195,9 +195,13 @@ class PatchTracker {
   /// level (0, or 1 for a weak patch: PatchTemplates::finestLevel); uv is always level 0's.
   /// angle_prior: the guess angle is a measurement (the gyro's), held with
   /// KltConfig::angle_prior_weight (SE2 only; no effect when the weight is 0).
+  /// shape: the fixed linear part S of the warp at the guess (not optimized), x_i = S R(theta -
+  /// guess_angle) o_i + t: e.g. the local Jacobian of the gyro's infinite homography, which a
+  /// large rotation makes far from a rotation (a patch carried from the image's edge to its
+  /// centre shrinks), times a scale change. nullptr: R(guess_angle).
   TrackResult track(const ImagePyramid& target, const PatchTemplates& templates, int slot,
                     const Eigen::Vector2f& guess_uv, float guess_angle, int coarsest_level,
-                    bool angle_prior = false) const;
+                    bool angle_prior = false, const Eigen::Matrix2f* shape = nullptr) const;
 
  private:
   /// A sampling pattern as the kernels take it: offsets padded with zeros (the center) to a

@@ -1,5 +1,6 @@
 #include "tptio/frontend/radiometric_frontend.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -257,12 +258,23 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     const std::size_t n = tracks.size();
     pred_uv_.resize(n);
     pred_angle_.resize(n);
+    pred_shape_.resize(n);
+    // Between consecutive frames the homography is a rotation to within ~1 % (and its Jacobian
+    // costs time and, measured, a few more outliers); across a freeze or a fast turn it is not.
+    const double rotation_deg = Eigen::AngleAxisd(R_c1_c0).angle() * 180.0 / M_PI;
+    const bool shape_prior =
+        use_prior && config_.prior_shape && (after_freeze_ || rotation_deg >= config_.prior_shape_min_rotation_deg);
     for (std::size_t i = 0; i < n; ++i) {
       double a = 0;
+      Mat2 J = Mat2::Identity();
       const Vec2 uv0 = tracks[i].uv.cast<double>();
-      const auto p = use_prior ? predictWithRotation(camera_, R_c1_c0, uv0, &a) : std::optional<Vec2>(uv0);
+      const auto p = use_prior ? predictWithRotation(camera_, R_c1_c0, uv0, &a, shape_prior ? &J : nullptr)
+                               : std::optional<Vec2>(uv0);
       pred_uv_[i] = p ? *p : uv0;
       pred_angle_[i] = p ? a : 0.0;
+      // The patch's shape in this frame: the prediction's local Jacobian (its template is sampled
+      // on the previous frame's pixel axes).
+      pred_shape_[i] = J.cast<float>();
       tracks[i].rotation_shift += (pred_uv_[i] - uv0).cast<float>();
     }
     std::size_t kept_pinned = 0;
@@ -319,12 +331,16 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     };
     // Track i's templates go to slot i of tmpl_cur_ (new detections get slots n and up): the
     // attempts are independent and run in parallel, with the same result on any thread count.
-    auto attempt = [&](std::size_t i, const Vec2& offset) {
+    auto attempt = [&](std::size_t i, const Vec2& offset, const Eigen::Matrix2f& change) {
       const int slot = static_cast<int>(i);
       Attempt at;
       Track& tr = tracks[i];
+      // The patch's shape: the prior's (or its angle's rotation) times the neighbours' change.
+      const bool changed = !change.isIdentity(1e-6f);
+      const Eigen::Matrix2f shape =
+          change * (shape_prior ? pred_shape_[i] : Eigen::Rotation2Df(static_cast<float>(pred_angle_[i])).toRotationMatrix());
       at.r = tracker_.track(pyr_cur_, tmpl_prev_, tr.slot, (pred_uv_[i] + offset).cast<float>(),
-                            static_cast<float>(pred_angle_[i]), top, use_prior);
+                            static_cast<float>(pred_angle_[i]), top, use_prior, shape_prior || changed ? &shape : nullptr);
       const TrackResult& r = at.r;
       if (r.status != TrackStatus::Ok) {
         switch (r.status) {
@@ -349,11 +365,15 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
         // The backward guess comes from the prior (and the same offset, reversed), not from the
         // forward answer, so the check is an independent second alignment.
         double a = 0;
+        Mat2 Jb = Mat2::Identity();
         const Vec2 uv1 = r.uv.cast<double>();
-        const auto g = use_prior ? predictWithRotation(camera_, R_c0_c1, uv1, &a) : std::optional<Vec2>(uv1);
+        const auto g = use_prior ? predictWithRotation(camera_, R_c0_c1, uv1, &a, shape_prior ? &Jb : nullptr)
+                                 : std::optional<Vec2>(uv1);
         const Vec2 guess = (g ? *g : uv1) - offset;
-        const TrackResult bw =
-            tracker_.track(pyr_prev_, tmpl_cur_, slot, guess.cast<float>(), static_cast<float>(a), fb_top, use_prior);
+        const Eigen::Matrix2f shape_back =  // the new template is on this frame's axes
+            (shape_prior ? Jb.cast<float>() : Eigen::Rotation2Df(static_cast<float>(a)).toRotationMatrix()) * change.inverse();
+        const TrackResult bw = tracker_.track(pyr_prev_, tmpl_cur_, slot, guess.cast<float>(), static_cast<float>(a),
+                                              fb_top, use_prior, shape_prior || changed ? &shape_back : nullptr);
         if (bw.status != TrackStatus::Ok || (bw.uv - tr.uv).norm() > config_.fb_threshold_px) {
           at.why = LossReason::ForwardBackward;
           return at;
@@ -370,7 +390,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     };
     std::vector<Attempt> first(n);
     pool_.parallelFor(static_cast<int>(n), 8, [&](int begin, int end) {
-      for (int i = begin; i < end; ++i) first[i] = attempt(i, Vec2::Zero());
+      for (int i = begin; i < end; ++i) first[i] = attempt(i, Vec2::Zero(), Eigen::Matrix2f::Identity());
     });
     next_slot_ = static_cast<int>(n);
     std::vector<std::pair<std::size_t, Attempt>> failed;
@@ -385,7 +405,12 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     // Second chance from the neighbours' flow: where the gyro prediction is off (translation
     // parallax, long gaps such as a NUC freeze), the tracks around a failed one that did converge
     // tell how far off; retry from the prediction corrected by their median residual.
-    if (config_.retry_from_neighbours && (after_freeze_ || !config_.retry_only_after_freeze) && !failed.empty()) {
+    // In rounds: the tracks a round recovers are the neighbours of the next (a failed track with
+    // few converged neighbours first gets the global median, which is off where the depth differs).
+    tried_offset_.assign(n, Vec2(0, 0));
+    const bool retry = config_.retry_from_neighbours && (after_freeze_ || !config_.retry_only_after_freeze);
+    for (int round = 0, recovered = 1; retry && recovered > 0 && round < config_.retry_rounds && !failed.empty(); ++round) {
+      recovered = 0;
       residual_uv_.clear();
       residual_d_.clear();
       for (std::size_t i = 0; i < n; ++i)
@@ -407,7 +432,58 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
           dy.push_back(d.y());
         }
         const Vec2 global = median();
+        // The local shape change of the image around a failed track (moving along the rays, or
+        // past a slanted surface, across a long gap: a patch 20 % larger or sheared fails a
+        // rigid alignment): the affine map A with q_k - q_c = A (p_k - p_c) over its converged
+        // neighbours (p predicted, q tracked, c their centroid), fitted by least squares, refitted
+        // once without those more than 3x the median residual off. Identity with fewer than 4
+        // neighbours, a degenerate spread, or singular values outside
+        // [1 / retry_max_stretch, retry_max_stretch].
+        auto neighbourShape = [&](const Vec2& at_uv, double radius2) -> Mat2 {
+          near_.clear();
+          for (std::size_t k = 0; k < residual_uv_.size(); ++k)
+            if ((residual_uv_[k] - at_uv).squaredNorm() < radius2) near_.push_back(k);
+          Mat2 A = Mat2::Identity();
+          for (int pass = 0; pass < 2; ++pass) {
+            if (near_.size() < 4) return Mat2::Identity();
+            Vec2 pc = Vec2::Zero(), qc = Vec2::Zero();
+            for (std::size_t k : near_) {
+              pc += residual_uv_[k];
+              qc += residual_uv_[k] + residual_d_[k];
+            }
+            pc /= double(near_.size());
+            qc /= double(near_.size());
+            Mat2 Spp = Mat2::Zero(), Sqp = Mat2::Zero();
+            for (std::size_t k : near_) {
+              const Vec2 dp = residual_uv_[k] - pc, dq = residual_uv_[k] + residual_d_[k] - qc;
+              Spp += dp * dp.transpose();
+              Sqp += dq * dp.transpose();
+            }
+            // A spread of less than ~10 px along some direction does not fix A there.
+            const Eigen::SelfAdjointEigenSolver<Mat2> es(Spp / double(near_.size()));
+            if (es.eigenvalues()(0) < 100.0) return Mat2::Identity();
+            A = Sqp * Spp.inverse();
+            if (pass == 1) break;
+            ratios_.clear();
+            for (std::size_t k : near_)
+              ratios_.push_back((residual_uv_[k] + residual_d_[k] - qc - A * (residual_uv_[k] - pc)).norm());
+            std::vector<double> sorted = ratios_;
+            std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+            const double cut = 3.0 * std::max(sorted[sorted.size() / 2], 0.5);
+            std::size_t kept = 0;
+            for (std::size_t j = 0; j < near_.size(); ++j)
+              if (ratios_[j] <= cut) near_[kept++] = near_[j];
+            near_.resize(kept);
+          }
+          // A mirror, or a stretch beyond retry_max_stretch (squared singular values = eigenvalues
+          // of A^T A): wrong neighbours.
+          const Vec2 sv2 = Eigen::SelfAdjointEigenSolver<Mat2>(A.transpose() * A).eigenvalues();
+          const double m2 = double(config_.retry_max_stretch) * config_.retry_max_stretch;
+          if (A.determinant() <= 0 || sv2(0) < 1.0 / m2 || sv2(1) > m2) return Mat2::Identity();
+          return A;
+        };
         for (auto& [i, at] : failed) {
+          if (keep_[i]) continue;  // recovered in an earlier round
           dx.clear();
           dy.clear();
           for (std::size_t k = 0; k < residual_uv_.size(); ++k)
@@ -415,13 +491,19 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
               dx.push_back(residual_d_[k].x());
               dy.push_back(residual_d_[k].y());
             }
-          const Vec2 offset = dx.size() >= 3 ? median() : global;
-          if (offset.norm() < config_.retry_min_offset_px) continue;  // same start: same answer
-          Attempt again = attempt(i, offset);
+          const bool local = dx.size() >= 3;
+          const Vec2 offset = local ? median() : global;
+          const Mat2 shape = local && config_.retry_shape ? neighbourShape(pred_uv_[i], r2) : Mat2::Identity();
+          if ((offset - tried_offset_[i]).norm() < config_.retry_min_offset_px &&
+              (shape - Mat2::Identity()).norm() < config_.retry_min_shape_change)
+            continue;  // same start: same answer
+          tried_offset_[i] = offset;
+          Attempt again = attempt(i, offset, shape.cast<float>());
           if (again.ok) {
             accept(i, again.r);
             last_.coarse_finished += again.coarse;
             ++last_.retried_ok;
+            ++recovered;
           } else {
             at = again;
           }

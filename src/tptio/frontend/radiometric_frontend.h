@@ -58,7 +58,10 @@ class RadiometricFrontend : public Frontend {
   // Per-frame scratch (reused).
   std::vector<Vec2> pred_uv_;
   std::vector<Eigen::Vector2f> prev_uv_;
-  std::vector<Vec2> residual_uv_, residual_d_;
+  std::vector<Vec2> residual_uv_, residual_d_, tried_offset_;
+  std::vector<Eigen::Matrix2f> pred_shape_;
+  std::vector<std::size_t> near_;
+  std::vector<double> ratios_;
   struct CooldownSpot {
     Vec2 uv;          ///< current-frame pixel (moved with the rotation prediction)
     int frames_left;
