@@ -139,6 +139,7 @@ struct Eval {
   // Survival across events: ids alive before the event, checked at the first frame after.
   long nuc_before = 0, nuc_survived = 0, nuc_events = 0;
   long nuc_in_view = 0, nuc_in_view_survived = 0;  // the subset whose point is still in the image after the freeze
+  long nuc_on_edge = 0, nuc_on_edge_survived = 0;  // --depth-edges: ... of those in view, the ones on a depth edge
   long nuc_tracked = 0, nuc_tracked_survived = 0;  // ... of those, the ones seen in >= 2 frames before it (not fresh detections)
   long gain_before = 0, gain_survived = 0;
   std::map<std::int64_t, Vec2> before_nuc;  // snapshot at the last frame before a freeze
@@ -370,7 +371,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
           e.continued_depth_edge += onDepthEdge(simulator, e.prev_T_w_c, it->second);
       }
       if (e.waiting_nuc && nuc_ended) {
-        long alive = 0, in_view = 0, kept = 0, tracked = 0, tracked_kept = 0;
+        long alive = 0, in_view = 0, kept = 0, tracked = 0, tracked_kept = 0, on_edge = 0, on_edge_kept = 0;
         // The gyro prior's error across the freeze (the true rotation, the rotation-only
         // prediction against the truth: translation parallax the alignment must cover), for the
         // tracks kept and lost; and the reasons of the losses.
@@ -392,6 +393,10 @@ int runBenchTracking(const BenchTrackingArgs& a) {
               ++tracked;
               tracked_kept += survived;
             }
+            if (a.depth_edges && onDepthEdge(simulator, e.prev_T_w_c, kv.second)) {
+              ++on_edge;
+              on_edge_kept += survived;
+            }
             const auto p = predictWithRotation(cam.camera, R_c1_c0, kv.second);
             if (p) (survived ? off_kept : off_lost).push_back((*truth - *p).norm());
             if (!survived && why.count(kv.first)) ++lost_in_view[why[kv.first]];
@@ -407,6 +412,13 @@ int runBenchTracking(const BenchTrackingArgs& a) {
                       off_lost.empty() ? std::nan("") : quantile(off_lost, 0.5));
         line << buf;
         for (const auto& [r, c] : lost_in_view) line << " " << toString(r) << " " << c;
+        if (a.depth_edges) {
+          std::snprintf(buf, sizeof buf, "; on a depth edge %ld, %ld kept; elsewhere %ld, %ld kept", on_edge, on_edge_kept,
+                        in_view - on_edge, kept - on_edge_kept);
+          line << buf;
+          e.nuc_on_edge += on_edge;
+          e.nuc_on_edge_survived += on_edge_kept;
+        }
         e.nuc_lines.push_back(line.str());
         e.nuc_before += static_cast<long>(e.before_nuc.size());
         e.nuc_survived += alive;
@@ -593,6 +605,11 @@ int runBenchTracking(const BenchTrackingArgs& a) {
                   e.nuc_in_view > 0 && e.nuc_in_view_survived >= 0.9 * e.nuc_in_view ? "yes" : "NO",
                   100.0 * e.nuc_survived / e.nuc_before, e.nuc_before,
                   e.nuc_tracked ? 100.0 * e.nuc_tracked_survived / e.nuc_tracked : std::nan(""), e.nuc_tracked);
+    if (e.nuc_before > 0 && a.depth_edges) {
+      const long off = e.nuc_in_view - e.nuc_on_edge, off_kept = e.nuc_in_view_survived - e.nuc_on_edge_survived;
+      std::printf(" (off depth edges: %.1f%% of %ld; on them %.1f%% of %ld)", off ? 100.0 * off_kept / off : std::nan(""),
+                  off, e.nuc_on_edge ? 100.0 * e.nuc_on_edge_survived / e.nuc_on_edge : std::nan(""), e.nuc_on_edge);
+    }
     if (e.gain_before > 0)
       std::printf("; gain-jump survival %.1f%% >= 90%%: %s", 100.0 * e.gain_survived / e.gain_before,
                   e.gain_survived >= 0.9 * e.gain_before ? "yes" : "NO");
