@@ -1,6 +1,7 @@
 // Drives the tptio binary: every subcommand has --help, bad invocations give exit code 2.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <string>
@@ -77,4 +78,31 @@ TEST(Cli, BenchTrackingReportsEachNucFreeze) {
   EXPECT_LE(tracked_kept, kept);
   EXPECT_GE(kept, 0.85 * in_view) << r.out.substr(at, 300);  // 94 of 102 when written
   EXPECT_NE(r.out.find("NUC survival of the"), std::string::npos);
+}
+
+// The detector bench renders a scenario's frames itself; the equal-count column compares every
+// detector at the pair's smallest count (no more points than the sparsest detector kept).
+TEST(Cli, BenchDetectorsRendersAScenario) {
+  const Result r = runTptio("bench detectors --scenario demo --frames 4 --detectors harris,gftt --time-reps 1");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("4 images from scenario demo"), std::string::npos) << r.out;
+  double kp[2] = {0, 0}, kp_equal[2] = {0, 0};
+  const char* names[2] = {"\nharris ", "\ngftt "};
+  for (int i = 0; i < 2; ++i) {
+    const std::size_t at = r.out.find(names[i]);
+    ASSERT_NE(at, std::string::npos) << r.out;
+    double rep_a = -1, rep_b, hit, chance, t[4], kp_b, rep_equal = -1;
+    ASSERT_EQ(std::sscanf(r.out.c_str() + at + std::string(names[i]).size(), "%lf %lf %lf %lf %lf %lf %lf %lf %lf %lf %lf %lf",
+                          &rep_a, &rep_b, &hit, &chance, &t[0], &t[1], &t[2], &t[3], &kp[i], &kp_b, &rep_equal, &kp_equal[i]),
+              12)
+        << r.out.substr(at, 200);
+    EXPECT_GT(rep_a, 0.0);
+    EXPECT_LE(rep_a, 1.0);
+    EXPECT_GT(rep_equal, 0.0);
+    EXPECT_LE(rep_equal, 1.0);
+  }
+  EXPECT_EQ(kp_equal[0], kp_equal[1]);
+  EXPECT_LE(kp_equal[0], std::min(kp[0], kp[1]) + 0.5);
+  EXPECT_EQ(runTptio("bench detectors --scenario demo --images /tmp").rc, 2);
+  EXPECT_EQ(runTptio("bench detectors --scenario no_such_scenario").rc, 2);
 }

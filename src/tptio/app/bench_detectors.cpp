@@ -12,6 +12,12 @@
 // FPN hit rate (the paper's Fig. 7 test): strong column stripes are added to A, and the fraction
 // of the top-500 detections within 2 px of a stripe is reported, next to the chance level (the
 // fraction of the image's columns that lie within 2 px of a stripe).
+// Equal count ("rep(a=)"): per pair, every detector's best k_common points of setting (a), k_common
+// the fewest any detector delivered on that pair (A or B): a detector whose own threshold leaves
+// it few points is then compared at the same count as the others (repeatability grows as the
+// count shrinks).
+// Frames: a folder (--images), or --scenario: --frames raw frames of a simulator scenario, evenly
+// spaced over its default duration (frozen ones skipped), rendered in the process.
 // Time: median ms of detect() (including normalization / 8-bit conversion, NMS) at 240x320
 // and 640x512, single-threaded by default (--threads): wall time, and the process CPU time of
 // the call ("cpu ms"), which on a loaded machine is close to the unloaded single-thread time
@@ -29,6 +35,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <random>
 #include <sstream>
@@ -42,6 +49,8 @@
 #include "tptio/data/image_io.h"
 #include "tptio/frontend/baseline_detectors.h"
 #include "tptio/frontend/thermalpoint.h"
+#include "tptio/sim/scenario.h"
+#include "tptio/sim/simulator.h"
 
 namespace tptio::app {
 namespace {
@@ -51,6 +60,8 @@ namespace fs = std::filesystem;
 struct BenchArgs {
   std::string images, scenario, detectors = "thermalpoint,thermalpoint-half,harris,gftt,fast,orb,sift", model, csv;
   int pairs_per_image = 1, max_images = 0, holdout_every = 0, time_reps = 15, threads = 1;
+  int frames = 24;         ///< --scenario: frames rendered
+  unsigned sim_seed = 1;   ///< --scenario: simulator seed
   int top_a = 500, top_b = 300;  ///< top-k of settings (a) and (b)
   unsigned seed = 1;
   double eps = 3.0;
@@ -68,6 +79,10 @@ struct Row {
   double rep[2] = {0, 0};
   int rep_n[2] = {0, 0};
   double kp_sum[2] = {0, 0};  ///< keypoints per image (A and B), for each setting
+  double rep_equal = 0;       ///< setting (a) at the pair's common count
+  int rep_equal_n = 0;
+  double kp_equal_sum = 0;
+  std::vector<Keypoint> last_a, last_b;  ///< this pair's setting-(a) points (best first)
   double fpn_hits = 0, fpn_total = 0, chance = 0;
   int chance_n = 0;
   std::vector<double> ms240, ms512, cpu240, cpu512;
@@ -209,11 +224,26 @@ std::unique_ptr<Detector> makeRow(const std::string& token, const BenchArgs& a) 
 }
 
 int runBench(const BenchArgs& a) {
-  if (!a.scenario.empty() && a.images.empty())
-    throw InputError("--scenario: rendering simulator frames inside this benchmark is not available yet; "
-                     "write frames with `tptio simulate` and pass their folder with --images");
-  if (a.images.empty()) throw InputError("give --images DIR");
-  auto files = listImages(a.images);
+  if (a.scenario.empty() == a.images.empty()) throw InputError("give either --images DIR or --scenario NAME");
+  // The frames: files of a folder (loaded one at a time) or renders of a scenario.
+  std::vector<fs::path> files;
+  std::vector<cv::Mat> rendered;
+  std::string source = a.images;
+  if (!a.scenario.empty()) {
+    if (a.frames < 1) throw InputError("--frames: at least 1");
+    sim::SimConfig cfg = sim::scenarioConfig(a.scenario);
+    cfg.seed = a.sim_seed;
+    sim::Simulator simulator(cfg);
+    const int n = simulator.frameCount();
+    for (int i = 0; i < a.frames; ++i) {
+      sim::SimFrame fr = simulator.frame(std::min(n - 1, static_cast<int>((i + 0.5) * n / a.frames)));
+      if (!fr.frozen) rendered.push_back(fr.image);
+    }
+    source = "scenario " + a.scenario + " (seed " + std::to_string(a.sim_seed) + ")";
+    TPTIO_LOG(Info) << "bench detectors: rendered " << rendered.size() << " frames of " << a.scenario;
+  } else {
+    files = listImages(a.images);
+  }
   if (a.holdout_every > 1) {
     std::vector<fs::path> kept;
     for (size_t i = 0; i < files.size(); ++i)
@@ -237,11 +267,17 @@ int runBench(const BenchArgs& a) {
   std::mt19937 g(a.seed);
   cv::Mat first640;
   int used = 0;
-  for (const auto& path : files) {
-    LoadedImage li = loadImage(path.string(), true);
-    if (!li.ok() || (li.image.depth() != CV_16U && li.image.depth() != CV_8U)) {
-      TPTIO_LOG(Warn) << "skipping " << path << ": " << (li.ok() ? "not 8/16-bit" : li.error);
-      continue;
+  const std::size_t n_sources = rendered.empty() ? files.size() : rendered.size();
+  for (std::size_t src = 0; src < n_sources; ++src) {
+    LoadedImage li;
+    if (!rendered.empty()) {
+      li.image = rendered[src];
+    } else {
+      li = loadImage(files[src].string(), true);
+      if (!li.ok() || (li.image.depth() != CV_16U && li.image.depth() != CV_8U)) {
+        TPTIO_LOG(Warn) << "skipping " << files[src] << ": " << (li.ok() ? "not 8/16-bit" : li.error);
+        continue;
+      }
     }
     ++used;
     if (first640.empty()) cv::resize(li.image, first640, cv::Size(640, 512), 0, 0, cv::INTER_AREA);
@@ -270,6 +306,10 @@ int runBench(const BenchArgs& a) {
           o.border = 4;
           const auto ka = r.det->detect(A, maskA, o), kb = r.det->detect(B, maskB, o);
           r.kp_sum[s] += 0.5 * double(ka.size() + kb.size());
+          if (s == 0) {
+            r.last_a = ka;
+            r.last_b = kb;
+          }
           if (ka.empty() && kb.empty()) {
             r.rep_n[s] += 1;  // counts as 0
             continue;
@@ -278,6 +318,18 @@ int runBench(const BenchArgs& a) {
           r.rep[s] += double(ca + cb) / double(ka.size() + kb.size());
           r.rep_n[s] += 1;
         }
+      }
+      // Setting (a) at the pair's common count.
+      std::size_t k_common = std::numeric_limits<std::size_t>::max();
+      for (const auto& r : rows) k_common = std::min({k_common, r.last_a.size(), r.last_b.size()});
+      for (auto& r : rows) {
+        r.rep_equal_n += 1;
+        r.kp_equal_sum += double(k_common);
+        if (k_common == 0) continue;  // counts as 0
+        const std::vector<Keypoint> ka(r.last_a.begin(), r.last_a.begin() + k_common),
+            kb(r.last_b.begin(), r.last_b.begin() + k_common);
+        const int ca = countCorrect(warp(ka, H), kb, a.eps), cb = countCorrect(warp(kb, Hinv), ka, a.eps);
+        r.rep_equal += double(ca + cb) / double(2 * k_common);
       }
     }
     // FPN hit rate on A + strong column stripes
@@ -308,7 +360,8 @@ int runBench(const BenchArgs& a) {
       }
     }
   }
-  if (used == 0) throw InputError(where(a.images, 0, "no readable 8/16-bit image"));
+  if (used == 0) throw InputError(rendered.empty() ? where(a.images, 0, "no readable 8/16-bit image")
+                                                  : "--scenario: every rendered frame was frozen");
   // timing: repetitions interleave the detectors (load changes hit all alike); 2 warm-up rounds
   // per size
   {
@@ -341,18 +394,20 @@ int runBench(const BenchArgs& a) {
     }
   }
   std::ostringstream table;
-  table << "detector benchmark: " << used << " images from " << a.images << ", " << a.pairs_per_image
+  table << "detector benchmark: " << used << " images from " << source << ", " << a.pairs_per_image
         << " pair(s) each, seed " << a.seed << ", top-k (a) " << a.top_a << " / (b) " << a.top_b << ", eps " << a.eps << ", threads " << a.threads
         << ", ThermalPoint threshold " << a.tp_threshold << "\n";
   table << std::left << std::setw(34) << "detector" << std::right << std::setw(10) << "rep(a)" << std::setw(10)
         << "rep(b)" << std::setw(10) << "FPN hit" << std::setw(10) << "chance" << std::setw(12) << "ms 240x320"
         << std::setw(12) << "ms 640x512" << std::setw(12) << "cpu 240x320" << std::setw(12) << "cpu 640x512"
-        << std::setw(9) << "kp(a)" << std::setw(9) << "kp(b)" << "\n";
+        << std::setw(9) << "kp(a)" << std::setw(9) << "kp(b)" << std::setw(10) << "rep(a=)" << std::setw(9) << "kp(a=)"
+        << "\n";
   std::ofstream csv;
   if (!a.csv.empty()) {
     csv.open(a.csv);
     if (!csv) throw InputError(where(a.csv, 0, "cannot write"));
-    csv << "detector,rep_a,rep_b,fpn_hit_rate,fpn_chance,ms_240x320,ms_640x512,cpu_ms_240x320,cpu_ms_640x512,kp_a,kp_b\n";
+    csv << "detector,rep_a,rep_b,fpn_hit_rate,fpn_chance,ms_240x320,ms_640x512,cpu_ms_240x320,cpu_ms_640x512,kp_a,kp_b,"
+           "rep_a_equal_count,kp_equal_count\n";
   }
   for (const auto& r : rows) {
     const double ra = r.rep[0] / std::max(1, r.rep_n[0]), rb = r.rep[1] / std::max(1, r.rep_n[1]);
@@ -363,10 +418,12 @@ int runBench(const BenchArgs& a) {
           << std::setprecision(2) << std::setw(12) << m240 << std::setw(12) << m512 << std::setw(12) << c240
           << std::setw(12) << c512 << std::setprecision(0)
           << std::setw(9) << r.kp_sum[0] / std::max(1, r.rep_n[0]) << std::setw(9) << r.kp_sum[1] / std::max(1, r.rep_n[1])
-          << "\n";
+          << std::setprecision(3) << std::setw(10) << r.rep_equal / std::max(1, r.rep_equal_n) << std::setprecision(0)
+          << std::setw(9) << r.kp_equal_sum / std::max(1, r.rep_equal_n) << "\n";
     if (csv) csv << r.label << ',' << ra << ',' << rb << ',' << hit << ',' << ch << ',' << m240 << ',' << m512 << ',' << c240
                  << ',' << c512 << ','
-                 << r.kp_sum[0] / std::max(1, r.rep_n[0]) << ',' << r.kp_sum[1] / std::max(1, r.rep_n[1]) << '\n';
+                 << r.kp_sum[0] / std::max(1, r.rep_n[0]) << ',' << r.kp_sum[1] / std::max(1, r.rep_n[1]) << ','
+                 << r.rep_equal / std::max(1, r.rep_equal_n) << ',' << r.kp_equal_sum / std::max(1, r.rep_equal_n) << '\n';
   }
   bool any_stage = false;
   for (const auto& r : rows) any_stage = any_stage || !r.stage[0][0].empty();
@@ -397,7 +454,9 @@ void addBenchDetectors(CLI::App& bench, Registry& reg) {
   auto a = std::make_shared<BenchArgs>();
   auto* sub = bench.add_subcommand("detectors", "detector repeatability / FPN hit rate / time");
   sub->add_option("--images", a->images, "folder of 8/16-bit frames (e.g. ../shared/data/flir_adas_16bit)");
-  sub->add_option("--scenario", a->scenario, "simulator scenario (not yet: use tptio simulate + --images)");
+  sub->add_option("--scenario", a->scenario, "simulator scenario (tptio simulate --list): its frames instead of --images");
+  sub->add_option("--frames", a->frames, "--scenario: frames rendered, evenly spaced over its default duration")->capture_default_str();
+  sub->add_option("--sim-seed", a->sim_seed, "--scenario: simulator seed")->capture_default_str();
   sub->add_option("--detectors", a->detectors,
                   "comma list: thermalpoint[-half][-ref|-nostem][@MODEL.onnx] (-ref: the previous dense post-processing "
                   "and the whole graph in cv::dnn; -nostem: the new post-processing, the whole graph in cv::dnn), "
