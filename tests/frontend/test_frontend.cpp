@@ -493,3 +493,40 @@ TEST(Frontend, OutputIsConsistentAndLimited) {
 
 }  // namespace
 }  // namespace tptio
+
+namespace tptio {
+namespace {
+
+// detection_interval: an expensive detector runs only every N frames while the frame keeps
+// enough tracks; below detection_min_fraction x max_features it runs at once.
+TEST(Frontend, DetectionIntervalSkipsFramesWhileTracksLast) {
+  RotatingRig rig(37);
+  auto run = [&](int interval, double min_fraction) {
+    FrontendConfig cfg;
+    cfg.detection_interval = interval;
+    cfg.detection_min_fraction = min_fraction;
+    auto fe = makeFrontend("radiometric", rig.camera(), SE3(), cfg);
+    std::vector<int> detected_in;  // frames with fresh detections
+    Mat3 R = Mat3::Identity();
+    for (int k = 0; k < 13; ++k) {
+      // A steady pan: ~10 px per frame, tracks leave at one edge and leave room for new ones.
+      const Mat3 Rn = k == 0 ? R : Mat3(R * so3::exp(Vec3(0.0, 0.025, 0.0)));
+      const auto ff = fe->process(k * kDt, rig.render(Rn, 1, 0, 1 + k),
+                                  k == 0 ? std::vector<ImuSample>{} : RotatingRig::gyro(R, Rn, (k - 1) * kDt, k * kDt));
+      R = Rn;
+      for (const auto& f : ff.features)
+        if (f.track_length == 1) {
+          detected_in.push_back(k);
+          break;
+        }
+    }
+    return detected_in;
+  };
+  const auto every = run(1, 0.5), third = run(3, 0.0), starved = run(3, 1.01);
+  EXPECT_GE(every.size(), 12u);  // room opens every frame
+  EXPECT_EQ(third, (std::vector<int>{0, 3, 6, 9, 12}));
+  EXPECT_EQ(starved, every);  // never enough tracks: every frame, as without the interval
+}
+
+}  // namespace
+}  // namespace tptio

@@ -41,6 +41,10 @@ enum class EightBitStretch {
 struct FrontendConfig {
   // Feature management (both frontends).
   int max_features = 160;           ///< paper's tracking test: 160
+  /// Radiometric: new detections only every this many frames (1: every frame) while the frame
+  /// keeps at least detection_min_fraction x max_features tracks, and at once after a freeze.
+  int detection_interval = 1;
+  double detection_min_fraction = 0.5;
   int nms_radius = 8;               ///< paper: 8 px between features
   int border = 8;                   ///< px, no detections closer to the edge
   float min_track_distance = 2.0f;  ///< px, merged tracks: the shorter is dropped

@@ -50,6 +50,12 @@ RadiometricFrontend::RadiometricFrontend(std::string name, const CameraModel& ca
 void RadiometricFrontend::detectNew(const cv::Mat& image, double noise_sigma) {
   const int capacity = manager_.freeCapacity();
   if (capacity <= 0) return;
+  // An expensive detector (ThermalPoint: ~20 ms a frame) only every detection_interval frames
+  // while the frame still has detection_min_fraction of max_features; at once after a freeze.
+  const bool full_enough = static_cast<double>(manager_.tracks().size()) >=
+                           config_.detection_min_fraction * static_cast<double>(config_.max_features);
+  if (++frames_since_detection_ < config_.detection_interval && full_enough && !after_freeze_) return;
+  frames_since_detection_ = 0;
   DetectorOptions opts;
   opts.max_keypoints = capacity;
   opts.nms_radius = config_.nms_radius;

@@ -60,6 +60,7 @@ class RadiometricFrontend : public Frontend {
   std::vector<Eigen::Vector2f> prev_uv_;
   std::vector<Vec2> residual_uv_, residual_d_, tried_offset_;
   std::vector<Eigen::Matrix2f> pred_shape_;
+  int frames_since_detection_ = 1 << 20;  ///< FrontendConfig::detection_interval (large: detect on the first frame)
   std::vector<std::size_t> near_;
   std::vector<double> ratios_;
   struct CooldownSpot {

@@ -93,6 +93,8 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"shi_tomasi_median_ratio", num(&fe.shi_tomasi.median_ratio, "shi-tomasi: candidates need at least this multiple of the image's median response (0: off)")},
       {"shi_tomasi_block_size", num(&fe.shi_tomasi.block_size, "shi-tomasi: structure tensor window, px")},
       {"max_features", num(&fe.max_features, "features kept per frame")},
+      {"detection_interval", num(&fe.detection_interval, "radiometric: detect every this many frames (1: every frame) while the frame keeps detection_min_fraction x max_features tracks")},
+      {"detection_min_fraction", num(&fe.detection_min_fraction, "... below this share of max_features: detect in this frame")},
       {"detection_grid_cols", num(&fe.detection_grid_cols, "new detections spread over this many cell columns first (0: by score only)")},
       {"detection_grid_rows", num(&fe.detection_grid_rows, "... and cell rows")},
       {"nms_radius", num(&fe.nms_radius, "px between features")},
