@@ -470,15 +470,15 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
             if (es.eigenvalues()(0) < 100.0) return Mat2::Identity();
             A = Sqp * Spp.inverse();
             if (pass == 1) break;
-            ratios_.clear();
+            fit_residual_.clear();
             for (std::size_t k : near_)
-              ratios_.push_back((residual_uv_[k] + residual_d_[k] - qc - A * (residual_uv_[k] - pc)).norm());
-            std::vector<double> sorted = ratios_;
-            std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-            const double cut = 3.0 * std::max(sorted[sorted.size() / 2], 0.5);
+              fit_residual_.push_back((residual_uv_[k] + residual_d_[k] - qc - A * (residual_uv_[k] - pc)).norm());
+            fit_sorted_ = fit_residual_;
+            std::nth_element(fit_sorted_.begin(), fit_sorted_.begin() + fit_sorted_.size() / 2, fit_sorted_.end());
+            const double cut = 3.0 * std::max(fit_sorted_[fit_sorted_.size() / 2], 0.5);
             std::size_t kept = 0;
             for (std::size_t j = 0; j < near_.size(); ++j)
-              if (ratios_[j] <= cut) near_[kept++] = near_[j];
+              if (fit_residual_[j] <= cut) near_[kept++] = near_[j];
             near_.resize(kept);
           }
           // A mirror, or a stretch beyond retry_max_stretch (squared singular values = eigenvalues

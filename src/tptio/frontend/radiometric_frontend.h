@@ -62,7 +62,7 @@ class RadiometricFrontend : public Frontend {
   std::vector<Eigen::Matrix2f> pred_shape_;
   int frames_since_detection_ = 1 << 20;  ///< FrontendConfig::detection_interval (large: detect on the first frame)
   std::vector<std::size_t> near_;
-  std::vector<double> ratios_;
+  std::vector<double> fit_residual_, fit_sorted_;  ///< scratch of the retry's neighbour fit
   struct CooldownSpot {
     Vec2 uv;          ///< current-frame pixel (moved with the rotation prediction)
     int frames_left;
