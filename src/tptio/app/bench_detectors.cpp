@@ -166,6 +166,14 @@ int countCorrect(const std::vector<cv::Point2f>& warped, const std::vector<Keypo
   return c;
 }
 
+/// SuperPoint's repeatability of one pair: the points of each image whose nearest point of the
+/// other, warped by H (B = H A), is within eps, over all points; ka and kb not both empty.
+double repeatability(const std::vector<Keypoint>& ka, const std::vector<Keypoint>& kb, const cv::Mat& H,
+                     const cv::Mat& Hinv, double eps) {
+  const int ca = countCorrect(warp(ka, H), kb, eps), cb = countCorrect(warp(kb, Hinv), ka, eps);
+  return double(ca + cb) / double(ka.size() + kb.size());
+}
+
 std::vector<fs::path> listImages(const std::string& dir) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw InputError(where(dir, 0, "--images: not a directory"));
@@ -314,8 +322,7 @@ int runBench(const BenchArgs& a) {
             r.rep_n[s] += 1;  // counts as 0
             continue;
           }
-          const int ca = countCorrect(warp(ka, H), kb, a.eps), cb = countCorrect(warp(kb, Hinv), ka, a.eps);
-          r.rep[s] += double(ca + cb) / double(ka.size() + kb.size());
+          r.rep[s] += repeatability(ka, kb, H, Hinv, a.eps);
           r.rep_n[s] += 1;
         }
       }
@@ -328,8 +335,7 @@ int runBench(const BenchArgs& a) {
         if (k_common == 0) continue;  // counts as 0
         const std::vector<Keypoint> ka(r.last_a.begin(), r.last_a.begin() + k_common),
             kb(r.last_b.begin(), r.last_b.begin() + k_common);
-        const int ca = countCorrect(warp(ka, H), kb, a.eps), cb = countCorrect(warp(kb, Hinv), ka, a.eps);
-        r.rep_equal += double(ca + cb) / double(2 * k_common);
+        r.rep_equal += repeatability(ka, kb, H, Hinv, a.eps);
       }
     }
     // FPN hit rate on A + strong column stripes

@@ -126,14 +126,16 @@ TPTIO_AVX2_FN inline bool allInside(__m256 x, __m256 y, __m256 lo, __m256 xmax, 
   return _mm256_movemask_ps(in) == 0xFF;
 }
 
-/// Bilinear samples of the 8 pattern points (px[0..7], py[0..7]) under the SE(2) warp
-/// x = R(c, s) o + t; false when one leaves [0, xmax] x [0, ymax].
+/// Warp2 broadcast to 8 lanes.
 struct Warp2x8 {
   __m256 m00, m01, m10, m11, tx, ty;
   TPTIO_AVX2_FN explicit Warp2x8(const Warp2& w)
       : m00(_mm256_set1_ps(w.m00)), m01(_mm256_set1_ps(w.m01)), m10(_mm256_set1_ps(w.m10)),
         m11(_mm256_set1_ps(w.m11)), tx(_mm256_set1_ps(w.tx)), ty(_mm256_set1_ps(w.ty)) {}
 };
+
+/// Bilinear samples of the 8 pattern points (px[0..7], py[0..7]) under the warp x = M o + t;
+/// false when one leaves [0, xmax] x [0, ymax].
 
 TPTIO_AVX2_FN inline bool sampleWarped8(const float* data, int stride, __m256 vxmax, __m256 vymax, const float* px,
                                         const float* py, const Warp2x8& w, __m256* v) {
@@ -700,6 +702,13 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
   const Eigen::Matrix2f S = shape ? *shape : Eigen::Rotation2Df(guess_angle).toRotationMatrix();
   Warp2 W{};
   auto setLinear = [&]() {
+    if (angle == guess_angle) {  // the translation warp always: M = S
+      W.m00 = S(0, 0);
+      W.m01 = S(0, 1);
+      W.m10 = S(1, 0);
+      W.m11 = S(1, 1);
+      return;
+    }
     const float c = std::cos(angle - guess_angle), s = std::sin(angle - guess_angle);
     W.m00 = S(0, 0) * c + S(0, 1) * s;
     W.m01 = -S(0, 0) * s + S(0, 1) * c;

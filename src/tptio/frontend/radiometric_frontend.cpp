@@ -264,7 +264,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     const std::size_t n = tracks.size();
     pred_uv_.resize(n);
     pred_angle_.resize(n);
-    pred_shape_.resize(n);
+    if (n > pred_shape_.size()) pred_shape_.resize(n);
     // Between consecutive frames the homography is a rotation to within ~1 % (and its Jacobian
     // costs time and, measured, a few more outliers); across a freeze or a fast turn it is not.
     const double rotation_deg = Eigen::AngleAxisd(R_c1_c0).angle() * 180.0 / M_PI;
@@ -280,7 +280,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       pred_angle_[i] = p ? a : 0.0;
       // The patch's shape in this frame: the prediction's local Jacobian (its template is sampled
       // on the previous frame's pixel axes).
-      pred_shape_[i] = J.cast<float>();
+      if (shape_prior) pred_shape_[i] = J.cast<float>();
       tracks[i].rotation_shift += (pred_uv_[i] - uv0).cast<float>();
     }
     std::size_t kept_pinned = 0;
@@ -337,16 +337,20 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     };
     // Track i's templates go to slot i of tmpl_cur_ (new detections get slots n and up): the
     // attempts are independent and run in parallel, with the same result on any thread count.
-    auto attempt = [&](std::size_t i, const Vec2& offset, const Eigen::Matrix2f& change) {
+    // change: the neighbours' local affine change of the image (nullptr: none). The patch's shape
+    // is the prior's (or its angle's rotation) times it; without either, the tracker's rigid warp.
+    auto attempt = [&](std::size_t i, const Vec2& offset, const Eigen::Matrix2f* change) {
       const int slot = static_cast<int>(i);
       Attempt at;
       Track& tr = tracks[i];
-      // The patch's shape: the prior's (or its angle's rotation) times the neighbours' change.
-      const bool changed = !change.isIdentity(1e-6f);
-      const Eigen::Matrix2f shape =
-          change * (shape_prior ? pred_shape_[i] : Eigen::Rotation2Df(static_cast<float>(pred_angle_[i])).toRotationMatrix());
+      const bool shaped = shape_prior || change;
+      Eigen::Matrix2f shape;
+      if (shaped) {
+        shape = shape_prior ? pred_shape_[i] : Eigen::Rotation2Df(static_cast<float>(pred_angle_[i])).toRotationMatrix();
+        if (change) shape = *change * shape;
+      }
       at.r = tracker_.track(pyr_cur_, tmpl_prev_, tr.slot, (pred_uv_[i] + offset).cast<float>(),
-                            static_cast<float>(pred_angle_[i]), top, use_prior, shape_prior || changed ? &shape : nullptr);
+                            static_cast<float>(pred_angle_[i]), top, use_prior, shaped ? &shape : nullptr);
       const TrackResult& r = at.r;
       if (r.status != TrackStatus::Ok) {
         switch (r.status) {
@@ -376,10 +380,13 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
         const auto g = use_prior ? predictWithRotation(camera_, R_c0_c1, uv1, &a, shape_prior ? &Jb : nullptr)
                                  : std::optional<Vec2>(uv1);
         const Vec2 guess = (g ? *g : uv1) - offset;
-        const Eigen::Matrix2f shape_back =  // the new template is on this frame's axes
-            (shape_prior ? Jb.cast<float>() : Eigen::Rotation2Df(static_cast<float>(a)).toRotationMatrix()) * change.inverse();
+        Eigen::Matrix2f shape_back;  // the new template is on this frame's axes
+        if (shaped) {
+          shape_back = shape_prior ? Jb.cast<float>() : Eigen::Rotation2Df(static_cast<float>(a)).toRotationMatrix();
+          if (change) shape_back = shape_back * change->inverse();
+        }
         const TrackResult bw = tracker_.track(pyr_prev_, tmpl_cur_, slot, guess.cast<float>(), static_cast<float>(a),
-                                              fb_top, use_prior, shape_prior || changed ? &shape_back : nullptr);
+                                              fb_top, use_prior, shaped ? &shape_back : nullptr);
         if (bw.status != TrackStatus::Ok || (bw.uv - tr.uv).norm() > config_.fb_threshold_px) {
           at.why = LossReason::ForwardBackward;
           return at;
@@ -396,7 +403,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     };
     std::vector<Attempt> first(n);
     pool_.parallelFor(static_cast<int>(n), 8, [&](int begin, int end) {
-      for (int i = begin; i < end; ++i) first[i] = attempt(i, Vec2::Zero(), Eigen::Matrix2f::Identity());
+      for (int i = begin; i < end; ++i) first[i] = attempt(i, Vec2::Zero(), nullptr);
     });
     next_slot_ = static_cast<int>(n);
     std::vector<std::pair<std::size_t, Attempt>> failed;
@@ -504,7 +511,8 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
               (shape - Mat2::Identity()).norm() < config_.retry_min_shape_change)
             continue;  // same start: same answer
           tried_offset_[i] = offset;
-          Attempt again = attempt(i, offset, shape.cast<float>());
+          const Eigen::Matrix2f change = shape.cast<float>();
+          Attempt again = attempt(i, offset, shape.isIdentity() ? nullptr : &change);
           if (again.ok) {
             accept(i, again.r);
             last_.coarse_finished += again.coarse;
