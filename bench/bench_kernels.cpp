@@ -16,6 +16,7 @@
 #include "tptio/backend/factors.h"
 #include "tptio/backend/preintegration.h"
 #include "tptio/core/lie.h"
+#include "tptio/core/simd.h"
 #include "tptio/frontend/defect_pixels.h"
 #include "tptio/frontend/fpn_correction.h"
 #include "tptio/frontend/frozen_frame.h"
@@ -76,12 +77,17 @@ std::vector<Eigen::Vector2f> corners(const cv::Mat& image16) {
 
 // ---- frontend: image preparation ----
 
+/// Arg 1: the AVX2 pass (medians only where a replacement is possible); arg 0: the reference
+/// (cv::medianBlur, then the replacement). The same output.
 void BM_DefectPixels(benchmark::State& state) {
   const cv::Mat img = thermalFrame({0, 0}, 1);
   cv::Mat out, scratch;
-  for (auto _ : state) benchmark::DoNotOptimize(correctDefectivePixels(img, out, {}, &scratch));
+  DefectPixelConfig config;
+  config.simd = state.range(0) == 1;
+  state.SetLabel(config.simd && cpuHasAvx2Fma() ? "avx2" : "cv::medianBlur (reference)");
+  for (auto _ : state) benchmark::DoNotOptimize(correctDefectivePixels(img, out, config, &scratch));
 }
-BENCHMARK(BM_DefectPixels)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_DefectPixels)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_FpnCorrect(benchmark::State& state) {
   FpnCorrector fpn;

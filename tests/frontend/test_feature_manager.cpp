@@ -248,10 +248,11 @@ TEST(DetectorFactory, KnowsShiTomasiAndRejectsUnknownNames) {
 // The fast pass (16-bit SIMD replacement, histogram median) against the definition: median
 // of |I - median3x3| over every 4th pixel of every 4th row by nth_element, threshold
 // max(min_counts, k * max(1.4826 * that, 0.5)), replacement where |I - median3x3| exceeds it.
-// Widths that are not multiples of 8 and the extremes of the 16-bit range, both depths.
+// Widths that are not multiples of 8 or 16 and the extremes of the 16-bit range, both depths,
+// both passes.
 TEST(DefectPixels, FastPassEqualsTheDefinitionOnEveryPixel) {
   cv::RNG rng(7);
-  for (const cv::Size size : {cv::Size(37, 23), cv::Size(640, 512), cv::Size(161, 9)}) {
+  for (const cv::Size size : {cv::Size(37, 23), cv::Size(640, 512), cv::Size(161, 9), cv::Size(18, 8), cv::Size(17, 9)}) {
     for (const int type : {CV_16UC1, CV_8UC1}) {
       const int full = type == CV_16UC1 ? 65535 : 255;
       cv::Mat img(size, type);
@@ -262,9 +263,11 @@ TEST(DefectPixels, FastPassEqualsTheDefinitionOnEveryPixel) {
         if (type == CV_16UC1) img.at<unsigned short>(p) = static_cast<unsigned short>(v);
         else img.at<unsigned char>(p) = static_cast<unsigned char>(v);
       }
+      for (const bool simd : {true, false})  // the AVX2 pass (16-bit, where the CPU has it) and the reference
       for (const double min_counts : {0.0, 3.0, 100.0})
       for (const double k_sigma : {1.0, 10.0}) {  // 1: many pixels at the threshold, so off-by-one shows
         DefectPixelConfig cfg;
+        cfg.simd = simd;
         cfg.min_counts = type == CV_16UC1 ? min_counts : min_counts / 10.0;
         cfg.k_sigma = k_sigma;
         cv::Mat med, out;
@@ -288,7 +291,7 @@ TEST(DefectPixels, FastPassEqualsTheDefinitionOnEveryPixel) {
               else expected.at<unsigned char>(y, x) = med.at<unsigned char>(y, x);
             }
         const int replaced = correctDefectivePixels(img, out, cfg);
-        SCOPED_TRACE(::testing::Message() << size << " type " << type << " min_counts " << cfg.min_counts << " k " << k_sigma);
+        SCOPED_TRACE(::testing::Message() << size << " type " << type << " simd " << simd << " min_counts " << cfg.min_counts << " k " << k_sigma);
         EXPECT_EQ(replaced, expected_replaced);
         EXPECT_GT(replaced, 0);
         EXPECT_EQ(cv::norm(out, expected, cv::NORM_INF), 0.0);

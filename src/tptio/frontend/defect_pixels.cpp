@@ -4,11 +4,15 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <opencv2/imgproc.hpp>
+#include <vector>
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+
+#include "tptio/core/simd.h"
 
 namespace tptio {
 namespace {
@@ -83,10 +87,168 @@ int medianResidual(const cv::Mat& in, const cv::Mat& med) {
   return kBins - 1;
 }
 
+
+#ifdef TPTIO_AVX2_DISPATCH
+std::vector<int>& residualHistograms() {
+  thread_local std::vector<int> h;
+  return h;
+}
+
+// ---- The AVX2 pass on 16-bit images: the same output, without a median image ----
+//
+// |a - m| > thr (m the 3x3 median, a the pixel) is rare, and it needs one of the pixel's four
+// direct neighbours more than thr away from it: m < a - thr means at least 5 of the 8 neighbours
+// are below a - thr, so at most 3 are not, and one of the four direct ones is. So a cheap test
+// on those four (min and max) clears 16 pixels at a time, and only blocks that fail it compute
+// their exact medians: the median of 9 as the median of (the largest column minimum, the median
+// of the column medians, the smallest column maximum) of the three sorted columns. The frame is
+// read once and written once; cv::medianBlur wrote a whole median image and the replacement read
+// it back (0.15 ms in bench_kernels, ~0.3 ms in the frontend with the frame cold in the cache).
+
+TPTIO_AVX2_FN inline __m256i load16(const std::uint16_t* p) { return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)); }
+
+TPTIO_AVX2_FN inline __m256i med3(__m256i a, __m256i b, __m256i c) {
+  return _mm256_max_epu16(_mm256_min_epu16(a, b), _mm256_min_epu16(_mm256_max_epu16(a, b), c));
+}
+
+/// The 3x3 medians of pixels x .. x+15 of the row r1 (r0 above it, r2 below; 1 <= x, x + 16 < width).
+TPTIO_AVX2_FN inline __m256i median9x16(const std::uint16_t* r0, const std::uint16_t* r1, const std::uint16_t* r2, int x) {
+  __m256i lo[3], mid[3], hi[3];
+  for (int d = 0; d < 3; ++d) {
+    const __m256i a = load16(r0 + x + d - 1), b = load16(r1 + x + d - 1), c = load16(r2 + x + d - 1);
+    const __m256i mn = _mm256_min_epu16(a, b), mx = _mm256_max_epu16(a, b);
+    lo[d] = _mm256_min_epu16(mn, c);
+    hi[d] = _mm256_max_epu16(mx, c);
+    mid[d] = _mm256_max_epu16(mn, _mm256_min_epu16(mx, c));
+  }
+  return med3(_mm256_max_epu16(_mm256_max_epu16(lo[0], lo[1]), lo[2]), med3(mid[0], mid[1], mid[2]),
+              _mm256_min_epu16(_mm256_min_epu16(hi[0], hi[1]), hi[2]));
+}
+
+/// The 3x3 median at (x, y) with the border replicated (cv::medianBlur's border), by the same
+/// sorted-column rule as median9x16 (branch-free; nth_element on the 9 cost ~40 ns a pixel).
+int median9At(const cv::Mat& in, int x, int y) {
+  const std::uint16_t* r[3];
+  for (int d = 0; d < 3; ++d) r[d] = in.ptr<std::uint16_t>(std::clamp(y + d - 1, 0, in.rows - 1));
+  int lo = 0, hi = 65535, mid[3];
+  for (int d = 0; d < 3; ++d) {
+    const int c = std::clamp(x + d - 1, 0, in.cols - 1);
+    const int a = r[0][c], b = r[1][c], e = r[2][c];
+    const int mn = std::min(a, b), mx = std::max(a, b);
+    lo = std::max(lo, std::min(mn, e));
+    hi = std::min(hi, std::max(mx, e));
+    mid[d] = std::max(mn, std::min(mx, e));
+  }
+  const auto med3 = [](int a, int b, int c) { return std::max(std::min(a, b), std::min(std::max(a, b), c)); };
+  return med3(lo, med3(mid[0], mid[1], mid[2]), hi);
+}
+
+/// medianResidual() on a 16-bit image, the medians of its sample rows 16 at a time. Four
+/// histograms, filled in turn: the residuals are small, and consecutive increments of one bin
+/// would each wait for the last (the histogram took most of the time).
+TPTIO_AVX2_FN int medianResidualAvx2(const cv::Mat& in) {
+  constexpr int kBins = 4096;
+  std::vector<int>& hist = residualHistograms();
+  hist.assign(4 * kBins, 0);
+  int n = 0;
+  alignas(32) std::uint16_t d[16];
+  for (int y = 1; y < in.rows - 1; y += 4) {
+    const std::uint16_t *r0 = in.ptr<std::uint16_t>(y - 1), *r1 = in.ptr<std::uint16_t>(y), *r2 = in.ptr<std::uint16_t>(y + 1);
+    int x = 1;
+    for (; x + 16 < in.cols; x += 16) {  // the samples x, x + 4, x + 8, x + 12
+      const __m256i a = load16(r1 + x), m = median9x16(r0, r1, r2, x);
+      const __m256i r = _mm256_min_epu16(_mm256_or_si256(_mm256_subs_epu16(a, m), _mm256_subs_epu16(m, a)),
+                                         _mm256_set1_epi16(kBins - 1));
+      _mm256_store_si256(reinterpret_cast<__m256i*>(d), r);
+      ++hist[d[0]];
+      ++hist[kBins + d[4]];
+      ++hist[2 * kBins + d[8]];
+      ++hist[3 * kBins + d[12]];
+      n += 4;
+    }
+    for (; x < in.cols - 1; x += 4, ++n) ++hist[std::min(std::abs(int(r1[x]) - median9At(in, x, y)), kBins - 1)];
+  }
+  _mm256_zeroupper();  // as in replaceFarAvx2
+  if (n == 0) return -1;
+  int below = 0;
+  for (int v = 0; v < kBins; ++v) {
+    below += hist[v] + hist[kBins + v] + hist[2 * kBins + v] + hist[3 * kBins + v];
+    if (below > n / 2) return v;
+  }
+  return kBins - 1;
+}
+
+/// Pixels x .. x+15 of the row r1 into o (r0 above, r2 below); returns how many lanes from
+/// `first` on were replaced (lanes below it were done by the block before: the row's last block
+/// overlaps it, so that only the first and last columns are done one by one).
+TPTIO_AVX2_FN inline int replaceBlock(const std::uint16_t* r0, const std::uint16_t* r1, const std::uint16_t* r2,
+                                      std::uint16_t* o, int x, int first, __m256i vthr) {
+  const __m256i a = load16(r1 + x);
+  const __m256i up = load16(r0 + x), down = load16(r2 + x), left = load16(r1 + x - 1), right = load16(r1 + x + 1);
+  const __m256i mn = _mm256_min_epu16(_mm256_min_epu16(up, down), _mm256_min_epu16(left, right));
+  const __m256i mx = _mm256_max_epu16(_mm256_max_epu16(up, down), _mm256_max_epu16(left, right));
+  // nonzero where min < a - thr or max > a + thr (saturated: a - thr < 0, a + thr > 65535 never hold)
+  const __m256i cand = _mm256_or_si256(_mm256_subs_epu16(_mm256_subs_epu16(a, vthr), mn),
+                                       _mm256_subs_epu16(mx, _mm256_adds_epu16(a, vthr)));
+  if (_mm256_testz_si256(cand, cand)) {
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(o + x), a);
+    return 0;
+  }
+  const __m256i m = median9x16(r0, r1, r2, x);
+  const __m256i d = _mm256_or_si256(_mm256_subs_epu16(a, m), _mm256_subs_epu16(m, a));
+  const __m256i near = _mm256_cmpeq_epi16(_mm256_subs_epu16(d, vthr), _mm256_setzero_si256());  // ones where kept
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(o + x), _mm256_blendv_epi8(m, a, near));
+  const unsigned far_bytes = ~static_cast<unsigned>(_mm256_movemask_epi8(near)) & (0xffffffffu << (2 * first));
+  return __builtin_popcount(far_bytes) / 2;
+}
+
+/// Rows [y0, y1) of out = |in - median3x3| > thr ? median : in; returns how many were replaced.
+/// Needs a width of at least 18.
+TPTIO_AVX2_FN int replaceFarAvx2(const cv::Mat& in, cv::Mat& out, int thr, int y0, int y1) {
+  const int W = in.cols, H = in.rows;
+  const __m256i vthr = _mm256_set1_epi16(static_cast<short>(std::min(thr, 65535)));
+  int replaced = 0;
+  auto scalarAt = [&](int x, int y) {
+    const int a = in.ptr<std::uint16_t>(y)[x], m = median9At(in, x, y);
+    const bool far = std::abs(a - m) > thr;
+    out.ptr<std::uint16_t>(y)[x] = static_cast<std::uint16_t>(far ? m : a);
+    replaced += far;
+  };
+  for (int y = y0; y < y1; ++y) {
+    // The border rows replicate themselves (cv::medianBlur's border), so they take the same path.
+    const std::uint16_t* r0 = in.ptr<std::uint16_t>(std::max(y - 1, 0));
+    const std::uint16_t* r1 = in.ptr<std::uint16_t>(y);
+    const std::uint16_t* r2 = in.ptr<std::uint16_t>(std::min(y + 1, H - 1));
+    std::uint16_t* o = out.ptr<std::uint16_t>(y);
+    scalarAt(0, y);
+    int x = 1;
+    for (; x + 16 < W; x += 16) replaced += replaceBlock(r0, r1, r2, o, x, 0, vthr);
+    if (x < W - 1) replaced += replaceBlock(r0, r1, r2, o, W - 17, x - (W - 17), vthr);
+    scalarAt(W - 1, y);
+  }
+  // GCC's automatic vzeroupper missed this function's return (its loop calls the scalar border
+  // median); the dirty upper halves then slowed every SSE instruction after it: the fixed-pattern
+  // correction, the pyramid and the gyro prediction took 0.15 ms more per frame in the frontend.
+  _mm256_zeroupper();
+  return replaced;
+}
+#endif
+
 }  // namespace
 
 int correctDefectivePixels(const cv::Mat& in, cv::Mat& out, const DefectPixelConfig& config, cv::Mat* scratch,
                            WorkerPool* pool) {
+#ifdef TPTIO_AVX2_DISPATCH
+  if (config.simd && in.type() == CV_16UC1 && in.rows >= 2 && in.cols >= 18 && cpuHasAvx2Fma() && in.data != out.data) {
+    const int median_residual = medianResidualAvx2(in);
+    const double sigma = median_residual >= 0 ? 1.4826 * median_residual : 0.0;
+    const int thr = std::max(0, static_cast<int>(std::ceil(std::max(config.min_counts, config.k_sigma * std::max(sigma, 0.5)))));
+    out.create(in.size(), in.type());
+    std::atomic<int> replaced{0};
+    parallelBands(pool, in.rows, [&](int r0, int r1) { replaced += replaceFarAvx2(in, out, thr, r0, r1); });
+    return replaced.load();
+  }
+#endif
   cv::Mat local;
   cv::Mat& med = scratch ? *scratch : local;
   cv::medianBlur(in, med, 3);

@@ -15,6 +15,9 @@ struct DefectPixelConfig {
   bool enabled = true;
   double k_sigma = 10.0;     ///< threshold in robust sigmas of (I - median3x3)
   double min_counts = 100.0; ///< ... and never below this many counts (dead pixels sit thousands off)
+  /// 16-bit images on AVX2 CPUs: a pass that computes medians only where a pixel's direct
+  /// neighbours allow a replacement (the same output; false: cv::medianBlur and a replacement pass).
+  bool simd = true;
 };
 
 /// in: CV_16UC1 / CV_8UC1. out: same type (may not alias `in`). Returns the number of pixels replaced.
