@@ -132,24 +132,26 @@ void BM_PyramidBuild(benchmark::State& state) {
 }
 BENCHMARK(BM_PyramidBuild)->Unit(benchmark::kMillisecond);
 
-/// The whole image preparation of a frame as RadiometricFrontend runs it (frozen-frame test,
-/// defective pixels, fixed-pattern correction, pyramid, fixed-pattern update), cycling over 8
-/// different frames (5 MB) so that each arrives cold in the cache, as a decoded frame does.
+/// The whole image preparation of a frame as RadiometricFrontend runs it on one thread
+/// (frozen-frame test, defective pixels, the last frame's fixed-pattern update and this frame's
+/// correction in one pass, pyramid), cycling over 8 different frames (5 MB) so that each arrives
+/// cold in the cache, as a decoded frame does.
 void BM_ImagePreparation(benchmark::State& state) {
   std::vector<cv::Mat> frames;
   for (int k = 0; k < 8; ++k) frames.push_back(thermalFrame({1.5f * k, 0.5f * k}, k + 1));
   FrozenFrameDetector frozen;
   FpnCorrector fpn;
   ImagePyramid pyr;
-  cv::Mat corrected, scratch;
+  cv::Mat corrected, previous, scratch;
   std::size_t k = 0;
   for (auto _ : state) {
     const cv::Mat& img = frames[k++ % frames.size()];
     benchmark::DoNotOptimize(frozen.update(img));
     correctDefectivePixels(img, corrected, {}, &scratch);
-    fpn.correctToFloat(corrected, pyr.base());  // the Shi-Tomasi path: float level 0 directly
+    // float level 0 directly (Shi-Tomasi and ThermalPoint take it)
+    fpn.updateThenCorrectToFloat(previous.empty() ? nullptr : &previous, 8.0, corrected, pyr.base());
     pyr.buildFromBase(4);
-    fpn.update(corrected, 8.0);
+    std::swap(previous, corrected);
     benchmark::DoNotOptimize(pyr.level(3).data);
   }
 }

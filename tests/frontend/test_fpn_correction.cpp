@@ -180,6 +180,41 @@ TEST(FpnCorrection, FloatCorrectionIsTheUnroundedOne) {
   EXPECT_EQ(cv::norm(banded, outf, cv::NORM_INF), 0);
 }
 
+// updateThenCorrectToFloat in one pass (AVX2) against update() then correctToFloat(): the same
+// estimate and the same float frame, bit for bit, with the gate on, at odd widths (scalar
+// tails); without a previous frame only the correction; on a pool of 2 threads the two calls.
+TEST(FpnCorrection, UpdateThenCorrectInOnePassEqualsTheTwoCalls) {
+  for (const cv::Size size : {cv::Size(645, 37), cv::Size(9, 7), cv::Size(640, 512)}) {
+    FpnCorrector a, b;
+    cv::Mat prev = test::to16(test::makeTexture(size.width, size.height, 3, 6.0, 0.7), 2.0, 4);
+    a.update(prev, 2.0);
+    b.update(prev, 2.0);
+    for (unsigned k = 0; k < 4; ++k) {
+      const cv::Mat img = test::to16(test::makeTexture(size.width, size.height, 11 + k, 6.0, 0.7), 2.0, 20 + k);
+      cv::Mat out_a, out_b;
+      const bool with_update = k != 2;
+      a.updateThenCorrectToFloat(with_update ? &prev : nullptr, 2.0 + k, img, out_a);
+      if (with_update) b.update(prev, 2.0 + k);
+      b.correctToFloat(img, out_b);
+      SCOPED_TRACE(::testing::Message() << size << " frame " << k);
+      ASSERT_EQ(a.updates(), b.updates());
+      EXPECT_EQ(cv::norm(a.estimate(), b.estimate(), cv::NORM_INF), 0.0);
+      ASSERT_EQ(out_a.type(), CV_32FC1);
+      EXPECT_EQ(cv::norm(out_a, out_b, cv::NORM_INF), 0.0);
+      EXPECT_GT(cv::norm(out_a, cv::NORM_INF), 100.0);
+      prev = img;
+    }
+    WorkerPool pool(2);
+    const cv::Mat img = test::to16(test::makeTexture(size.width, size.height, 30, 6.0, 0.7), 2.0, 31);
+    cv::Mat out_a, out_b;
+    a.updateThenCorrectToFloat(&prev, 3.0, img, out_a, &pool);
+    b.update(prev, 3.0);
+    b.correctToFloat(img, out_b);
+    EXPECT_EQ(cv::norm(a.estimate(), b.estimate(), cv::NORM_INF), 0.0);
+    EXPECT_EQ(cv::norm(out_a, out_b, cv::NORM_INF), 0.0);
+  }
+}
+
 // A weak scene (std 3 counts) moving over the sensor, a fixed pattern of the same strength and
 // noise of 2 counts: the estimate converges to the pattern's high-pass, and the corrected frames
 // carry a fraction of it.

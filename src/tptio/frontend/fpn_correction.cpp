@@ -110,8 +110,15 @@ TPTIO_AVX2_FN void addRowAvx2(const std::uint16_t* in, int W, std::int32_t* col,
 /// 640x512 frame, of which the box filter 0.15 ms. The mean is exact up to one float rounding
 /// (sum * (1 / k^2)); cv::boxFilter's rounds differently in the last bit, which can flip the gate
 /// of a pixel whose innovation sits on it.
+///
+/// With `next` (the following frame, 16-bit, the same size) it also writes out = next - w * the
+/// updated estimate as float counts, row by row right after that row's update: correctToFloat()
+/// of the next frame in the same pass. Its arithmetic is subtractScaled's, kept from being
+/// contracted to a fused multiply-add (an empty asm on the product), so the output is the same
+/// bit for bit.
 TPTIO_AVX2_FN void accumulateBoxedAvx2(const cv::Mat& image, int r, cv::Mat& estimate, float rate, float gate,
-                                           std::vector<std::int32_t>& col, std::vector<std::int32_t>& row) {
+                                           std::vector<std::int32_t>& col, std::vector<std::int32_t>& row,
+                                           const cv::Mat* next = nullptr, cv::Mat* out = nullptr, float w = 0.f) {
   const int W = image.cols, H = image.rows, k = 2 * r + 1;
   const float inv = 1.0f / static_cast<float>(k * k);
   const auto reflect = [](int i, int n) {
@@ -122,6 +129,7 @@ TPTIO_AVX2_FN void accumulateBoxedAvx2(const cv::Mat& image, int r, cv::Mat& est
   row.assign(W + 2 * r, 0);
   for (int dy = -r; dy <= r; ++dy) addRowAvx2(image.ptr<std::uint16_t>(reflect(dy, H)), W, col.data(), false);
   const __m256 vinv = _mm256_set1_ps(inv), vrate = _mm256_set1_ps(rate), vgate = _mm256_set1_ps(gate);
+  const __m256 vw = _mm256_set1_ps(w);
   const __m256 vabs = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff));
   for (int y = 0; y < H; ++y) {
     // The row of column sums with r reflected entries on each side.
@@ -143,13 +151,26 @@ TPTIO_AVX2_FN void accumulateBoxedAvx2(const cv::Mat& image, int r, cv::Mat& est
       const __m256 fv = _mm256_loadu_ps(f + x);
       const __m256 d = _mm256_sub_ps(_mm256_sub_ps(v, mean), fv);
       const __m256 keep = _mm256_cmp_ps(_mm256_and_ps(d, vabs), vgate, _CMP_LE_OQ);
-      _mm256_storeu_ps(f + x, _mm256_add_ps(fv, _mm256_and_ps(keep, _mm256_mul_ps(d, vrate))));
+      const __m256 fnew = _mm256_add_ps(fv, _mm256_and_ps(keep, _mm256_mul_ps(d, vrate)));
+      _mm256_storeu_ps(f + x, fnew);
+      if (next) {
+        const __m256 nv = _mm256_cvtepi32_ps(
+            _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(next->ptr<std::uint16_t>(y) + x))));
+        __m256 p = _mm256_mul_ps(vw, fnew);
+        asm("" : "+x"(p));
+        _mm256_storeu_ps(out->ptr<float>(y) + x, _mm256_sub_ps(nv, p));
+      }
     }
     for (; x < W; ++x) {
       std::int32_t sum = 0;
       for (int j = 0; j < k; ++j) sum += row[x + j];
       const float d = static_cast<float>(in[x]) - static_cast<float>(sum) * inv - f[x];
       if (std::abs(d) <= gate) f[x] += rate * d;
+      if (next) {
+        float p = w * f[x];
+        asm("" : "+x"(p));
+        out->ptr<float>(y)[x] = static_cast<float>(next->ptr<std::uint16_t>(y)[x]) - p;
+      }
     }
     if (y + 1 < H) {
       addRowAvx2(image.ptr<std::uint16_t>(reflect(y + 1 + r, H)), W, col.data(), false);
@@ -171,17 +192,40 @@ double FpnCorrector::confidence() const {
   return updates_ / (updates_ + std::max(0.0, config_.confidence_frames));
 }
 
+void FpnCorrector::nextUpdate(double noise_sigma, float* gate, float* rate) {
+  const double sigma = std::max(0.0, noise_sigma);
+  constexpr float inf = std::numeric_limits<float>::infinity();
+  *gate = config_.gate_sigmas > 0 ? static_cast<float>(std::max(config_.min_gate_counts, config_.gate_sigmas * sigma)) : inf;
+  ++updates_;
+  *rate = static_cast<float>(std::max(1.0 / updates_, 1.0 / std::max(1.0, config_.time_constant_frames)));
+}
+
+void FpnCorrector::updateThenCorrectToFloat(const cv::Mat* previous, double previous_noise_sigma, const cv::Mat& image,
+                                            cv::Mat& out, WorkerPool* pool) {
+#ifdef TPTIO_AVX2_DISPATCH
+  const int r = std::max(1, config_.highpass_radius);
+  if (previous && previous->type() == CV_16UC1 && image.type() == CV_16UC1 && previous->size() == image.size() &&
+      estimate_.size() == image.size() && cpuHasAvx2Fma() && config_.fused_update && r < image.rows &&
+      r < image.cols && (!pool || pool->threads() <= 1) && image.data != out.data && previous->data != out.data) {
+    float gate = 0, rate = 0;
+    nextUpdate(previous_noise_sigma, &gate, &rate);
+    out.create(image.size(), CV_32FC1);
+    accumulateBoxedAvx2(*previous, r, estimate_, rate, gate, col_sums_, row_sums_, &image, &out,
+                        static_cast<float>(confidence()));
+    return;
+  }
+#endif
+  if (previous) update(*previous, previous_noise_sigma);
+  correctToFloat(image, out, pool);
+}
+
 void FpnCorrector::update(const cv::Mat& image, double noise_sigma) {
   if (image.empty() || image.channels() != 1 || (image.depth() != CV_16U && image.depth() != CV_8U)) return;
   if (estimate_.size() != image.size()) reset();
   if (estimate_.empty()) estimate_ = cv::Mat::zeros(image.size(), CV_32F);
   const int r = std::max(1, config_.highpass_radius), k = 2 * r + 1;
-  const double sigma = std::max(0.0, noise_sigma);
-  constexpr float inf = std::numeric_limits<float>::infinity();
-  const float gate = config_.gate_sigmas > 0
-                         ? static_cast<float>(std::max(config_.min_gate_counts, config_.gate_sigmas * sigma)) : inf;
-  ++updates_;
-  const float rate = static_cast<float>(std::max(1.0 / updates_, 1.0 / std::max(1.0, config_.time_constant_frames)));
+  float gate = 0, rate = 0;
+  nextUpdate(noise_sigma, &gate, &rate);
 #ifdef TPTIO_AVX2_DISPATCH
   // (r < rows and cols: the reflection then needs one bounce, as cv::boxFilter's)
   if (image.depth() == CV_16U && cpuHasAvx2Fma() && config_.fused_update && r < image.rows && r < image.cols) {

@@ -56,6 +56,13 @@ class FpnCorrector {
   /// The same as float counts (CV_32FC1), neither rounded nor clipped: the tracker's level 0 in
   /// one pass (correct() + a conversion read and wrote the frame twice more).
   void correctToFloat(const cv::Mat& image, cv::Mat& out, WorkerPool* pool = nullptr) const;
+  /// update(*previous, previous_noise_sigma) (skipped when `previous` is null), then
+  /// correctToFloat(image, out): one pass over both frames where it can (16-bit frames of the
+  /// estimate's size, AVX2, fused_update, no pool or a pool of one thread), else the two calls.
+  /// The same estimate and output either way, bit for bit. So a frame's update can wait for the
+  /// next frame's correction: the estimate is read once per frame instead of twice.
+  void updateThenCorrectToFloat(const cv::Mat* previous, double previous_noise_sigma, const cv::Mat& image,
+                                cv::Mat& out, WorkerPool* pool = nullptr);
   void reset();
 
   int updates() const { return updates_; }
@@ -65,6 +72,8 @@ class FpnCorrector {
 
  private:
   void apply(const cv::Mat& image, cv::Mat& out, bool to_float, WorkerPool* pool) const;
+  /// The update's gate and rate for this frame (counts the update).
+  void nextUpdate(double noise_sigma, float* gate, float* rate);
 
   FpnCorrectionConfig config_;
   cv::Mat estimate_;                    // CV_32F

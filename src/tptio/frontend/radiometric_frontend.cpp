@@ -222,19 +222,23 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   // A detector that takes float counts gets the pyramid's level 0; else a 16-bit corrected copy.
   const bool float_detector = detector_->takesFloat();
   const bool fpn = config_.fpn_correction.enabled;
-  if (fpn) {
-    if (after_freeze_ && config_.fpn_correction.reset_after_freeze) fpn_.reset();  // a NUC: a new offset table
-    last_.fpn_confidence = fpn_.confidence();
+  if (fpn && after_freeze_ && config_.fpn_correction.reset_after_freeze) {
+    fpn_.reset();  // a NUC: a new offset table (and the update from before the freeze is moot)
+    fpn_pending_valid_ = false;
   }
+  const cv::Mat* pending = fpn && fpn_pending_valid_ ? &fpn_pending_ : nullptr;
+  fpn_pending_valid_ = false;
   if (fpn && float_detector) {
-    fpn_.correctToFloat(*input, pyr_cur_.base(), &pool_);
+    fpn_.updateThenCorrectToFloat(pending, fpn_pending_noise_, *input, pyr_cur_.base(), &pool_);
   } else {
     if (fpn) {
+      if (pending) fpn_.update(*pending, fpn_pending_noise_);
       fpn_.correct(*input, fpn_corrected_, &pool_);
       input = &fpn_corrected_;
     }
     pyr_cur_.setBase(*input);
   }
+  if (fpn) last_.fpn_confidence = fpn_.confidence();  // the correction's weight
   // The pixel noise for the detection gate: the frozen check has none on the first frame, so one
   // from the image before any smoothing (which hides most of the noise). The gate and the coarse
   // finish use the unsmoothed noise also on smoothed levels: the smoothing averages the noise
@@ -629,7 +633,16 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   } else {
     detectNew(*input, noise);
     tm.detection = lapMs(&clock);
-    if (update_fpn) fpn_.update(*uncorrected, last_.noise_sigma);
+    // On one thread the update waits for the next frame's correction and runs in its pass
+    // (the same estimate; it is read once per frame, not twice: 0.1 ms per 640x512 frame). The
+    // frame is kept for it (the caller's frame would not last: without the defect pass, now).
+    if (update_fpn && uncorrected == &corrected_) {
+      std::swap(fpn_pending_, corrected_);
+      fpn_pending_valid_ = true;
+      fpn_pending_noise_ = last_.noise_sigma;
+    } else if (update_fpn) {
+      fpn_.update(*uncorrected, last_.noise_sigma);
+    }
   }
   tm.pyramid += lapMs(&clock);  // the estimate's update alone counts with the correction (image preparation)
 

@@ -47,6 +47,11 @@ class RadiometricFrontend : public Frontend {
   cv::Mat corrected_, median_scratch_;
   FpnCorrector fpn_;
   cv::Mat fpn_corrected_;
+  /// One thread: a moving frame's fixed-pattern update waits for the next frame's correction, to
+  /// run in its pass (FpnCorrector::updateThenCorrectToFloat); the frame it adds, its noise.
+  cv::Mat fpn_pending_;
+  bool fpn_pending_valid_ = false;
+  double fpn_pending_noise_ = 0;
   std::vector<float> step_flow_;  ///< |uv - previous uv| of the tracks kept this frame (fixed-pattern motion test; scratch)
   PatchTemplates tmpl_prev_, tmpl_cur_;
   PatchTemplates tmpl_gate_;  ///< one level-0 template: the detection gate's scratch
