@@ -1,6 +1,7 @@
 // Radiometric IC tracker: sub-pixel recovery of known shifts and rotations on synthetic 16-bit
 // images, gain/offset invariance of the photometric models.
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -152,6 +153,23 @@ TEST(ImagePyramid, AFloatBaseWrittenInPlaceGivesTheSamePyramid) {
   ImagePyramid c;
   c.base() = cv::Mat(8, 8, CV_16UC1, cv::Scalar(1));
   EXPECT_THROW(c.buildFromBase(4), std::invalid_argument);
+}
+
+// pyrDown32f (AVX2 on the calling thread) against cv::pyrDown: the same size and, up to float
+// rounding, the same values, at even and odd sizes (reflected borders, scalar tails), and the
+// fallback below 16 x 4.
+TEST(ImagePyramid, PyrDownEqualsOpenCvs) {
+  cv::RNG rng(3);
+  for (const cv::Size size : {cv::Size(640, 512), cv::Size(37, 23), cv::Size(16, 4), cv::Size(17, 5), cv::Size(101, 64),
+                              cv::Size(9, 9)}) {
+    cv::Mat src(size, CV_32FC1), ours, theirs;
+    rng.fill(src, cv::RNG::UNIFORM, 0.0, 20000.0);
+    pyrDown32f(src, ours);
+    cv::pyrDown(src, theirs);
+    ASSERT_EQ(ours.size(), theirs.size()) << size;
+    ASSERT_EQ(ours.type(), CV_32FC1);
+    EXPECT_LT(cv::norm(ours, theirs, cv::NORM_INF), 2e-3) << size;  // values up to 2e4: ~1e-7 relative
+  }
 }
 
 class ShiftRecovery : public ::testing::TestWithParam<std::tuple<WarpModel, PhotometricModel>> {};

@@ -2,14 +2,21 @@
 // Float image pyramid for the radiometric KLT tracker.
 //
 // Level 0 is the input converted to float without any rescaling (16-bit counts stay counts:
-// no 8-bit view is ever made). Each coarser level is cv::pyrDown of the one below (5x5
-// Gaussian, then every second pixel), so pixel x of level l sits at pixel 2^l x of level 0:
+// no 8-bit view is ever made). Each coarser level is cv::pyrDown's filter of the one below (5x5
+// binomial, then every second pixel; pyrDown32f), so pixel x of level l sits at pixel 2^l x of level 0:
 // x_l = x_0 / 2^l. (This differs from CameraModel::scaled's half-pixel convention on purpose;
 // the tracker only converts positions with levelScale().)
 #include <opencv2/core.hpp>
 #include <vector>
 
 namespace tptio {
+
+/// cv::pyrDown on a CV_32FC1 image (the 5x5 binomial [1 4 6 4 1]^2 / 256, BORDER_REFLECT_101,
+/// every second pixel: ((cols + 1) / 2) x ((rows + 1) / 2)), on the calling thread: AVX2 where
+/// the CPU has it and the image is at least 16 x 4, else cv::pyrDown itself. Equal to it up to
+/// float rounding. (cv::pyrDown runs on OpenCV's thread pool; in `tptio run` the other core is
+/// busy decoding the next frame, and the pyramid took 0.3-0.5 ms instead of ~0.15.)
+void pyrDown32f(const cv::Mat& src, cv::Mat& dst, std::vector<float>* scratch = nullptr);
 
 class ImagePyramid {
  public:
@@ -35,6 +42,7 @@ class ImagePyramid {
  private:
   std::vector<cv::Mat> levels_;
   cv::Mat scratch_;
+  std::vector<float> row_scratch_;
   int num_levels_ = 0;
 };
 
