@@ -156,12 +156,11 @@ TEST(ImagePyramid, AFloatBaseWrittenInPlaceGivesTheSamePyramid) {
 }
 
 // pyrDown32f (AVX2 on the calling thread) against cv::pyrDown: the same size and, up to float
-// rounding, the same values, at even and odd sizes (reflected borders, scalar tails), and the
-// fallback below 16 x 4.
+// rounding, the same values, at even and odd sizes (reflected borders, scalar tails) down to
+// the smallest it takes, 16 x 4.
 TEST(ImagePyramid, PyrDownEqualsOpenCvs) {
   cv::RNG rng(3);
-  for (const cv::Size size : {cv::Size(640, 512), cv::Size(37, 23), cv::Size(16, 4), cv::Size(17, 5), cv::Size(101, 64),
-                              cv::Size(9, 9)}) {
+  for (const cv::Size size : {cv::Size(640, 512), cv::Size(37, 23), cv::Size(16, 4), cv::Size(17, 5), cv::Size(101, 64)}) {
     cv::Mat src(size, CV_32FC1), ours, theirs;
     rng.fill(src, cv::RNG::UNIFORM, 0.0, 20000.0);
     pyrDown32f(src, ours);

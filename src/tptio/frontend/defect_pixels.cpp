@@ -7,7 +7,6 @@
 #include <cstdint>
 #include <cstdlib>
 #include <opencv2/imgproc.hpp>
-#include <vector>
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
@@ -63,22 +62,13 @@ int replaceFar(const unsigned short* in, const unsigned short* med, unsigned sho
 }
 #endif
 
-/// Median of |I - med| over every 4th pixel of every 4th row (the border excluded), from a
-/// histogram: the residuals are small integers, and nth_element on ~20k of them cost as much
-/// as the replacement pass. Residuals at or above the histogram's end count in its last bin
-/// (only a median of that size, far above any sensor's noise, is clamped).
-template <typename T>
-int medianResidual(const cv::Mat& in, const cv::Mat& med) {
-  constexpr int kBins = 4096;
-  std::array<int, kBins> hist{};
-  int n = 0;
-  for (int y = 1; y < in.rows - 1; y += 4) {
-    const T* a = in.ptr<T>(y);
-    const T* m = med.ptr<T>(y);
-    for (int x = 1; x < in.cols - 1; x += 4, ++n) ++hist[std::min(std::abs(int(a[x]) - int(m[x])), kBins - 1)];
-  }
+constexpr int kBins = 4096;
+using ResidualHistogram = std::array<int, kBins>;
+
+/// The element nth_element(r, r + n/2) would give of the n values counted in `hist`: the
+/// smallest value with more than n/2 below or at it; -1 without values.
+int histogramMedian(const ResidualHistogram& hist, int n) {
   if (n == 0) return -1;
-  // The element nth_element(r, r + n/2) would give: the smallest value with more than n/2 below or at it.
   int below = 0;
   for (int v = 0; v < kBins; ++v) {
     below += hist[v];
@@ -87,13 +77,30 @@ int medianResidual(const cv::Mat& in, const cv::Mat& med) {
   return kBins - 1;
 }
 
-
-#ifdef TPTIO_AVX2_DISPATCH
-std::vector<int>& residualHistograms() {
-  thread_local std::vector<int> h;
-  return h;
+/// The replacement threshold, counts: max(min_counts, k_sigma * max(sigma, 0.5)), sigma =
+/// 1.4826 * the median residual (0 without one).
+int replacementThreshold(const DefectPixelConfig& config, int median_residual) {
+  const double sigma = median_residual >= 0 ? 1.4826 * median_residual : 0.0;
+  return std::max(0, static_cast<int>(std::ceil(std::max(config.min_counts, config.k_sigma * std::max(sigma, 0.5)))));
 }
 
+/// Median of |I - med| over every 4th pixel of every 4th row (the border excluded), from a
+/// histogram: the residuals are small integers, and nth_element on ~20k of them cost as much
+/// as the replacement pass. Residuals at or above the histogram's end count in its last bin
+/// (only a median of that size, far above any sensor's noise, is clamped).
+template <typename T>
+int medianResidual(const cv::Mat& in, const cv::Mat& med) {
+  ResidualHistogram hist{};
+  int n = 0;
+  for (int y = 1; y < in.rows - 1; y += 4) {
+    const T* a = in.ptr<T>(y);
+    const T* m = med.ptr<T>(y);
+    for (int x = 1; x < in.cols - 1; x += 4, ++n) ++hist[std::min(std::abs(int(a[x]) - int(m[x])), kBins - 1)];
+  }
+  return histogramMedian(hist, n);
+}
+
+#ifdef TPTIO_AVX2_DISPATCH
 // ---- The AVX2 pass on 16-bit images: the same output, without a median image ----
 //
 // |a - m| > thr (m the 3x3 median, a the pixel) is rare, and it needs one of the pixel's four
@@ -143,13 +150,9 @@ int median9At(const cv::Mat& in, int x, int y) {
   return med3(lo, med3(mid[0], mid[1], mid[2]), hi);
 }
 
-/// medianResidual() on a 16-bit image, the medians of its sample rows 16 at a time. Four
-/// histograms, filled in turn: the residuals are small, and consecutive increments of one bin
-/// would each wait for the last (the histogram took most of the time).
+/// medianResidual() on a 16-bit image, the medians of its sample rows 16 at a time.
 TPTIO_AVX2_FN int medianResidualAvx2(const cv::Mat& in) {
-  constexpr int kBins = 4096;
-  std::vector<int>& hist = residualHistograms();
-  hist.assign(4 * kBins, 0);
+  ResidualHistogram hist{};
   int n = 0;
   alignas(32) std::uint16_t d[16];
   for (int y = 1; y < in.rows - 1; y += 4) {
@@ -160,22 +163,12 @@ TPTIO_AVX2_FN int medianResidualAvx2(const cv::Mat& in) {
       const __m256i r = _mm256_min_epu16(_mm256_or_si256(_mm256_subs_epu16(a, m), _mm256_subs_epu16(m, a)),
                                          _mm256_set1_epi16(kBins - 1));
       _mm256_store_si256(reinterpret_cast<__m256i*>(d), r);
-      ++hist[d[0]];
-      ++hist[kBins + d[4]];
-      ++hist[2 * kBins + d[8]];
-      ++hist[3 * kBins + d[12]];
-      n += 4;
+      for (int j = 0; j < 16; j += 4, ++n) ++hist[d[j]];
     }
     for (; x < in.cols - 1; x += 4, ++n) ++hist[std::min(std::abs(int(r1[x]) - median9At(in, x, y)), kBins - 1)];
   }
   _mm256_zeroupper();  // as in replaceFarAvx2
-  if (n == 0) return -1;
-  int below = 0;
-  for (int v = 0; v < kBins; ++v) {
-    below += hist[v] + hist[kBins + v] + hist[2 * kBins + v] + hist[3 * kBins + v];
-    if (below > n / 2) return v;
-  }
-  return kBins - 1;
+  return histogramMedian(hist, n);
 }
 
 /// Pixels x .. x+15 of the row r1 into o (r0 above, r2 below); returns how many lanes from
@@ -240,9 +233,7 @@ int correctDefectivePixels(const cv::Mat& in, cv::Mat& out, const DefectPixelCon
                            WorkerPool* pool) {
 #ifdef TPTIO_AVX2_DISPATCH
   if (config.simd && in.type() == CV_16UC1 && in.rows >= 2 && in.cols >= 18 && cpuHasAvx2Fma() && in.data != out.data) {
-    const int median_residual = medianResidualAvx2(in);
-    const double sigma = median_residual >= 0 ? 1.4826 * median_residual : 0.0;
-    const int thr = std::max(0, static_cast<int>(std::ceil(std::max(config.min_counts, config.k_sigma * std::max(sigma, 0.5)))));
+    const int thr = replacementThreshold(config, medianResidualAvx2(in));
     out.create(in.size(), in.type());
     std::atomic<int> replaced{0};
     parallelBands(pool, in.rows, [&](int r0, int r1) { replaced += replaceFarAvx2(in, out, thr, r0, r1); });
@@ -254,9 +245,8 @@ int correctDefectivePixels(const cv::Mat& in, cv::Mat& out, const DefectPixelCon
   cv::medianBlur(in, med, 3);
   // Robust sigma of the residual from a sparse sample: 1.4826 * median |I - med|.
   const bool u16 = in.depth() == CV_16U;
-  const int median_residual = u16 ? medianResidual<unsigned short>(in, med) : medianResidual<unsigned char>(in, med);
-  const double sigma = median_residual >= 0 ? 1.4826 * median_residual : 0.0;
-  const int thr = std::max(0, static_cast<int>(std::ceil(std::max(config.min_counts, config.k_sigma * std::max(sigma, 0.5)))));
+  const int thr =
+      replacementThreshold(config, u16 ? medianResidual<unsigned short>(in, med) : medianResidual<unsigned char>(in, med));
   out.create(in.size(), in.type());
   // The replacement in row bands (cv::medianBlur on a row range does not read the rows around it,
   // and band-wise medians with one more row each side measured no faster, so it stays whole).

@@ -140,6 +140,8 @@ TPTIO_AVX2_FN void accumulateBoxedAvx2(const cv::Mat& image, int r, cv::Mat& est
     }
     const std::uint16_t* in = image.ptr<std::uint16_t>(y);
     float* f = estimate.ptr<float>(y);
+    const std::uint16_t* nrow = next ? next->ptr<std::uint16_t>(y) : nullptr;
+    float* orow = next ? out->ptr<float>(y) : nullptr;
     int x = 0;
     for (; x + 8 <= W; x += 8) {
       __m256i sum = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row.data() + x));
@@ -153,12 +155,12 @@ TPTIO_AVX2_FN void accumulateBoxedAvx2(const cv::Mat& image, int r, cv::Mat& est
       const __m256 keep = _mm256_cmp_ps(_mm256_and_ps(d, vabs), vgate, _CMP_LE_OQ);
       const __m256 fnew = _mm256_add_ps(fv, _mm256_and_ps(keep, _mm256_mul_ps(d, vrate)));
       _mm256_storeu_ps(f + x, fnew);
-      if (next) {
-        const __m256 nv = _mm256_cvtepi32_ps(
-            _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(next->ptr<std::uint16_t>(y) + x))));
+      if (nrow) {
+        const __m256 nv =
+            _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(nrow + x))));
         __m256 p = _mm256_mul_ps(vw, fnew);
         asm("" : "+x"(p));
-        _mm256_storeu_ps(out->ptr<float>(y) + x, _mm256_sub_ps(nv, p));
+        _mm256_storeu_ps(orow + x, _mm256_sub_ps(nv, p));
       }
     }
     for (; x < W; ++x) {
@@ -166,10 +168,10 @@ TPTIO_AVX2_FN void accumulateBoxedAvx2(const cv::Mat& image, int r, cv::Mat& est
       for (int j = 0; j < k; ++j) sum += row[x + j];
       const float d = static_cast<float>(in[x]) - static_cast<float>(sum) * inv - f[x];
       if (std::abs(d) <= gate) f[x] += rate * d;
-      if (next) {
+      if (nrow) {
         float p = w * f[x];
         asm("" : "+x"(p));
-        out->ptr<float>(y)[x] = static_cast<float>(next->ptr<std::uint16_t>(y)[x]) - p;
+        orow[x] = static_cast<float>(nrow[x]) - p;
       }
     }
     if (y + 1 < H) {

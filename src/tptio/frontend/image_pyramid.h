@@ -15,7 +15,7 @@ namespace tptio {
 /// every second pixel: ((cols + 1) / 2) x ((rows + 1) / 2)), on the calling thread: AVX2 where
 /// the CPU has it and the image is at least 16 x 4, else cv::pyrDown itself. Equal to it up to
 /// float rounding. (cv::pyrDown runs on OpenCV's thread pool; in `tptio run` the other core is
-/// busy decoding the next frame, and the pyramid took 0.3-0.5 ms instead of ~0.15.)
+/// busy decoding the next frame, and its three levels took 0.31-0.51 ms; these take 0.12 ms.)
 void pyrDown32f(const cv::Mat& src, cv::Mat& dst, std::vector<float>* scratch = nullptr);
 
 class ImagePyramid {

@@ -136,7 +136,6 @@ struct Warp2x8 {
 
 /// Bilinear samples of the 8 pattern points (px[0..7], py[0..7]) under the warp x = M o + t;
 /// false when one leaves [0, xmax] x [0, ymax].
-
 TPTIO_AVX2_FN inline bool sampleWarped8(const float* data, int stride, __m256 vxmax, __m256 vymax, const float* px,
                                         const float* py, const Warp2x8& w, __m256* v) {
   const __m256 ox = _mm256_loadu_ps(px), oy = _mm256_loadu_ps(py);
