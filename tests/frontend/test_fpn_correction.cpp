@@ -325,7 +325,8 @@ TEST(FpnCorrection, ResetAndSizeChangeRestart) {
 
 // In the frontend: a camera turning in front of a weak texture (std 4 counts) through a sensor
 // with a fixed pattern of about the same strength. The pattern holds the patches back (tracked
-// flow shorter than the truth); with the correction the flow is nearly the truth's.
+// flow shorter than the truth); with the correction, or with the anchor templates, the flow is
+// nearly the truth's.
 TEST(FpnCorrection, FrontendTracksWeakTextureWithoutTheFlowShrink) {
   constexpr int W = 320, H = 256;
   constexpr Timestamp kDt = 33'333'333;
@@ -333,10 +334,12 @@ TEST(FpnCorrection, FrontendTracksWeakTextureWithoutTheFlowShrink) {
   const CameraModel& cam = rig.camera();
   const cv::Mat pattern = fixedPattern(W, H, 2.0, 1.5, 32);
   const auto render = [&](const Mat3& R_ref_c, int k) { return test::to16(rig.view(R_ref_c) + pattern, 1.0, 300 + k); };
-  std::map<bool, double> ratio;
-  for (const bool correct : {false, true}) {
+  // (correction, anchor templates): each on its own, and both (the default).
+  std::map<std::pair<bool, bool>, double> ratio;
+  for (const auto& [correct, anchors] : {std::pair{false, false}, {true, false}, {false, true}, {true, true}}) {
     FrontendConfig cfg;
     cfg.fpn_correction.enabled = correct;
+    cfg.anchor_templates = anchors;
     auto fe = makeFrontend("radiometric", cam, SE3(), cfg);
     Mat3 R = Mat3::Identity();
     FrameFeatures prev = fe->process(0, render(R, 0), {});
@@ -364,11 +367,16 @@ TEST(FpnCorrection, FrontendTracksWeakTextureWithoutTheFlowShrink) {
       R = Rn;
     }
     ASSERT_GT(truth_sq, 0.0);
-    ratio[correct] = along / truth_sq;
+    ratio[{correct, anchors}] = along / truth_sq;
   }
-  EXPECT_LT(ratio[false], 0.9) << "the pattern should hold the patches back (else the test shows nothing)";
-  EXPECT_GT(ratio[true], 0.95);
-  EXPECT_GT(ratio[true], ratio[false] + 0.05);
+  const double none = ratio[{false, false}], corrected = ratio[{true, false}], anchored = ratio[{false, true}],
+               both = ratio[{true, true}];
+  EXPECT_LT(none, 0.9) << "the pattern should hold the patches back (else the test shows nothing)";
+  EXPECT_GT(corrected, 0.95);
+  EXPECT_GT(corrected, none + 0.05);
+  // The anchor is not pulled by the pattern at the patch's current sensor position either.
+  EXPECT_GT(anchored, none + 0.05);
+  EXPECT_GT(both, 0.95);
 }
 
 }  // namespace

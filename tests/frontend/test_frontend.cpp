@@ -274,6 +274,50 @@ TEST(Frontend, TracksAreTheSameOnAnyThreadCount) {
     }
 }
 
+// Frame-to-frame templates carry each step's error into the track, and a sensor-fixed pattern
+// pulls every step toward zero motion: on weak texture the track slides off its point. The anchor
+// template (the track's first patch, FrontendConfig::anchor_templates) is not moved by that pull.
+// A slow pan over a low-contrast scene with column stripes and a pixel pattern on the sensor (no
+// fixed-pattern correction, so the pattern stays): the tracks alive over all 40 frames must end
+// nearer their points with the anchor than without it.
+TEST(Frontend, AnchorTemplatesKeepTracksOnTheirPointsOverAFixedPattern) {
+  RotatingRig rig(31, 640, 512, 400.0, 60.0);  // texture std 60 counts
+  cv::Mat pattern(512, 640, CV_32F);
+  cv::RNG rng(5);
+  rng.fill(pattern, cv::RNG::NORMAL, 0.0, 6.0);  // pixel offsets
+  for (int c = 0; c < 640; ++c) pattern.col(c) += rng.gaussian(6.0);  // column stripes
+  const int frames = 40;
+  std::map<bool, double> median_drift;
+  for (bool anchors : {false, true}) {
+    FrontendConfig cfg;
+    cfg.fpn_correction.enabled = false;
+    cfg.anchor_templates = anchors;
+    auto fe = makeFrontend("radiometric", rig.camera(), SE3(), cfg);
+    std::vector<Mat3> R(frames);
+    std::map<std::int64_t, std::pair<int, Vec2>> birth;  // id -> first frame, pixel
+    std::vector<double> drift;
+    for (int k = 0; k < frames; ++k) {
+      R[k] = so3::exp(Vec3(0.0005 * k, 0.002 * k, 0.0));  // ~0.8 px per frame
+      cv::Mat img = rig.view(R[k]) + pattern;
+      const auto out = fe->process(k * kDt, test::to16(img, 4.0, 100 + k),
+                                   k ? RotatingRig::gyro(R[k - 1], R[k], (k - 1) * kDt, k * kDt) : std::vector<ImuSample>{});
+      for (const auto& f : out.features) {
+        birth.emplace(f.id, std::make_pair(k, f.uv));
+        if (k != frames - 1 || birth[f.id].first != 0) continue;
+        // The point at infinity seen at the first pixel, in this frame: R_ck_c0 = R_k^T R_0.
+        const auto truth = predictWithRotation(rig.camera(), R[k].transpose() * R[0], birth[f.id].second);
+        if (truth) drift.push_back((f.uv - *truth).norm());
+      }
+    }
+    ASSERT_GE(drift.size(), 20u) << "anchors " << anchors;
+    std::sort(drift.begin(), drift.end());
+    median_drift[anchors] = drift[drift.size() / 2];
+  }
+  EXPECT_LT(median_drift[true], 0.5 * median_drift[false]) << "without " << median_drift[false] << " px, with "
+                                                           << median_drift[true] << " px";
+  EXPECT_LT(median_drift[true], 0.5);
+}
+
 TEST(Frontend, ASceneCutEndsAllTracks) {
   // Frame 1 shows a different world: forward-backward, ZNCC and RANSAC must end (almost) every
   // track, and the reasons are counted.

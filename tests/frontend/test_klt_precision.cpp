@@ -303,6 +303,9 @@ WeakSceneOutcome runWeakScene(float coarse_finish_std_px, double contrast = 20.0
   cfg.shi_tomasi.quality_level = 0.001;
   cfg.klt.coarse_finish_std_px = coarse_finish_std_px;
   cfg.klt_presmooth_weak_texture = presmooth_weak;
+  // The level-1 finish and the smoothing on their own: an anchor template (on by default) also
+  // holds a weak patch on its point, and would hide what these tests compare.
+  cfg.anchor_templates = false;
   auto fe = makeFrontend("radiometric", cam, SE3{}, cfg);
   std::map<std::int64_t, Vec2> start;
   WeakSceneOutcome o;

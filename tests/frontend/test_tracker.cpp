@@ -277,6 +277,34 @@ TEST(Tracker, AGivenShapeTracksAScaledAndShearedPatch) {
   EXPECT_EQ(r0.uv, r1.uv);
 }
 
+TEST(Tracker, ACopiedTemplateTracksAsTheOriginal) {
+  // PatchTemplates::copySlot (the frontend's anchor templates): every level, the finest-level
+  // choice and validity travel, so the copy aligns bit for bit as the original.
+  const cv::Mat tex = test::makeTexture(640, 512, 23);
+  const cv::Mat img0 = test::to16(tex, 4.0, 1), img1 = test::to16(test::warp(tex, test::rotationAbout(320, 256, 0.02, 1.7, -0.6)), 4.0, 2);
+  PatchPair pp(img0, img1, config(WarpModel::SE2, PhotometricModel::Affine), 12, 60);
+  ASSERT_GE(pp.kps.size(), 8u);
+  PatchTemplates copy;
+  copy.reset(3, pp.p0.levels(), pp.tracker.numPoints());
+  for (std::size_t i = 0; i < pp.kps.size(); ++i) {
+    ASSERT_TRUE(pp.makeTemplate(i));
+    const int from = static_cast<int>(i);
+    pp.tpl.setFinestLevel(from, static_cast<int>(i % 2));  // level 0 and level 1 finishes
+    copy.copySlot(pp.tpl, from, 1);
+    EXPECT_EQ(copy.finestLevel(1), pp.tpl.finestLevel(from));
+    const auto a = pp.tracker.track(pp.p1, pp.tpl, from, pp.uv(i), 0.f, 3);
+    const auto b = pp.tracker.track(pp.p1, copy, 1, pp.uv(i), 0.f, 3);
+    EXPECT_EQ(a.status, b.status);
+    EXPECT_EQ(a.uv, b.uv);
+    EXPECT_EQ(a.angle, b.angle);
+    EXPECT_EQ(a.zncc, b.zncc);
+  }
+  PatchTemplates other;
+  other.reset(2, pp.p0.levels() - 1, pp.tracker.numPoints());
+  EXPECT_THROW(other.copySlot(pp.tpl, 0, 0), std::invalid_argument);
+  EXPECT_THROW(copy.copySlot(pp.tpl, 0, 3), std::invalid_argument);
+}
+
 TEST(Tracker, AffineModelIsInvariantToGainAndOffset) {
   const cv::Mat tex = test::makeTexture(640, 512, 15);
   const cv::Matx23d A(1, 0, 2.25, 0, 1, 1.75);

@@ -32,6 +32,12 @@ struct Track {
   /// far a point at infinity at this pixel would have moved. For a track that stays at its birth
   /// pixel (the only case it is used for) this is the rotation flow of that pixel.
   Eigen::Vector2f rotation_shift{0, 0};
+  /// Anchor template (FrontendConfig::anchor_templates): its slot in the frontend's anchor store
+  /// (-1: none), and the patch's accumulated linear change since then (the warps' linear parts
+  /// composed frame by frame: the gyro's in-plane rotations, or their homography's Jacobians).
+  int anchor_slot = -1;
+  Eigen::Matrix2f anchor_shape = Eigen::Matrix2f::Identity();
+  int anchor_age = 0;  ///< frames since the anchor was taken
 };
 
 class FeatureManager {

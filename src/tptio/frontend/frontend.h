@@ -103,6 +103,17 @@ struct FrontendConfig {
   double prior_shape_min_rotation_deg = 5.0;
   bool forward_backward = true;     ///< track back into the previous frame and compare
   float fb_threshold_px = 1.0f;     ///< max distance between the start and the back-tracked point
+  /// Drift correction (radiometric frontends; Matthews, Ishikawa and Baker 2004, "The template
+  /// update problem", strategy 3). Frame to frame, each step's template is the last frame's patch,
+  /// so each step's error stays in the track and adds up, and a fixed-pattern residual pulls every
+  /// step toward zero motion. After each frame-to-frame alignment the track's anchor template (the
+  /// patch of its first frame) is aligned once more at the finest level from that result, with
+  /// the linear parts of the warps composed since: its answer is kept when it converges within
+  /// anchor_max_correction_px of the frame-to-frame one, else the current patch becomes the anchor.
+  bool anchor_templates = true;
+  float anchor_max_correction_px = 1.0f;
+  int anchor_max_age = 0;  ///< frames after which the anchor is retaken (0: only when it fails)
+  float anchor_min_zncc = 0.f;  ///< ... and its ZNCC at least this (else retaken)
   int fb_levels = 0;                ///< levels for the backward pass (0: same as klt.levels)
   GeometricCheck geometric_check = GeometricCheck::Auto;
   double ransac_threshold_px = 1.5;  ///< epipolar error threshold (px at the focal length)

@@ -488,6 +488,23 @@ void PatchTemplates::reset(int slots, int levels, int points) {
   std::fill(valid_.begin(), valid_.begin() + n, 0);
 }
 
+void PatchTemplates::copySlot(const PatchTemplates& from, int from_slot, int to_slot) {
+  if (from.levels_ != levels_ || from.padded_ != padded_ || from_slot < 0 || from_slot >= from.slots_ || to_slot < 0 ||
+      to_slot >= slots_)
+    throw std::invalid_argument("PatchTemplates::copySlot: different layouts or slot out of range");
+  const std::size_t a = from.index(from_slot, 0), b = index(to_slot, 0), L = static_cast<std::size_t>(levels_);
+  const std::size_t P = static_cast<std::size_t>(padded_);
+  std::copy_n(&from.values_[a * P], L * P, &values_[b * P]);
+  std::copy_n(&from.jac_[a * P * 3], L * P * 3, &jac_[b * P * 3]);
+  std::copy_n(&from.sums_[a * 6], L * 6, &sums_[b * 6]);
+  std::copy_n(&from.hinv_[a * 9], L * 9, &hinv_[b * 9]);
+  std::copy_n(&from.hinv_prior_[a * 9], L * 9, &hinv_prior_[b * 9]);
+  std::copy_n(&from.angle_prior_[a], L, &angle_prior_[b]);
+  std::copy_n(&from.position_std_[a], L, &position_std_[b]);
+  std::copy_n(&from.valid_[a], L, &valid_[b]);
+  finest_[static_cast<std::size_t>(to_slot)] = from.finest_[static_cast<std::size_t>(from_slot)];
+}
+
 PatchTracker::PatchTracker(const KltConfig& config) : config_(config) {
   pattern_ = makePatchPattern(config.pattern, config.pattern_spacing);
   if (PatchTemplates::padPoints(static_cast<int>(pattern_.size())) > kMaxPoints)

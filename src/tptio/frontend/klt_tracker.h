@@ -110,6 +110,8 @@ std::vector<Eigen::Vector2f> makePatchPattern(PatchPatternType type, float spaci
 class PatchTemplates {
  public:
   void reset(int slots, int levels, int points);
+  /// Copies every level of `from`'s slot `from_slot` into `to_slot` (same levels and points).
+  void copySlot(const PatchTemplates& from, int from_slot, int to_slot);
   int slots() const { return slots_; }
   int levels() const { return levels_; }
   int paddedPoints() const { return padded_; }

@@ -114,6 +114,34 @@ void RadiometricFrontend::detectNew(const cv::Mat& image, double noise_sigma) {
     for (const auto& tr : manager_.tracks())
       if (tr.slot >= first_new_slot)
         last_.coarse_finished += tracker_.chooseFinestLevel(pyr_cur_, tr.uv, tmpl_cur_, tr.slot, coarse_noise);
+  if (config_.anchor_templates) {
+    markAnchors();
+    for (auto& tr : manager_.tracks())
+      if (tr.slot >= first_new_slot) setAnchor(tr, tr.slot);
+  }
+}
+
+void RadiometricFrontend::markAnchors() {
+  anchor_used_.assign(static_cast<std::size_t>(anchors_.slots()), 0);
+  for (const auto& tr : manager_.tracks())
+    if (tr.anchor_slot >= 0) anchor_used_[static_cast<std::size_t>(tr.anchor_slot)] = 1;
+}
+
+int RadiometricFrontend::takeAnchorSlot() {
+  for (std::size_t k = 0; k < anchor_used_.size(); ++k)
+    if (!anchor_used_[k]) {
+      anchor_used_[k] = 1;
+      return static_cast<int>(k);
+    }
+  return -1;
+}
+
+void RadiometricFrontend::setAnchor(Track& tr, int tmpl_slot) {
+  if (tr.anchor_slot < 0) tr.anchor_slot = takeAnchorSlot();
+  if (tr.anchor_slot < 0) return;
+  anchors_.copySlot(tmpl_cur_, tmpl_slot, tr.anchor_slot);
+  tr.anchor_shape.setIdentity();
+  tr.anchor_age = 0;
 }
 
 double RadiometricFrontend::coarseFinishNoise(double noise_sigma) const {
@@ -257,6 +285,11 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
   tmpl_cur_.reset(2 * std::max(1, config_.max_features), pyr_cur_.levels(), n_points);
   next_slot_ = 0;
   auto& tracks = manager_.tracks();
+  if (config_.anchor_templates &&
+      (anchors_.levels() != pyr_cur_.levels() || anchors_.paddedPoints() != PatchTemplates::padPoints(n_points))) {
+    anchors_.reset(std::max(1, config_.max_features) + 1, pyr_cur_.levels(), n_points);
+    for (auto& tr : tracks) tr.anchor_slot = -1;  // a new layout: anchors are retaken
+  }
   // The gyro's rotation since the previous frame: the tracker's prior and the fixed-pattern
   // update's motion test.
   const Mat3 R_gyro = have_prev_ && have_imu ? cameraRotation(t_prev_, t) : Mat3::Identity();
@@ -337,8 +370,12 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       LossReason why = LossReason::BadTemplate;
       bool has_candidate = false;
       bool coarse = false;  ///< the new template ends at level 1
+      bool anchored = false;  ///< the anchor template confirmed (and corrected) the position
+      Eigen::Matrix2f M = Eigen::Matrix2f::Identity();  ///< linear part of this frame's warp
       TrackResult r;
     };
+    const bool anchors = config_.anchor_templates;
+    if (anchors) markAnchors();
     // Track i's templates go to slot i of tmpl_cur_ (new detections get slots n and up): the
     // attempts are independent and run in parallel, with the same result on any thread count.
     // change: the neighbours' local affine change of the image (nullptr: none). The patch's shape
@@ -355,7 +392,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       }
       at.r = tracker_.track(pyr_cur_, tmpl_prev_, tr.slot, (pred_uv_[i] + offset).cast<float>(),
                             static_cast<float>(pred_angle_[i]), top, use_prior, shaped ? &shape : nullptr);
-      const TrackResult& r = at.r;
+      TrackResult& r = at.r;
       if (r.status != TrackStatus::Ok) {
         switch (r.status) {
           case TrackStatus::OutOfImage: at.why = LossReason::OutOfImage; break;
@@ -365,17 +402,35 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
         }
         return at;
       }
+      const Eigen::Vector2f uv_f2f = r.uv;
+      if (anchors) {
+        // The template's axes are the previous frame's: this frame's linear part, then the anchor's.
+        at.M = (shaped ? shape : Eigen::Rotation2Df(static_cast<float>(pred_angle_[i])).toRotationMatrix()) *
+               Eigen::Rotation2Df(r.angle - static_cast<float>(pred_angle_[i])).toRotationMatrix();
+        if (tr.anchor_slot >= 0 && (config_.anchor_max_age <= 0 || tr.anchor_age < config_.anchor_max_age)) {
+          const Eigen::Matrix2f A = at.M * tr.anchor_shape;
+          const TrackResult ra = tracker_.track(pyr_cur_, anchors_, tr.anchor_slot, r.uv, 0.f,
+                                                anchors_.finestLevel(tr.anchor_slot), false, &A);
+          if (ra.status == TrackStatus::Ok && ra.zncc >= config_.anchor_min_zncc &&
+              (ra.uv - r.uv).norm() <= config_.anchor_max_correction_px && camera_.inImage(ra.uv.cast<double>(), 1.0)) {
+            r.uv = ra.uv;
+            at.anchored = true;
+          }
+        }
+      }
       if (!camera_.inImage(r.uv.cast<double>(), 1.0)) {
         at.why = LossReason::OutOfImage;
         return at;
       }
       at.has_candidate = true;
-      if (!tracker_.makeTemplate(pyr_cur_, r.uv, tmpl_cur_, slot)) {
-        at.why = LossReason::BadTemplate;
-        return at;
-      }
-      at.coarse = tracker_.chooseFinestLevel(pyr_cur_, r.uv, tmpl_cur_, slot, coarse_noise);
-      if (config_.forward_backward) {
+      // The new template at r.uv, then the backward check. Returns whether both passed.
+      auto templateAndBackward = [&]() {
+        if (!tracker_.makeTemplate(pyr_cur_, r.uv, tmpl_cur_, slot)) {
+          at.why = LossReason::BadTemplate;
+          return false;
+        }
+        at.coarse = tracker_.chooseFinestLevel(pyr_cur_, r.uv, tmpl_cur_, slot, coarse_noise);
+        if (!config_.forward_backward) return true;
         // The backward guess comes from the prior (and the same offset, reversed), not from the
         // forward answer, so the check is an independent second alignment.
         double a = 0;
@@ -393,17 +448,33 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
                                               fb_top, use_prior, shaped ? &shape_back : nullptr);
         if (bw.status != TrackStatus::Ok || (bw.uv - tr.uv).norm() > config_.fb_threshold_px) {
           at.why = LossReason::ForwardBackward;
-          return at;
+          return false;
         }
+        return true;
+      };
+      if (!templateAndBackward()) {
+        // The anchor's correction must not lose a track the frame-to-frame answer keeps.
+        if (!at.anchored) return at;
+        at.anchored = false;
+        r.uv = uv_f2f;
+        if (!camera_.inImage(r.uv.cast<double>(), 1.0) || !templateAndBackward()) return at;
       }
       at.ok = true;
       return at;
     };
-    auto accept = [&](std::size_t i, const TrackResult& r) {
+    auto accept = [&](std::size_t i, const Attempt& at) {
       keep_[i] = 1;
-      tracks[i].uv = r.uv;
-      tracks[i].angle = r.angle;
-      tracks[i].slot = static_cast<int>(i);
+      Track& tr = tracks[i];
+      tr.uv = at.r.uv;
+      tr.angle = at.r.angle;
+      tr.slot = static_cast<int>(i);
+      if (!anchors) return;
+      if (at.anchored) {
+        tr.anchor_shape = at.M * tr.anchor_shape;
+        ++tr.anchor_age;
+      } else {
+        setAnchor(tr, tr.slot);  // failed or none yet: the patch of this frame
+      }
     };
     std::vector<Attempt> first(n);
     pool_.parallelFor(static_cast<int>(n), 8, [&](int begin, int end) {
@@ -413,7 +484,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
     std::vector<std::pair<std::size_t, Attempt>> failed;
     for (std::size_t i = 0; i < n; ++i) {
       if (first[i].ok) {
-        accept(i, first[i].r);
+        accept(i, first[i]);
         last_.coarse_finished += first[i].coarse;
       } else {
         failed.push_back({i, first[i]});
@@ -518,7 +589,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
           const Eigen::Matrix2f change = shape.cast<float>();
           Attempt again = attempt(i, offset, shape.isIdentity() ? nullptr : &change);
           if (again.ok) {
-            accept(i, again.r);
+            accept(i, again);
             last_.coarse_finished += again.coarse;
             ++last_.retried_ok;
             ++recovered;

@@ -54,6 +54,15 @@ class RadiometricFrontend : public Frontend {
   double fpn_pending_noise_ = 0;
   std::vector<float> step_flow_;  ///< |uv - previous uv| of the tracks kept this frame (fixed-pattern motion test; scratch)
   PatchTemplates tmpl_prev_, tmpl_cur_;
+  /// Anchor templates (FrontendConfig::anchor_templates), one slot per track (Track::anchor_slot).
+  PatchTemplates anchors_;
+  std::vector<std::uint8_t> anchor_used_;  ///< slots of anchors_ held by a track (see markAnchors)
+  /// Marks the anchor slots of the manager's tracks as used, the others as free.
+  void markAnchors();
+  /// A free anchor slot, marked used (-1: none).
+  int takeAnchorSlot();
+  /// Makes template slot `tmpl_slot` of tmpl_cur_ the anchor of `tr` (a slot is taken if it has none).
+  void setAnchor(Track& tr, int tmpl_slot);
   PatchTemplates tmpl_gate_;  ///< one level-0 template: the detection gate's scratch
   bool have_prev_ = false;
   bool after_freeze_ = false;  ///< frozen frames were skipped since the previous tracked frame
