@@ -89,7 +89,8 @@ TEST(FpnCorrection, CorrectionRoundsAndSaturates) {
     for (int x = 0; x < img.cols; ++x) {
       const double want = img.at<std::uint16_t>(y, x) - 0.5 * fpn.estimate().at<float>(y, x);
       const double clamped = std::min(65535.0, std::max(0.0, want));
-      ASSERT_LE(std::abs(out.at<std::uint16_t>(y, x) - clamped), 0.5 + 1e-3) << "at " << x << "," << y;
+      // Rounded to the nearest count, up to float32's spacing near 2^16 (0.0078).
+      ASSERT_LE(std::abs(out.at<std::uint16_t>(y, x) - clamped), 0.5 + 1e-2) << "at " << x << "," << y;
       low += want < 0;
       high += want > 65535;
     }
@@ -107,11 +108,11 @@ TEST(FpnCorrection, FusedUpdateEqualsTheBoxFilterThenUpdate) {
   if (!cpuHasAvx2Fma()) GTEST_SKIP() << "no AVX2/FMA on this CPU: both are the reference path";
   // The 16-bit update with its box mean made in the same pass (AVX2) against cv::boxFilter + the
   // update, over frames of odd sizes (scalar tails,
-  // reflected borders) and radii 1-4: without the gate the same estimate up to float rounding
+  // reflected borders) and radii 1-8: without the gate the same estimate up to float rounding
   // after 4 updates; with it (one update: the estimate is the gated high-pass) they differ only
   // where the innovation sits on the gate, where the means' last bit decides.
   for (const cv::Size size : {cv::Size(645, 37), cv::Size(9, 7), cv::Size(640, 512)})
-    for (int radius : {1, 3, 4}) {
+    for (int radius : {1, 3, 4, 8}) {
       FpnCorrectionConfig fused, plain;
       fused.highpass_radius = plain.highpass_radius = radius;
       fused.gate_sigmas = plain.gate_sigmas = 0;

@@ -304,8 +304,12 @@ WeakSceneOutcome runWeakScene(float coarse_finish_std_px, double contrast = 20.0
   cfg.klt.coarse_finish_std_px = coarse_finish_std_px;
   cfg.klt_presmooth_weak_texture = presmooth_weak;
   // The level-1 finish and the smoothing on their own: an anchor template (on by default) also
-  // holds a weak patch on its point, and would hide what these tests compare.
+  // holds a weak patch on its point, and would hide what these tests compare. The frames have no
+  // fixed pattern, so the correction's young estimate (mostly the first frames' scene) only takes
+  // texture away here; the figures below are with the 7 px box of session 21 (with the default 17
+  // px box, raw -> smoothed: 1.07 -> 1.01, 0.76 -> 0.74, 0.63 -> 0.61 px, the smoothing's gain smaller).
   cfg.anchor_templates = false;
+  cfg.fpn_correction.highpass_radius = 3;
   auto fe = makeFrontend("radiometric", cam, SE3{}, cfg);
   std::map<std::int64_t, Vec2> start;
   WeakSceneOutcome o;

@@ -25,7 +25,13 @@ namespace tptio {
 
 struct FpnCorrectionConfig {
   bool enabled = true;
-  int highpass_radius = 3;             ///< box half-width of the local mean removed before averaging, px
+  /// Box half-width of the local mean removed before averaging, px. 8 (a 17 px box, the tracker's
+  /// 15 px patch and a little): the pattern's structure at the patch's scale is what holds a weak
+  /// patch back, and a 7 px box leaves it in. Session 22, with the anchor templates, 3 -> 8 (72-run
+  /// suite): median 0.245 -> 0.255 %, geometric mean 0.283 -> 0.263 %, worst 2.04 -> 1.15 %
+  /// (low_contrast_hall 1.06 / 0.47 / 1.85 / 0.54 / 2.04 / 1.15 -> 0.28 / 0.45 / 0.38 / 0.59 /
+  /// 1.12 / 1.03 %); 6: 0.250 / 0.268 / 1.30; 10: 0.240 / 0.273 / 2.13.
+  int highpass_radius = 8;
   double time_constant_frames = 100;   ///< exponential averaging after this many updates (running mean before)
   /// A pixel whose innovation (high-pass minus estimate) exceeds this many noise sigmas is not
   /// updated this frame: scene structure, not the pattern (0: off). Clipping the innovation to 3

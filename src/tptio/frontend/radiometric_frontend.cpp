@@ -454,7 +454,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       };
       if (!templateAndBackward()) {
         // The anchor's correction must not lose a track the frame-to-frame answer keeps.
-        if (!at.anchored) return at;
+        if (!at.anchored || r.uv == uv_f2f) return at;
         at.anchored = false;
         r.uv = uv_f2f;
         if (!camera_.inImage(r.uv.cast<double>(), 1.0) || !templateAndBackward()) return at;
