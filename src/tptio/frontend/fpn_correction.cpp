@@ -126,7 +126,11 @@ TPTIO_AVX2_FN void accumulateBoxedAvx2(const cv::Mat& image, int r, cv::Mat& est
     return i;
   };
   col.assign(W, 0);
-  row.assign(W + 2 * r, 0);
+  // The row of column sums (W + 2r, reflected ends), then its sums of 4 neighbours: a window of
+  // k is q = k / 4 of those and k - 4q single entries (17: 4 + 1 loads instead of 17; exact).
+  const int n_row = W + 2 * r, q = k / 4;
+  row.assign(2 * static_cast<std::size_t>(n_row), 0);
+  std::int32_t* const sums4 = row.data() + n_row;
   for (int dy = -r; dy <= r; ++dy) addRowAvx2(image.ptr<std::uint16_t>(reflect(dy, H)), W, col.data(), false);
   const __m256 vinv = _mm256_set1_ps(inv), vrate = _mm256_set1_ps(rate), vgate = _mm256_set1_ps(gate);
   const __m256 vw = _mm256_set1_ps(w);
@@ -142,10 +146,25 @@ TPTIO_AVX2_FN void accumulateBoxedAvx2(const cv::Mat& image, int r, cv::Mat& est
     float* f = estimate.ptr<float>(y);
     const std::uint16_t* nrow = next ? next->ptr<std::uint16_t>(y) : nullptr;
     float* orow = next ? out->ptr<float>(y) : nullptr;
+    {
+      const std::int32_t* rw = row.data();
+      int i = 0;
+      for (; i + 8 + 3 <= n_row; i += 8) {
+        const __m256i a0 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rw + i));
+        const __m256i a1 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rw + i + 1));
+        const __m256i a2 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rw + i + 2));
+        const __m256i a3 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rw + i + 3));
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(sums4 + i),
+                            _mm256_add_epi32(_mm256_add_epi32(a0, a1), _mm256_add_epi32(a2, a3)));
+      }
+      for (; i + 3 < n_row; ++i) sums4[i] = rw[i] + rw[i + 1] + rw[i + 2] + rw[i + 3];
+    }
     int x = 0;
     for (; x + 8 <= W; x += 8) {
-      __m256i sum = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row.data() + x));
-      for (int j = 1; j < k; ++j)
+      __m256i sum = _mm256_setzero_si256();
+      for (int m = 0; m < q; ++m)
+        sum = _mm256_add_epi32(sum, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(sums4 + x + 4 * m)));
+      for (int j = 4 * q; j < k; ++j)
         sum = _mm256_add_epi32(sum, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row.data() + x + j)));
       const __m256 mean = _mm256_mul_ps(_mm256_cvtepi32_ps(sum), vinv);
       const __m256 v =

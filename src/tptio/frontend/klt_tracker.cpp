@@ -703,7 +703,8 @@ bool PatchTracker::chooseFinestLevel(const ImagePyramid& pyr, const Eigen::Vecto
 
 TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates& templates, int slot,
                                 const Eigen::Vector2f& guess_uv, float guess_angle,
-                                int coarsest_level, bool angle_prior, const Eigen::Matrix2f* shape) const {
+                                int coarsest_level, bool angle_prior, const Eigen::Matrix2f* shape,
+                                int stop_level) const {
   TrackResult res;
   const bool se2 = config_.warp == WarpModel::SE2;
   const bool affine = config_.photometric == PhotometricModel::Affine;
@@ -711,6 +712,7 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
   const int top = std::max(0, std::min({coarsest_level, target.levels() - 1, templates.levels() - 1}));
   const int fin = std::min(templates.finestLevel(slot), top);
   if (!templates.valid(slot, fin)) return res;  // BadTemplate
+  const int last = std::min(std::max(fin, stop_level), top);  // the loop's finest level (fin: the full alignment)
 
   float angle = guess_angle;
   // The warp's linear part M = S R(angle - guess_angle), S the given shape or R(guess_angle); the
@@ -748,7 +750,7 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
     return sampleWarpedScalar(data, stride, xmax, ymax, lat.px.data(), lat.py.data(), lat.n, W, a.data(), sum);
   };
 
-  for (int l = top; l >= fin; --l) {
+  for (int l = top; l >= last; --l) {
     if (l < top) {
       tx *= 2.0f;
       ty *= 2.0f;
@@ -849,6 +851,12 @@ TrackResult PatchTracker::track(const ImagePyramid& target, const PatchTemplates
       }
       if (last_step < tol) break;
     }
+  }
+  if (last > fin) {  // stopped above the finest level: the position there, for a finer alignment to go on from
+    res.uv = Eigen::Vector2f(tx, ty) / ImagePyramid::levelScale(last);
+    res.angle = angle;
+    res.status = TrackStatus::Ok;
+    return res;
   }
   res.uv = Eigen::Vector2f(tx, ty) / ImagePyramid::levelScale(fin);
   res.angle = angle;

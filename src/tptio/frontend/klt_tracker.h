@@ -201,9 +201,14 @@ class PatchTracker {
   /// guess_angle) o_i + t: e.g. the local Jacobian of the gyro's infinite homography, which a
   /// large rotation makes far from a rotation (a patch carried from the image's edge to its
   /// centre shrinks), times a scale change. nullptr: R(guess_angle).
+  /// stop_level: refine no finer than this level. Above the slot's finest level the answer is the
+  /// position reached there, unchecked (no final ZNCC or convergence test; status Ok unless the
+  /// template is unusable or the iteration diverged): the start of another alignment at the
+  /// finer levels (the frontend's anchor template), or of this one again with coarsest_level =
+  /// the finest, which then continues exactly where it stopped.
   TrackResult track(const ImagePyramid& target, const PatchTemplates& templates, int slot,
                     const Eigen::Vector2f& guess_uv, float guess_angle, int coarsest_level,
-                    bool angle_prior = false, const Eigen::Matrix2f* shape = nullptr) const;
+                    bool angle_prior = false, const Eigen::Matrix2f* shape = nullptr, int stop_level = 0) const;
 
  private:
   /// A sampling pattern as the kernels take it: offsets padded with zeros (the center) to a

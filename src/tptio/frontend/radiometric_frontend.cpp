@@ -390,10 +390,39 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
         shape = shape_prior ? pred_shape_[i] : Eigen::Rotation2Df(static_cast<float>(pred_angle_[i])).toRotationMatrix();
         if (change) shape = *change * shape;
       }
-      at.r = tracker_.track(pyr_cur_, tmpl_prev_, tr.slot, (pred_uv_[i] + offset).cast<float>(),
-                            static_cast<float>(pred_angle_[i]), top, use_prior, shaped ? &shape : nullptr);
+      const Eigen::Vector2f guess = (pred_uv_[i] + offset).cast<float>();
+      const float guess_angle = static_cast<float>(pred_angle_[i]);
+      const Eigen::Matrix2f* S = shaped ? &shape : nullptr;
+      const bool use_anchor =
+          anchors && tr.anchor_slot >= 0 && (config_.anchor_max_age <= 0 || tr.anchor_age < config_.anchor_max_age);
+      // Where the anchor refines level 0 itself, the frame-to-frame alignment stops at level 1
+      // and goes on to level 0 only if the anchor does not agree (the same answer as one
+      // alignment to level 0; translation warp, both patches finishing at level 0).
+      const bool split = use_anchor && config_.klt.warp == WarpModel::Translation && top >= 1 &&
+                         tmpl_prev_.finestLevel(tr.slot) == 0 && anchors_.finestLevel(tr.anchor_slot) == 0;
+      at.r = tracker_.track(pyr_cur_, tmpl_prev_, tr.slot, guess, guess_angle, top, use_prior, S, split ? 1 : 0);
       TrackResult& r = at.r;
-      if (r.status != TrackStatus::Ok) {
+      // The template's axes are the previous frame's: this frame's linear part, then the anchor's.
+      at.M = (shaped ? shape : Eigen::Rotation2Df(guess_angle).toRotationMatrix()) *
+             Eigen::Rotation2Df(r.angle - guess_angle).toRotationMatrix();
+      Eigen::Vector2f uv_start = r.uv;  // where the anchor starts (level 1's answer when split)
+      auto alignAnchor = [&]() {
+        const Eigen::Matrix2f A = at.M * tr.anchor_shape;
+        const TrackResult ra = tracker_.track(pyr_cur_, anchors_, tr.anchor_slot, uv_start, 0.f,
+                                              anchors_.finestLevel(tr.anchor_slot), false, &A);
+        if (ra.status == TrackStatus::Ok && ra.zncc >= config_.anchor_min_zncc &&
+            (ra.uv - uv_start).norm() <= config_.anchor_max_correction_px && camera_.inImage(ra.uv.cast<double>(), 1.0)) {
+          r.uv = ra.uv;
+          at.anchored = true;
+        }
+      };
+      // The frame-to-frame alignment's level 0, after a split one stopped at level 1.
+      auto finishLevel0 = [&]() { r = tracker_.track(pyr_cur_, tmpl_prev_, tr.slot, uv_start, guess_angle, 0, use_prior, S); };
+      if (split && r.status == TrackStatus::Ok) {
+        alignAnchor();
+        if (!at.anchored) finishLevel0();
+      }
+      auto failed = [&]() {
         switch (r.status) {
           case TrackStatus::OutOfImage: at.why = LossReason::OutOfImage; break;
           case TrackStatus::NotConverged: at.why = LossReason::NotConverged; at.has_candidate = true; break;
@@ -401,23 +430,13 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
           default: at.why = LossReason::BadTemplate; break;
         }
         return at;
+      };
+      if (r.status != TrackStatus::Ok) return failed();
+      if (use_anchor && !split) {
+        uv_start = r.uv;
+        alignAnchor();
       }
-      const Eigen::Vector2f uv_f2f = r.uv;
-      if (anchors) {
-        // The template's axes are the previous frame's: this frame's linear part, then the anchor's.
-        at.M = (shaped ? shape : Eigen::Rotation2Df(static_cast<float>(pred_angle_[i])).toRotationMatrix()) *
-               Eigen::Rotation2Df(r.angle - static_cast<float>(pred_angle_[i])).toRotationMatrix();
-        if (tr.anchor_slot >= 0 && (config_.anchor_max_age <= 0 || tr.anchor_age < config_.anchor_max_age)) {
-          const Eigen::Matrix2f A = at.M * tr.anchor_shape;
-          const TrackResult ra = tracker_.track(pyr_cur_, anchors_, tr.anchor_slot, r.uv, 0.f,
-                                                anchors_.finestLevel(tr.anchor_slot), false, &A);
-          if (ra.status == TrackStatus::Ok && ra.zncc >= config_.anchor_min_zncc &&
-              (ra.uv - r.uv).norm() <= config_.anchor_max_correction_px && camera_.inImage(ra.uv.cast<double>(), 1.0)) {
-            r.uv = ra.uv;
-            at.anchored = true;
-          }
-        }
-      }
+      const Eigen::Vector2f uv_anchored = r.uv;
       if (!camera_.inImage(r.uv.cast<double>(), 1.0)) {
         at.why = LossReason::OutOfImage;
         return at;
@@ -454,10 +473,20 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       };
       if (!templateAndBackward()) {
         // The anchor's correction must not lose a track the frame-to-frame answer keeps.
-        if (!at.anchored || r.uv == uv_f2f) return at;
+        if (!at.anchored) return at;
         at.anchored = false;
-        r.uv = uv_f2f;
-        if (!camera_.inImage(r.uv.cast<double>(), 1.0) || !templateAndBackward()) return at;
+        if (split) {
+          finishLevel0();
+          if (r.status != TrackStatus::Ok) return failed();
+        } else {
+          r.uv = uv_start;
+        }
+        if (r.uv == uv_anchored) return at;  // the same answer: the same refusal
+        if (!camera_.inImage(r.uv.cast<double>(), 1.0)) {
+          at.why = LossReason::OutOfImage;
+          return at;
+        }
+        if (!templateAndBackward()) return at;
       }
       at.ok = true;
       return at;
