@@ -305,6 +305,31 @@ TEST(Tracker, ACopiedTemplateTracksAsTheOriginal) {
   EXPECT_THROW(copy.copySlot(pp.tpl, 0, 3), std::invalid_argument);
 }
 
+TEST(Tracker, AnAlignmentStoppedAtLevelOneContinuesExactlyAtLevelZero) {
+  // track(..., stop_level = 1) and then track(..., coarsest_level = 0) from its answer is the
+  // one alignment down to level 0 (the frontend's anchor templates start from level 1's answer).
+  const cv::Mat tex = test::makeTexture(640, 512, 24);
+  const cv::Matx23d A(1, 0, 3.3, 0, 1, -2.1);
+  const cv::Mat img0 = test::to16(tex, 4.0, 1), img1 = test::to16(test::warp(tex, A), 4.0, 2);
+  PatchPair pp(img0, img1, config(WarpModel::Translation, PhotometricModel::Affine), 30, 60);
+  ASSERT_GE(pp.kps.size(), 20u);
+  int ok = 0;
+  for (std::size_t i = 0; i < pp.kps.size(); ++i) {
+    ASSERT_TRUE(pp.makeTemplate(i));
+    const int slot = static_cast<int>(i);
+    const auto whole = pp.tracker.track(pp.p1, pp.tpl, slot, pp.uv(i), 0.f, 3);
+    const auto upper = pp.tracker.track(pp.p1, pp.tpl, slot, pp.uv(i), 0.f, 3, false, nullptr, 1);
+    ASSERT_EQ(upper.status, TrackStatus::Ok);
+    const auto lower = pp.tracker.track(pp.p1, pp.tpl, slot, upper.uv, 0.f, 0);
+    EXPECT_EQ(whole.status, lower.status);
+    EXPECT_EQ(whole.uv, lower.uv);
+    EXPECT_EQ(whole.zncc, lower.zncc);
+    EXPECT_GT((upper.uv - apply(A, pp.uv(i))).norm(), 0.0) << "level 1's answer is not level 0's";
+    ok += whole.status == TrackStatus::Ok && (whole.uv - apply(A, pp.uv(i))).norm() < 0.1;
+  }
+  EXPECT_GE(ok, static_cast<int>(0.9 * pp.kps.size()));
+}
+
 TEST(Tracker, AffineModelIsInvariantToGainAndOffset) {
   const cv::Mat tex = test::makeTexture(640, 512, 15);
   const cv::Matx23d A(1, 0, 2.25, 0, 1, 1.75);
