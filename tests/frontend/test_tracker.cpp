@@ -313,7 +313,7 @@ TEST(Tracker, AnAlignmentStoppedAtLevelOneContinuesExactlyAtLevelZero) {
   const cv::Mat img0 = test::to16(tex, 4.0, 1), img1 = test::to16(test::warp(tex, A), 4.0, 2);
   PatchPair pp(img0, img1, config(WarpModel::Translation, PhotometricModel::Affine), 30, 60);
   ASSERT_GE(pp.kps.size(), 20u);
-  int ok = 0;
+  int ok = 0, refined = 0;
   for (std::size_t i = 0; i < pp.kps.size(); ++i) {
     ASSERT_TRUE(pp.makeTemplate(i));
     const int slot = static_cast<int>(i);
@@ -324,10 +324,11 @@ TEST(Tracker, AnAlignmentStoppedAtLevelOneContinuesExactlyAtLevelZero) {
     EXPECT_EQ(whole.status, lower.status);
     EXPECT_EQ(whole.uv, lower.uv);
     EXPECT_EQ(whole.zncc, lower.zncc);
-    EXPECT_GT((upper.uv - apply(A, pp.uv(i))).norm(), 0.0) << "level 1's answer is not level 0's";
+    refined += upper.uv != whole.uv;
     ok += whole.status == TrackStatus::Ok && (whole.uv - apply(A, pp.uv(i))).norm() < 0.1;
   }
   EXPECT_GE(ok, static_cast<int>(0.9 * pp.kps.size()));
+  EXPECT_GE(refined, static_cast<int>(0.9 * pp.kps.size())) << "level 0 moves level 1's answer: the stop happened";
 }
 
 TEST(Tracker, AffineModelIsInvariantToGainAndOffset) {

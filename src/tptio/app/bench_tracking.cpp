@@ -643,8 +643,6 @@ void addBenchTracking(CLI::App& bench, Registry& reg) {
   sub->add_option("--fb-threshold", a->frontend.fb_threshold_px, "forward-backward threshold, px")->capture_default_str();
   sub->add_option("--anchor", a->frontend.anchor_templates, "drift correction against each track's anchor template (1/0)")->capture_default_str();
   sub->add_option("--anchor-max-correction", a->frontend.anchor_max_correction_px, "... kept within this distance, px")->capture_default_str();
-  sub->add_option("--anchor-min-zncc", a->frontend.anchor_min_zncc, "... and its ZNCC at least this")->capture_default_str();
-  sub->add_option("--anchor-max-age", a->frontend.anchor_max_age, "... retaken after this many frames (0: when it fails)")->capture_default_str();
   sub->add_flag("--no-fb", a->no_fb, "no forward-backward check");
   sub->add_option("--cooldown", a->frontend.cooldown_frames, "frames without detections where a young track failed")
       ->capture_default_str();

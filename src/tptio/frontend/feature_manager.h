@@ -37,7 +37,6 @@ struct Track {
   /// composed frame by frame: the gyro's in-plane rotations, or their homography's Jacobians).
   int anchor_slot = -1;
   Eigen::Matrix2f anchor_shape = Eigen::Matrix2f::Identity();
-  int anchor_age = 0;  ///< frames since the anchor was taken
 };
 
 class FeatureManager {

@@ -146,7 +146,7 @@ TPTIO_AVX2_FN void accumulateBoxedAvx2(const cv::Mat& image, int r, cv::Mat& est
     float* f = estimate.ptr<float>(y);
     const std::uint16_t* nrow = next ? next->ptr<std::uint16_t>(y) : nullptr;
     float* orow = next ? out->ptr<float>(y) : nullptr;
-    {
+    if (q > 0) {
       const std::int32_t* rw = row.data();
       int i = 0;
       for (; i + 8 + 3 <= n_row; i += 8) {

@@ -112,8 +112,6 @@ struct FrontendConfig {
   /// anchor_max_correction_px of the frame-to-frame one, else the current patch becomes the anchor.
   bool anchor_templates = true;
   float anchor_max_correction_px = 1.0f;
-  int anchor_max_age = 0;  ///< frames after which the anchor is retaken (0: only when it fails)
-  float anchor_min_zncc = 0.f;  ///< ... and its ZNCC at least this (else retaken)
   int fb_levels = 0;                ///< levels for the backward pass (0: same as klt.levels)
   GeometricCheck geometric_check = GeometricCheck::Auto;
   double ransac_threshold_px = 1.5;  ///< epipolar error threshold (px at the focal length)

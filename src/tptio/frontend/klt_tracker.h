@@ -87,7 +87,7 @@ struct KltConfig {
   float min_zncc = 0.4f;         ///< final ZNCC at the finest level (low: noisy low-contrast patches; the FB check guards)
   /// SE2 with the guess angle as a prior (track(..., angle_prior = true): the gyro's in-plane
   /// rotation): its weight relative to the patch's own rotation information (the Hessian's angle
-  /// entry). 0: the angle is free. The template is re-anchored every frame, so the angle is one
+  /// entry). 0: the angle is free. The frame-to-frame template is retaken every frame, so the angle is one
   /// frame's rotation, which the gyro predicts far better than a small noisy patch measures it.
   float angle_prior_weight = 0.f;
   /// AVX2+FMA kernels for sampling and accumulation when the CPU has them (checked at run time;

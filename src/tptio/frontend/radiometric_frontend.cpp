@@ -141,7 +141,6 @@ void RadiometricFrontend::setAnchor(Track& tr, int tmpl_slot) {
   if (tr.anchor_slot < 0) return;
   anchors_.copySlot(tmpl_cur_, tmpl_slot, tr.anchor_slot);
   tr.anchor_shape.setIdentity();
-  tr.anchor_age = 0;
 }
 
 double RadiometricFrontend::coarseFinishNoise(double noise_sigma) const {
@@ -393,8 +392,7 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       const Eigen::Vector2f guess = (pred_uv_[i] + offset).cast<float>();
       const float guess_angle = static_cast<float>(pred_angle_[i]);
       const Eigen::Matrix2f* S = shaped ? &shape : nullptr;
-      const bool use_anchor =
-          anchors && tr.anchor_slot >= 0 && (config_.anchor_max_age <= 0 || tr.anchor_age < config_.anchor_max_age);
+      const bool use_anchor = anchors && tr.anchor_slot >= 0;
       // Where the anchor refines level 0 itself, the frame-to-frame alignment stops at level 1
       // and goes on to level 0 only if the anchor does not agree (the same answer as one
       // alignment to level 0; translation warp, both patches finishing at level 0).
@@ -403,15 +401,16 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       at.r = tracker_.track(pyr_cur_, tmpl_prev_, tr.slot, guess, guess_angle, top, use_prior, S, split ? 1 : 0);
       TrackResult& r = at.r;
       // The template's axes are the previous frame's: this frame's linear part, then the anchor's.
-      at.M = (shaped ? shape : Eigen::Rotation2Df(guess_angle).toRotationMatrix()) *
-             Eigen::Rotation2Df(r.angle - guess_angle).toRotationMatrix();
+      if (use_anchor)
+        at.M = shaped ? shape * Eigen::Rotation2Df(r.angle - guess_angle).toRotationMatrix()
+                      : Eigen::Rotation2Df(r.angle).toRotationMatrix();
       Eigen::Vector2f uv_start = r.uv;  // where the anchor starts (level 1's answer when split)
       auto alignAnchor = [&]() {
         const Eigen::Matrix2f A = at.M * tr.anchor_shape;
         const TrackResult ra = tracker_.track(pyr_cur_, anchors_, tr.anchor_slot, uv_start, 0.f,
                                               anchors_.finestLevel(tr.anchor_slot), false, &A);
-        if (ra.status == TrackStatus::Ok && ra.zncc >= config_.anchor_min_zncc &&
-            (ra.uv - uv_start).norm() <= config_.anchor_max_correction_px && camera_.inImage(ra.uv.cast<double>(), 1.0)) {
+        if (ra.status == TrackStatus::Ok && (ra.uv - uv_start).norm() <= config_.anchor_max_correction_px &&
+            camera_.inImage(ra.uv.cast<double>(), 1.0)) {
           r.uv = ra.uv;
           at.anchored = true;
         }
@@ -500,7 +499,6 @@ FrameFeatures RadiometricFrontend::processFrame(Timestamp t, const cv::Mat& imag
       if (!anchors) return;
       if (at.anchored) {
         tr.anchor_shape = at.M * tr.anchor_shape;
-        ++tr.anchor_age;
       } else {
         setAnchor(tr, tr.slot);  // failed or none yet: the patch of this frame
       }

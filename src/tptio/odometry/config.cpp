@@ -112,8 +112,6 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"fb_threshold_px", num(&fe.fb_threshold_px, "forward-backward distance threshold, px")},
       {"anchor_templates", num(&fe.anchor_templates, "radiometric: drift correction, each track's first patch aligned again after each frame-to-frame step")},
       {"anchor_max_correction_px", num(&fe.anchor_max_correction_px, "... its answer kept within this distance of the frame-to-frame one, px (else the anchor is retaken)")},
-      {"anchor_min_zncc", num(&fe.anchor_min_zncc, "... and its ZNCC at least this")},
-      {"anchor_max_age", num(&fe.anchor_max_age, "... anchor retaken after this many frames (0: only when it fails)")},
       {"reject_pinned", num(&fe.reject_pinned, "drop tracks that stay on the sensor while the camera turns (FPN corners)")},
       {"pinned_max_motion_px", num(&fe.pinned_max_motion_px, "sensor-pinned: at most this motion since detection, px")},
       {"pinned_min_rotation_px", num(&fe.pinned_min_rotation_px, "sensor-pinned: while the rotation alone moved a point this far, px")},
