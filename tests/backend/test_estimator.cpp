@@ -17,6 +17,7 @@ struct RunResult {
   double first_valid_t = -1.0;
   double rms = 0.0, max_err = 0.0, path = 0.0;
   Vec3 final_bg = Vec3::Zero();
+  double max_ba_error = 0.0;  // largest |estimated - true accelerometer bias|, m/s^2
 };
 
 struct RunOptions {
@@ -27,6 +28,14 @@ struct RunOptions {
   Vec3 bg = Vec3(0.004, -0.003, 0.002);
   Vec3 ba = Vec3(0.03, -0.02, 0.04);
   int scene_points = 1500;
+  double ba_step_at = -1.0;  // from this time on the accelerometer reads ba_step more (s; < 0: never)
+  Vec3 ba_step = Vec3::Zero();
+  // From this time on, every second point's observations lie: they expand about the image
+  // centre by `slide_rate` per second since then (tracks that slide off their point in forward
+  // motion, as corners on depth edges do; s < 0: never).
+  double slide_from = -1.0;
+  double slide_rate = 0.0;
+  int slide_every = 2;
 };
 
 // Runs the estimator on the analytic trajectory and compares each valid state with the ground
@@ -45,8 +54,11 @@ RunResult run(const AnalyticTrajectory& tr, const RunOptions& opt, EstimatorConf
   Estimator est(cfg, cam.model(), cam.T_c_i);
   std::mt19937 rng(99);
   const double rate = 200.0;
-  const auto imu = makeImu(tr, 0.0, opt.duration + 0.1, rate, opt.imu_noise ? &noise : nullptr,
-                           opt.imu_noise ? &rng : nullptr, opt.ba, opt.bg);
+  auto imu = makeImu(tr, 0.0, opt.duration + 0.1, rate, opt.imu_noise ? &noise : nullptr,
+                     opt.imu_noise ? &rng : nullptr, opt.ba, opt.bg);
+  if (opt.ba_step_at >= 0.0)
+    for (auto& s : imu)
+      if (s.t >= fromSeconds(opt.ba_step_at)) s.accel += opt.ba_step;
   RunResult res;
   size_t next_imu = 0;
   bool aligned = false;
@@ -58,6 +70,9 @@ RunResult run(const AnalyticTrajectory& tr, const RunOptions& opt, EstimatorConf
     const Timestamp ts = fromSeconds(t);
     while (next_imu < imu.size() && imu[next_imu].t <= ts + fromSeconds(0.006)) est.addImu(imu[next_imu++]);
     FrameFeatures f = scene.frame(ts, SE3(tr.q(t), tr.pos(t)), cam, opt.pixel_noise);
+    if (opt.slide_from >= 0.0 && t >= opt.slide_from)
+      for (auto& o : f.features)
+        if (o.id % opt.slide_every == 0) o.xy *= 1.0 + opt.slide_rate * (t - opt.slide_from);
     if (t >= opt.freeze_from && t < opt.freeze_to) {
       f.frozen = true;
       f.features.clear();
@@ -82,6 +97,7 @@ RunResult run(const AnalyticTrajectory& tr, const RunOptions& opt, EstimatorConf
     res.max_err = std::max(res.max_err, e);
     ++res.valid;
     res.final_bg = r.state.bias_gyro;
+    res.max_ba_error = std::max(res.max_ba_error, (r.state.bias_accel - opt.ba).norm());
   }
   res.rms = res.valid ? std::sqrt(sq / res.valid) : 1e9;
   res.mean_features /= std::max(1, res.frames);
@@ -208,4 +224,32 @@ TEST(Estimator, VisualOutagePropagatesOnImuAndResumes) {
   EXPECT_EQ(r.resets, 0);
   EXPECT_GT(r.valid, r.frames * 3 / 4);
   EXPECT_LT(r.rms, 0.35);
+}
+
+// A static start, then every second track slides off its point as the walk begins (they expand
+// about the image centre by 20 % per second, as corners on depth edges do in forward motion;
+// ThermalPoint's weak detections in corridor_smoke_light did that). The solve follows them into a
+// wrong accelerometer bias (0.4-0.6 m/s^2 within a second), well under the absolute limit
+// (max_accel_bias, 1.5 m/s^2): only the rate check sees it.
+TEST(Estimator, AccelBiasMovingFasterThanABiasCanIsAFailure) {
+  AnalyticTrajectory tr = walk();
+  tr.static_until = 2.0;
+  RunOptions opt;
+  opt.duration = 6.0;
+  opt.slide_from = 2.0;
+  opt.slide_rate = 0.2;
+  EstimatorConfig off;
+  off.max_accel_bias_change = 0.0;
+  const RunResult dragged = run(tr, opt, off);
+  EXPECT_EQ(dragged.resets, 0);
+  EXPECT_GT(dragged.max_ba_error, 0.3) << "the sliding tracks no longer drag the bias: the test shows nothing";
+  EstimatorConfig on;
+  on.max_accel_bias_change = 0.25;
+  const RunResult caught = run(tr, opt, on);
+  EXPECT_GE(caught.resets, 1);
+  // The same walk with honest tracks: no reset.
+  opt.slide_from = -1.0;
+  const RunResult honest = run(tr, opt, on);
+  EXPECT_EQ(honest.resets, 0);
+  EXPECT_LT(honest.max_ba_error, 0.1);
 }

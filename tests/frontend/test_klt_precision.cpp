@@ -215,7 +215,7 @@ struct GateOutcome {
 /// Two frames of a view with a weak texture near the noise and a 120x120 px square of strong
 /// texture, shifted by a known amount; the radiometric frontend with the detection gate at
 /// `gate_px` (0: off) detects in the first and tracks into the second.
-GateOutcome runGate(float gate_px, int min_features = 0, bool with_square = true) {
+GateOutcome runGate(float gate_px, int min_features = 0, bool with_square = true, int fill_max_strong = 0) {
   const int w = 640, h = 512;
   cv::Mat view = test::makeTexture(w, h, 62, 20.0, 2.0);
   const cv::Mat strong = test::makeTexture(w, h, 61, 400.0, 2.0);
@@ -228,6 +228,7 @@ GateOutcome runGate(float gate_px, int min_features = 0, bool with_square = true
   cfg.geometric_check = GeometricCheck::None;  // a pure image shift: no epipolar geometry to test
   cfg.max_detection_std_px = gate_px;
   cfg.detection_gate_min_features = min_features;
+  cfg.detection_gate_fill_max_strong = fill_max_strong;
   cfg.shi_tomasi.quality_level = 0.001;  // the relative floor would drop the weak corners before the gate sees them
   auto fe = makeFrontend("radiometric", cam, SE3{}, cfg);
   const FrameFeatures a = fe->process(0, f0, {});
@@ -277,6 +278,25 @@ TEST(Frontend, DetectionGateFloorFillsAnEmptySceneOnly) {
   ASSERT_GT(on.strong_side, 40);
   EXPECT_EQ(on_floored.weak_side, 0);
   EXPECT_EQ(on_floored.strong_side, on.strong_side);
+}
+
+// detection_gate_fill_max_strong: a frame that holds that many well-localized corners gets no
+// refused ones however far it is below the floor; one with fewer still does.
+TEST(Frontend, DetectionGateFloorStaysOutWhereStrongCornersAreEnough) {
+  const GateOutcome on = runGate(0.03f);
+  ASSERT_GT(on.strong_side, 20);
+  const int floor = on.strong_side + 40;  // the floor alone would add 40 weak corners
+  const GateOutcome filled = runGate(0.03f, floor);
+  EXPECT_EQ(filled.weak_side + filled.strong_side, floor);
+  EXPECT_GE(filled.weak_side, 30);
+  const GateOutcome limited = runGate(0.03f, floor, true, 20);
+  EXPECT_EQ(limited.weak_side, 0);
+  EXPECT_EQ(limited.strong_side, on.strong_side);
+  // A limit above the strong corners' count: the floor fills as before.
+  const GateOutcome above = runGate(0.03f, floor, true, on.strong_side + 1);
+  EXPECT_EQ(above.weak_side, filled.weak_side);
+  // The weak scene alone: no strong corner, so the limit does not hold the floor back.
+  EXPECT_EQ(runGate(0.03f, 40, false, 20).weak_side + runGate(0.03f, 40, false, 20).strong_side, 40);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <unordered_map>
 
 #include "tptio/core/stopwatch.h"
@@ -16,6 +17,12 @@ const char* toString(EstimatorStatus s) {
 
 namespace {
 constexpr double kMaxImuFactorDt = 10.0;  // s; longer IMU factors are not trusted
+/// A stamp in seconds with millisecond digits, for the log (the stream's default gives 1.6e+09).
+std::string stampText(Timestamp t) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3f", toSeconds(t));
+  return buf;
+}
 }  // namespace
 
 Estimator::Estimator(const EstimatorConfig& config, const CameraModel& camera, const SE3& T_c_i)
@@ -233,7 +240,7 @@ FrameResult Estimator::processFrame(const FrameFeatures& frame, double td) {
       ++init_count_;
       r.initialized_now = true;
     } else {
-      TPTIO_LOG(Debug) << "estimator: no initialization at t=" << toSeconds(frame.t) << ": " << why;
+      TPTIO_LOG(Debug) << "estimator: no initialization at t=" << stampText(frame.t) << ": " << why;
       if (n == cfg_.init_window_size + 1) slideWithoutPrior(margin);
       return r;
     }
@@ -267,6 +274,11 @@ FrameResult Estimator::processFrame(const FrameFeatures& frame, double td) {
   last_output_ = r.state;
   have_last_output_ = true;
   last_visual_t_ = frame.t;
+  if (cfg_.max_accel_bias_change > 0.0) {
+    ba_history_.emplace_back(frame.t, frames_.back().Ba);
+    const Timestamp horizon = frame.t - fromSeconds(cfg_.accel_bias_change_window_s);
+    while (ba_history_.size() > 2 && ba_history_[1].first <= horizon) ba_history_.pop_front();
+  }
   // (frames_ may have shrunk: a static initialization at this frame keeps only the newest)
   if (full || (frames_.size() >= 3 && margin == Margin::SecondNew && cfg_.drop_non_keyframes_while_filling)) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -334,7 +346,7 @@ bool Estimator::tryStaticInit(std::string* why) {
     prior.gyro_bias = std::clamp(st.gyro_std / std::sqrt(static_cast<double>(st.samples)),
                                  std::min(cfg_.static_gyro_bias_sigma_min, prior.gyro_bias), prior.gyro_bias);
   setInitialPrior(prior);
-  TPTIO_LOG(Info) << "estimator: static initialization at t=" << toSeconds(f.t) << " s (accel std "
+  TPTIO_LOG(Info) << "estimator: static initialization at t=" << stampText(f.t) << " s (accel std "
                   << st.accel_std << " m/s^2, gyro bias " << f.Bg.transpose() << " rad/s, sigma "
                   << prior.gyro_bias << ")";
   return true;
@@ -424,7 +436,7 @@ bool Estimator::tryDynamicInit(std::string* why) {
   reanchorAfterReset();
   setInitialPrior(cfg_.dynamic_init_prior);
   dynamic_init_t_ = frames_.back().t;
-  TPTIO_LOG(Info) << "estimator: dynamic initialization at t=" << toSeconds(frames_.back().t)
+  TPTIO_LOG(Info) << "estimator: dynamic initialization at t=" << stampText(frames_.back().t)
                   << " s (scale " << scale << ", relative std " << al.scale_rel_std << ", gyro bias "
                   << frames_.back().Bg.transpose() << ", "
                   << sfm.points_l.size() << " points)";
@@ -501,7 +513,7 @@ void Estimator::setInitialPrior(const StatePriorSigmas& sigmas) {
 
 void Estimator::reset(const std::string& why) {
   ++reset_count_;
-  TPTIO_LOG(Warn) << "estimator: failure at t=" << (frames_.empty() ? 0.0 : toSeconds(frames_.back().t))
+  TPTIO_LOG(Warn) << "estimator: failure at t=" << (frames_.empty() ? std::string("?") : stampText(frames_.back().t))
                   << " s (" << why << "): reset #" << reset_count_ << ", re-initializing";
   const Vec3 bg = frames_.empty() ? Vec3::Zero() : frames_.back().Bg;
   bg_hint_ = (bg.allFinite() && bg.norm() < cfg_.max_gyro_bias) ? bg : Vec3::Zero();
@@ -514,6 +526,7 @@ void Estimator::reset(const std::string& why) {
   initialized_ = false;
   dynamic_init_t_ = -1;
   reanchor_ = have_last_output_;
+  ba_history_.clear();
 }
 
 // ------------------------------------------------------------------------------------ solve
@@ -816,6 +829,16 @@ bool Estimator::detectFailure(std::string* why) const {
   if (f.V.norm() > cfg_.max_speed) {
     *why = "speed " + std::to_string(f.V.norm()) + " m/s";
     return true;
+  }
+  if (cfg_.max_accel_bias_change > 0.0) {
+    // Against every output of the last window (the oldest is at least the window old).
+    for (const auto& [t, ba] : ba_history_) {
+      const double moved = (f.Ba - ba).norm();
+      if (moved > cfg_.max_accel_bias_change) {
+        *why = "accelerometer bias moved " + std::to_string(moved) + " m/s^2 in " + std::to_string(toSeconds(f.t - t)) + " s";
+        return true;
+      }
+    }
   }
   if (have_last_output_ && initialized_) {
     const double dt = toSeconds(f.t - last_output_.t);

@@ -262,6 +262,20 @@ struct EstimatorConfig {
   double max_rotation_jump_deg = 45.0;
   double max_speed = 30.0;           ///< m/s
   double max_imu_only_s = 5.0;       ///< visual outage longer than this: the estimate is marked lost
+  /// The accelerometer bias estimate moved by more than this (m/s^2) within
+  /// accel_bias_change_window_s: a slow divergence that the absolute limits above miss. The
+  /// true bias drifts by its random walk (a tactical IMU: ~1e-4 m/s^2 in a second); an estimate
+  /// that vision drags off (bad depths on a start in forward motion, a solve along a wrong scale)
+  /// moves faster than a healthy one. Measured (`tptio run`, the 72-run suite, 20 s): the fastest
+  /// healthy change in 1 s is 0.134 m/s^2 (demo_moving_start, converging after its dynamic
+  /// initialization), and none of the 72 runs resets at 0.25; ThermalPoint's sliding tracks in
+  /// corridor_smoke_light seed 1 dragged it 0.27 in 1 s (ATE 24.9 % of the path; with 0.25 a
+  /// reset at 2.5 s, then 1.14 %). Off by default: the synthetic fast rotations of the
+  /// time-offset tests (test_time_offset.cpp) move a healthy estimate by 0.25 in 1 s too, and by
+  /// 0.37 in the first frames after a dynamic re-initialization, so no threshold separates them.
+  /// 0: off.
+  double max_accel_bias_change = 0.0;
+  double accel_bias_change_window_s = 1.0;
 };
 
 enum class EstimatorStatus { Initializing, Tracking };
@@ -374,6 +388,9 @@ class Estimator {
   bool have_last_output_ = false;
   NavState last_output_;
   bool reanchor_ = false;        ///< after a reset, continue from last_output_ (position, yaw)
+  /// Accelerometer bias of the outputs since the last initialization (max_accel_bias_change),
+  /// the oldest at least accel_bias_change_window_s before the newest.
+  std::deque<std::pair<Timestamp, Vec3>> ba_history_;
 
   // Ceres parameter blocks (stable addresses; slot k of the window).
   std::vector<std::array<double, 7>> para_pose_;

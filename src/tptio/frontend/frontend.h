@@ -170,6 +170,11 @@ struct FrontendConfig {
   /// ... but while the frame has fewer features than this (tracks + gated detections), refused
   /// detections fill up to it, best first by the detector's score.
   int detection_gate_min_features = 60;
+  /// ... and only while the frame holds fewer well-localized features (tracks born under
+  /// max_detection_std_px, and this frame's accepted detections) than this: a scene of weak
+  /// texture only (the hall) needs the refused ones, a scene with some strong corners is better
+  /// without them (the best of the refused sit on depth edges and slide). 0: no such limit.
+  int detection_gate_fill_max_strong = 0;
   /// Weak patches end at level 1 (klt.coarse_finish_std_px) only while the frame has fewer than
   /// this many tracks localized within that std (counted by their std at detection, the new
   /// detections included): a scene of weak texture only (the hall), not one where a few weak

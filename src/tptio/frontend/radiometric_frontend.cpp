@@ -172,7 +172,12 @@ std::vector<Keypoint> RadiometricFrontend::trackableOnly(const std::vector<Keypo
   // Shi-Tomasi; with ThermalPoint in corridor_smoke_light seed 1 a failure, 32 % of the path:
   // the best localized of the refused are corners on depth edges, which slide.)
   const int have = static_cast<int>(manager_.tracks().size() + out.size());
-  const int fill = std::clamp(config_.detection_gate_min_features - have, 0, static_cast<int>(refused.size()));
+  int fill = std::clamp(config_.detection_gate_min_features - have, 0, static_cast<int>(refused.size()));
+  if (config_.detection_gate_fill_max_strong > 0 && fill > 0) {
+    int strong = static_cast<int>(out.size());
+    for (const auto& tr : manager_.tracks()) strong += tr.sigma_birth_px > 0 && tr.sigma_birth_px <= limit;
+    if (strong >= config_.detection_gate_fill_max_strong) fill = 0;
+  }
   out.insert(out.end(), refused.begin(), refused.begin() + fill);
   last_.untrackable += static_cast<int>(refused.size()) - fill;
   return out;
