@@ -229,7 +229,7 @@ TEST(Estimator, VisualOutagePropagatesOnImuAndResumes) {
 // A static start, then every second track slides off its point as the walk begins (they expand
 // about the image centre by 20 % per second, as corners on depth edges do in forward motion;
 // ThermalPoint's weak detections in corridor_smoke_light did that). The solve follows them into a
-// wrong accelerometer bias (0.4-0.6 m/s^2 within a second), well under the absolute limit
+// wrong accelerometer bias (0.43 m/s^2 within a second, 0.77 by 5 s), well under the absolute limit
 // (max_accel_bias, 1.5 m/s^2): only the rate check sees it.
 TEST(Estimator, AccelBiasMovingFasterThanABiasCanIsAFailure) {
   AnalyticTrajectory tr = walk();

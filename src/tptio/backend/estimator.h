@@ -264,7 +264,7 @@ struct EstimatorConfig {
   double max_imu_only_s = 5.0;       ///< visual outage longer than this: the estimate is marked lost
   /// The accelerometer bias estimate moved by more than this (m/s^2) within
   /// accel_bias_change_window_s: a slow divergence that the absolute limits above miss. The
-  /// true bias drifts by its random walk (a tactical IMU: ~1e-4 m/s^2 in a second); an estimate
+  /// true bias drifts by its random walk (the simulator's IMU, 4e-5 m/s^3/sqrt(Hz): 4e-5 m/s^2 in a second); an estimate
   /// that vision drags off (bad depths on a start in forward motion, a solve along a wrong scale)
   /// moves faster than a healthy one. Measured (`tptio run`, the 72-run suite, 20 s): the fastest
   /// healthy change in 1 s is 0.134 m/s^2 (demo_moving_start, converging after its dynamic

@@ -146,9 +146,13 @@ void RadiometricFrontend::setAnchor(Track& tr, int tmpl_slot) {
 double RadiometricFrontend::coarseFinishNoise(double noise_sigma) const {
   const double limit = config_.klt.coarse_finish_std_px;
   if (!(limit > 0) || !(noise_sigma > 0)) return 0.0;
-  int strong = 0;
-  for (const auto& tr : manager_.tracks()) strong += tr.sigma_birth_px > 0 && tr.sigma_birth_px <= limit;
-  return strong < config_.coarse_finish_max_strong ? noise_sigma : 0.0;
+  return tracksLocalizedWithin(limit) < config_.coarse_finish_max_strong ? noise_sigma : 0.0;
+}
+
+int RadiometricFrontend::tracksLocalizedWithin(double limit_px) const {
+  int n = 0;
+  for (const auto& tr : manager_.tracks()) n += tr.sigma_birth_px > 0 && tr.sigma_birth_px <= limit_px;
+  return n;
 }
 
 std::vector<Keypoint> RadiometricFrontend::trackableOnly(const std::vector<Keypoint>& candidates,
@@ -173,11 +177,9 @@ std::vector<Keypoint> RadiometricFrontend::trackableOnly(const std::vector<Keypo
   // the best localized of the refused are corners on depth edges, which slide.)
   const int have = static_cast<int>(manager_.tracks().size() + out.size());
   int fill = std::clamp(config_.detection_gate_min_features - have, 0, static_cast<int>(refused.size()));
-  if (config_.detection_gate_fill_max_strong > 0 && fill > 0) {
-    int strong = static_cast<int>(out.size());
-    for (const auto& tr : manager_.tracks()) strong += tr.sigma_birth_px > 0 && tr.sigma_birth_px <= limit;
-    if (strong >= config_.detection_gate_fill_max_strong) fill = 0;
-  }
+  if (config_.detection_gate_fill_max_strong > 0 && fill > 0 &&
+      static_cast<int>(out.size()) + tracksLocalizedWithin(limit) >= config_.detection_gate_fill_max_strong)
+    fill = 0;
   out.insert(out.end(), refused.begin(), refused.begin() + fill);
   last_.untrackable += static_cast<int>(refused.size()) - fill;
   return out;

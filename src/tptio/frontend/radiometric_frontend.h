@@ -36,6 +36,8 @@ class RadiometricFrontend : public Frontend {
   /// or 0 (every patch to level 0) while the frame has FrontendConfig::coarse_finish_max_strong
   /// well-localized tracks or more.
   double coarseFinishNoise(double noise_sigma) const;
+  /// Tracks whose predicted localization std at detection (Track::sigma_birth_px) is within limit_px.
+  int tracksLocalizedWithin(double limit_px) const;
   FrameFeatures output(Timestamp t) const;
 
   std::string name_;

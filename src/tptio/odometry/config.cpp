@@ -136,7 +136,7 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"fpn_gate_sigmas", num(&fe.fpn_correction.gate_sigmas, "fpn correction: pixels whose change exceeds this many noise sigmas are not updated (0: off)")},
       {"fpn_confidence_frames", num(&fe.fpn_correction.confidence_frames, "fpn correction: estimate applied with weight n / (n + this) after n updates")},
       {"fpn_min_motion_px", num(&fe.fpn_correction.min_motion_px, "fpn correction: update only when the image moved this far since the last frame (gyro rotation or median tracked step), px")},
-      {"detection_gate_fill_max_strong", num(&fe.detection_gate_fill_max_strong, "... only while the frame has fewer well-localized features than this (0: no limit)")},
+      {"detection_gate_fill_max_strong", num(&fe.detection_gate_fill_max_strong, "detection_gate_min_features fills up with refused detections only while the frame has fewer well-localized features than this (0: no limit)")},
       {"detection_gate_min_features", num(&fe.detection_gate_min_features, "max_detection_std_px: below this many features in the frame, refused detections fill up to it (best score first)")},
       {"coarse_finish_max_strong", num(&fe.coarse_finish_max_strong, "klt_coarse_finish_std_px applies only while the frame has fewer than this many tracks localized within that std")},
       {"max_detection_std_px", num(&fe.max_detection_std_px, "new detections need a predicted localization std under the frame's noise below this, px (0: off)")},
@@ -202,7 +202,7 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"max_rotation_jump_deg", num(&e.max_rotation_jump_deg, "failure: rotation jump between frames, deg")},
       {"max_speed", num(&e.max_speed, "failure: speed above, m/s")},
       {"max_accel_bias_change", num(&e.max_accel_bias_change, "failure: accelerometer bias estimate moved more than this within accel_bias_change_window_s, m/s^2 (0: off)")},
-      {"accel_bias_change_window_s", num(&e.accel_bias_change_window_s, "... the window, s")},
+      {"accel_bias_change_window_s", num(&e.accel_bias_change_window_s, "failure: the window of max_accel_bias_change, s")},
       {"max_imu_only_s", num(&e.max_imu_only_s, "visual outage longer than this resets, s")},
   };
   s["pipeline"] = {
