@@ -317,3 +317,41 @@ TEST(Sensor, LagDelaysTheImageByTauAtEverySpeed) {
     EXPECT_NEAR(frac, 0.5, 0.01) << "pan " << pan_rad << " rad over 2 tau, " << dist_px << " px";
   }
 }
+
+// The diagnostics' ground truth of the fixed pattern (ThermalSensor::fixedPattern, with the
+// gain non-uniformity's share of the frame) is what separates a frame from the same frame of a
+// perfectly corrected sensor: the same seed without FPN, to the two roundings (1 count), in
+// every FPN epoch.
+TEST(Sensor, FixedPatternIsTheFrameMinusTheCorrectedFrame) {
+  SimConfig cfg = scenarioConfig("nuc_storm");
+  cfg.camera.width = 64;
+  cfg.camera.height = 48;
+  cfg.duration_s = 8;
+  SimConfig clean = cfg;
+  clean.sensor.fpn = false;
+  Simulator sim(cfg), sim_clean(clean);
+  ASSERT_FALSE(sim.sensor().nucEvents().empty());
+  std::vector<float> pattern;
+  int epochs_seen = 0, last_epoch = -1;
+  double max_err = 0, pattern_std = 0;
+  for (int k = 0; k < sim.frameCount(); k += 7) {
+    const SimFrame f = sim.frame(k);
+    if (f.frozen) continue;
+    const SimFrame g = sim_clean.frame(k);
+    sim.sensor().fixedPattern(toSeconds(f.source_t_ns - cfg.epoch_ns), &sim.lastIrradiance(), &pattern);
+    ASSERT_EQ(pattern.size(), f.image.total());
+    double s2 = 0;
+    for (int y = 0; y < f.image.rows; ++y)
+      for (int x = 0; x < f.image.cols; ++x) {
+        const double d = double(f.image.at<std::uint16_t>(y, x)) - g.image.at<std::uint16_t>(y, x);
+        const double p = pattern[static_cast<std::size_t>(y) * f.image.cols + x];
+        max_err = std::max(max_err, std::abs(d - p));
+        s2 += p * p;
+      }
+    pattern_std = std::max(pattern_std, std::sqrt(s2 / f.image.total()));
+    if (f.nuc_epoch != last_epoch) ++epochs_seen, last_epoch = f.nuc_epoch;
+  }
+  EXPECT_GE(epochs_seen, 2);
+  EXPECT_LE(max_err, 1.0 + 1e-3);
+  EXPECT_GT(pattern_std, 2.0);  // counts: a pattern, not zeros (columns 0.04 K, pixels 0.03 K at 40 counts/K)
+}

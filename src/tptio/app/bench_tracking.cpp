@@ -48,11 +48,14 @@
 #include <sstream>
 #include <ctime>
 
+#include <opencv2/imgproc.hpp>
+
 #include "tptio/app/command.h"
 #include "tptio/core/error.h"
 #include "tptio/core/log.h"
 #include "tptio/frontend/frontend.h"
 #include "tptio/frontend/gyro_prior.h"
+#include "tptio/frontend/radiometric_frontend.h"
 #include "tptio/sim/simulator.h"
 
 namespace tptio::app {
@@ -156,6 +159,13 @@ struct Eval {
   };
   std::map<LossReason, LossDiag> loss_diag;
   long continued_scored = 0, continued_depth_edge = 0;  // the same depth-edge test on tracks kept
+  // The fixed-pattern correction against the simulator's fixed pattern, every 15th frame: time
+  // (s), the RMS of the pattern's high-pass (the correction's own box), and of what the applied
+  // estimate leaves of it (its error: pattern not yet learned, and scene burnt in).
+  struct FpnSample {
+    double t = 0, pattern_rms = 0, residual_rms = 0;
+  };
+  std::vector<FpnSample> fpn_samples;
 };
 
 // Whether the 15x15 px patch around uv straddles a depth discontinuity (ranges at its center,
@@ -174,6 +184,18 @@ bool onDepthEdge(const sim::Simulator& simulator, const SE3& T_w_c, const Vec2& 
   return hi > 1.05 * lo;
 }
 
+// RMS over the image (a border of r px left out) of the fixed pattern's high-pass (the pattern
+// minus its (2r+1)^2 box mean, as FpnCorrector takes it) and of that minus `applied` (the
+// estimate times its weight; empty: nothing subtracted).
+std::pair<double, double> fpnResidual(const cv::Mat& pattern, const cv::Mat& applied, int r) {
+  cv::Mat mean, hp;
+  cv::boxFilter(pattern, mean, CV_32F, cv::Size(2 * r + 1, 2 * r + 1), cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+  hp = pattern - mean;
+  const cv::Rect inner(r, r, pattern.cols - 2 * r, pattern.rows - 2 * r);
+  cv::Mat res = applied.empty() ? hp.clone() : cv::Mat(hp - applied);
+  auto rms = [&](const cv::Mat& m) { const double n = cv::norm(m(inner)); return n / std::sqrt(double(inner.area())); };
+  return {rms(hp), rms(res)};
+}
 
 int runBenchTracking(const BenchTrackingArgs& a) {
   sim::SimConfig cfg = sim::scenarioConfig(a.scenario);
@@ -246,6 +268,7 @@ int runBenchTracking(const BenchTrackingArgs& a) {
   bool prev_frozen = false, jump_done = a.gain_jump == 0.0;
   long frozen_frames = 0;
   double render_s = 0;
+  std::vector<float> pattern_scratch;  // the simulator's fixed pattern (fixed-pattern diagnostics)
   for (int k = 0; k < n_frames; ++k) {
     const auto r0 = std::chrono::steady_clock::now();
     sim::SimFrame f = simulator.frame(k);
@@ -431,6 +454,17 @@ int runBenchTracking(const BenchTrackingArgs& a) {
         e.gain_before += static_cast<long>(e.prev.size());
         e.gain_survived += alive;
       }
+      if (!ff.frozen && k % 15 == 0 && cfg.sensor.fpn) {
+        if (const auto* rf = dynamic_cast<const RadiometricFrontend*>(e.fe.get())) {
+          const FpnCorrector& fc = rf->fpnCorrection();
+          simulator.sensor().fixedPattern(toSeconds(f.source_t_ns - cfg.epoch_ns), &simulator.lastIrradiance(), &pattern_scratch);
+          const cv::Mat pattern(img.rows, img.cols, CV_32F, pattern_scratch.data());
+          cv::Mat applied;
+          if (fc.confidence() > 0 && fc.estimate().size() == pattern.size()) applied = fc.estimate() * fc.confidence();
+          const auto [p_rms, r_rms] = fpnResidual(pattern, applied, std::max(1, a.frontend.fpn_correction.highpass_radius));
+          e.fpn_samples.push_back({toSeconds(f.t_ns - simulator.frameTime(0)), p_rms, r_rms});
+        }
+      }
       if (!ff.frozen) {
         e.prev = std::move(cur);
         e.prev_T_w_c = f.T_w_c_seen;
@@ -489,6 +523,21 @@ int runBenchTracking(const BenchTrackingArgs& a) {
     for (double x : e.errors) out += x > a.outlier_px;
     std::printf("%-24s outliers that did not move (< 0.3 px; stuck on fixed-pattern noise): %ld of %ld\n",
                 e.label.c_str(), e.outliers_stuck, out);
+  }
+  for (auto& e : evals) {
+    if (e.fpn_samples.empty()) continue;
+    // Means per 5 s: how fast the estimate learns the pattern and what it leaves.
+    std::printf("%-24s fixed pattern (high-pass of the correction's box), RMS counts, true / left after "
+                "the correction, per 5 s:",
+                e.label.c_str());
+    for (double t0 = 0; t0 < a.duration; t0 += 5) {
+      double p = 0, r = 0;
+      int n = 0;
+      for (const auto& x : e.fpn_samples)
+        if (x.t >= t0 && x.t < t0 + 5) p += x.pattern_rms, r += x.residual_rms, ++n;
+      if (n) std::printf(" %.0f-%.0f s %.2f / %.2f;", t0, std::min(a.duration, t0 + 5), p / n, r / n);
+    }
+    std::printf("\n");
   }
   for (auto& e : evals) {
     // The mean is what a path length integrates; the median shows whether most steps are shrunk.

@@ -19,6 +19,8 @@ class RadiometricFrontend : public Frontend {
   const FeatureManager& features() const { return manager_; }
   /// The detector in use (for logging).
   const Detector& detector() const { return *detector_; }
+  /// The fixed-pattern correction's state (diagnostics: its estimate against the simulator's pattern).
+  const FpnCorrector& fpnCorrection() const { return fpn_; }
 
  protected:
   FrameFeatures processFrame(Timestamp t, const cv::Mat& image, bool have_imu) override;

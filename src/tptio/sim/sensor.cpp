@@ -218,12 +218,26 @@ void ThermalSensor::optics(const RenderBuffers& r, std::vector<float>* out) cons
   cv::sepFilter2D(src, dst, CV_32F, kern, kern, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
 }
 
-void ThermalSensor::detect(const std::vector<float>& irr, std::uint64_t frame_index, double t, std::uint16_t* out) {
+float ThermalSensor::enterEpoch(double t) {
   const int epoch = epochAt(t);
   if (epoch != epoch_) buildEpoch(epoch);
   double t_reset = 0.0;
   for (int i = 0; i < epoch; ++i) t_reset = nucs_[i].t_start + nucs_[i].duration;
-  const float dt = static_cast<float>(t - t_reset);
+  return static_cast<float>(t - t_reset);
+}
+
+void ThermalSensor::fixedPattern(double t, const std::vector<float>* irr, std::vector<float>* out) {
+  const float dt = enterEpoch(t);
+  const float G = static_cast<float>(gainAt(t) * cfg_.counts_per_kelvin);
+  const float Tref = static_cast<float>(cfg_.reference_K);
+  const bool gain = irr && irr->size() == offset0_.size();
+  out->resize(offset0_.size());
+  for (std::size_t p = 0; p < offset0_.size(); ++p)
+    (*out)[p] = offset0_[p] + drift_[p] * dt + (gain ? G * (gain_map_[p] - 1.0f) * ((*irr)[p] - Tref) : 0.0f);
+}
+
+void ThermalSensor::detect(const std::vector<float>& irr, std::uint64_t frame_index, double t, std::uint16_t* out) {
+  const float dt = enterEpoch(t);
   const float G = static_cast<float>(gainAt(t) * cfg_.counts_per_kelvin);
   const float base = static_cast<float>(cfg_.counts_at_reference + offsetCountsAt(t));
   const float Tref = static_cast<float>(cfg_.reference_K);

@@ -83,12 +83,20 @@ class ThermalSensor {
   void optics(const RenderBuffers& rendered, std::vector<float>* irradiance_K) const;
   /// Steps 3 and 5: counts for frame `frame_index` at camera time t (s). out: w*h uint16.
   void detect(const std::vector<float>& irradiance_K, std::uint64_t frame_index, double t, std::uint16_t* out);
+  /// The fixed pattern in counts at camera time t (s): the offset non-uniformity o_ij(t) (column
+  /// stripes, per-pixel offsets and blotches with their drift since the last NUC) plus, given the
+  /// frame's irradiance (K, w*h), the gain non-uniformity's share G(t) g_ij k (T - T_ref) -- what
+  /// an ideal fixed-pattern correction of that frame removes. out: w*h. For diagnostics (tptio
+  /// bench tracking).
+  void fixedPattern(double t, const std::vector<float>* irradiance_K, std::vector<float>* out);
   /// Expected temporal noise std (counts).
   double noiseCounts() const { return cfg_.netd_K * cfg_.counts_per_kelvin; }
   void setThreads(int threads) { threads_ = threads; }
 
  private:
   void buildEpoch(int epoch);
+  /// Makes the FPN epoch of time t current (building its pattern); returns the seconds since it began.
+  float enterEpoch(double t);
   ThermalSensorConfig cfg_;
   int w_, h_;
   std::uint64_t seed_;

@@ -70,6 +70,9 @@ class Simulator {
   /// Renders frame k (any order; sequential access reuses the last frame for NUC freezes).
   /// Not thread-safe: one Simulator per thread.
   SimFrame frame(int k);
+  /// The scene irradiance (K, after the lag and the optics) of the last exposure rendered; what
+  /// the sensor's gain non-uniformity multiplies (ThermalSensor::fixedPattern).
+  const std::vector<float>& lastIrradiance() const { return irradiance_; }
   /// IMU samples and ground truth (computed on first use).
   const ImuData& imu();
 
