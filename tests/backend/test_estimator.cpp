@@ -18,6 +18,8 @@ struct RunResult {
   double rms = 0.0, max_err = 0.0, path = 0.0;
   Vec3 final_bg = Vec3::Zero();
   double max_ba_error = 0.0;  // largest |estimated - true accelerometer bias|, m/s^2
+  int bias_jumps = 0;         // frames that were given an accelerometer bias jump
+  double final_ba_error = 0.0;  // |estimated - true accelerometer bias| at the end, m/s^2
 };
 
 struct RunOptions {
@@ -84,6 +86,7 @@ RunResult run(const AnalyticTrajectory& tr, const RunOptions& opt, EstimatorConf
     res.path += (tr.pos(t) - last_p).norm();
     last_p = tr.pos(t);
     if (r.reset) ++res.resets;
+    res.bias_jumps += r.accel_bias_jump;
     if (!r.valid) continue;
     const SE3 T_gt(tr.q(t), tr.pos(t));
     if (!aligned) {
@@ -97,6 +100,8 @@ RunResult run(const AnalyticTrajectory& tr, const RunOptions& opt, EstimatorConf
     res.max_err = std::max(res.max_err, e);
     ++res.valid;
     res.final_bg = r.state.bias_gyro;
+    const Vec3 ba_true = opt.ba + (opt.ba_step_at >= 0.0 && t >= opt.ba_step_at ? opt.ba_step : Vec3::Zero());
+    res.final_ba_error = (r.state.bias_accel - ba_true).norm();
     res.max_ba_error = std::max(res.max_ba_error, (r.state.bias_accel - opt.ba).norm());
   }
   res.rms = res.valid ? std::sqrt(sq / res.valid) : 1e9;
@@ -240,10 +245,11 @@ TEST(Estimator, AccelBiasMovingFasterThanABiasCanIsAFailure) {
   opt.slide_rate = 0.2;
   EstimatorConfig off;
   off.max_accel_bias_change = 0.0;
+  off.accel_bias_jump_test = false;  // the rate check alone (a freed bias follows the sliding tracks too)
   const RunResult dragged = run(tr, opt, off);
   EXPECT_EQ(dragged.resets, 0);
   EXPECT_GT(dragged.max_ba_error, 0.3) << "the sliding tracks no longer drag the bias: the test shows nothing";
-  EstimatorConfig on;
+  EstimatorConfig on = off;
   on.max_accel_bias_change = 0.25;
   const RunResult caught = run(tr, opt, on);
   EXPECT_GE(caught.resets, 1);
@@ -252,4 +258,29 @@ TEST(Estimator, AccelBiasMovingFasterThanABiasCanIsAFailure) {
   const RunResult honest = run(tr, opt, on);
   EXPECT_EQ(honest.resets, 0);
   EXPECT_LT(honest.max_ba_error, 0.1);
+}
+
+// A jump of the true accelerometer bias (1.2 m/s^2 at 6 s; a shock or a temperature step): the
+// random walk holds the estimate, the IMU factors still fit by moving the poses, and the vision
+// fails the outlier test more and more until the velocity runs away. With the jump test the
+// window's intervals are let free once enough observations fail, the bias is found again and
+// the run stays as accurate as without the jump; without a jump the test never fires.
+TEST(Estimator, AccelerometerBiasJumpIsFoundThroughTheVision) {
+  AnalyticTrajectory tr = walk();
+  tr.static_until = 2.0;
+  RunOptions jump;
+  jump.ba_step_at = 6.0;
+  jump.ba_step = Vec3(1.2, 0.0, 0.0);
+  EstimatorConfig off, on;
+  off.accel_bias_jump_test = false;
+  on.accel_bias_jump_test = true;
+  const RunResult nominal = run(tr, RunOptions{}, on), lost = run(tr, jump, off), found = run(tr, jump, on);
+  EXPECT_EQ(nominal.bias_jumps, 0);
+  EXPECT_EQ(nominal.resets, 0);
+  EXPECT_LT(nominal.rms, 0.1);
+  EXPECT_GT(lost.rms, 1.0) << "the jump no longer misleads the estimator without the test: the test shows nothing";
+  EXPECT_EQ(found.bias_jumps, 1);
+  EXPECT_EQ(found.resets, 0);
+  EXPECT_LT(found.rms, 2.0 * nominal.rms) << "nominal " << nominal.rms;
+  EXPECT_LT(found.final_ba_error, 0.05);
 }

@@ -176,6 +176,24 @@ TEST(FaultInjection, ImuDropoutLeavesAGapExactlyThere) {
   expectOrderedStream(f);
 }
 
+TEST(FaultInjection, AccelBiasJumpAddsToTheAccelerometerFromItsStart) {
+  const MemorySequence base(10.0);
+  const FaultInjectedSequence f(base, parseFaultSpec("accel_bias_jump=4:0.5:-0.25:0,accel_bias_jump=6:0:0:1"));
+  ASSERT_EQ(f.imu().size(), base.imu().size());
+  std::size_t changed = 0;
+  for (std::size_t i = 0; i < f.imu().size(); ++i) {
+    const double t = rel(f.imu()[i].t);
+    const Vec3 want = (t >= 4.0 ? Vec3(0.5, -0.25, 0.0) : Vec3::Zero()) + (t >= 6.0 ? Vec3(0.0, 0.0, 1.0) : Vec3::Zero());
+    ASSERT_LT((f.imu()[i].accel - base.imu()[i].accel - want).norm(), 1e-12) << t;
+    ASSERT_EQ(f.imu()[i].gyro, base.imu()[i].gyro);
+    changed += t >= 4.0;
+  }
+  EXPECT_EQ(f.stats().imu_biased, changed);
+  EXPECT_EQ(changed, 1201u);  // 4.0 to 10.0 s at 200 Hz, both ends
+  EXPECT_NE(f.stats().summary().find("1201 with an accelerometer bias jump"), std::string::npos) << f.stats().summary();
+  expectOrderedStream(f);
+}
+
 TEST(FaultInjection, JitterAndOffsetMoveOnlyTheCameraStamps) {
   const MemorySequence base(60.0);
   const FaultInjectedSequence off(base, parseFaultSpec("offset_ms=20"));
@@ -202,7 +220,8 @@ TEST(FaultInjection, JitterAndOffsetMoveOnlyTheCameraStamps) {
 
 TEST(FaultInjection, SpecParsesRoundTripsAndNamesBadItems) {
   const FaultSpec s = parseFaultSpec(
-      "drop=0.05, frozen=3:0.5,frozen_bursts=2:0.4,blackout=5.0:2.0:none,imu_dropout=12:0.5,jitter_ms=2,offset_ms=20,seed=9");
+      "drop=0.05, frozen=3:0.5,frozen_bursts=2:0.4,blackout=5.0:2.0:none,imu_dropout=12:0.5,accel_bias_jump=7:0.1:0:-0.2,"
+      "jitter_ms=2,offset_ms=20,seed=9");
   EXPECT_DOUBLE_EQ(s.drop_rate, 0.05);
   ASSERT_EQ(s.frozen.size(), 1u);
   EXPECT_EQ(s.frozen_bursts, 2);
@@ -210,13 +229,15 @@ TEST(FaultInjection, SpecParsesRoundTripsAndNamesBadItems) {
   EXPECT_DOUBLE_EQ(s.blackout[0].duration_s, 2.0);
   EXPECT_EQ(s.blackout_mode, BlackoutMode::None);
   ASSERT_EQ(s.imu_dropout.size(), 1u);
+  ASSERT_EQ(s.accel_bias_jumps.size(), 1u);
+  EXPECT_DOUBLE_EQ(s.accel_bias_jumps[0].delta.z(), -0.2);
   EXPECT_DOUBLE_EQ(s.offset_ms, 20.0);
   EXPECT_EQ(s.seed, 9u);
   EXPECT_EQ(parseFaultSpec(s.toString()).toString(), s.toString());
   EXPECT_TRUE(parseFaultSpec("").empty());
   EXPECT_FALSE(s.empty());
   for (const char* bad : {"drop=1.5", "drop=x", "nonsense=1", "blackout=5", "blackout=5:2:grey", "imu_dropout=3:-1",
-                          "jitter_ms=-2", "frozen_bursts=0.5:1", "drop"}) {
+                          "jitter_ms=-2", "frozen_bursts=0.5:1", "drop", "accel_bias_jump=3:1:2", "accel_bias_jump=-1:0:0:1"}) {
     try {
       parseFaultSpec(bad);
       ADD_FAILURE() << bad << " was accepted";

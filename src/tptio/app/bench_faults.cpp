@@ -52,6 +52,7 @@ std::vector<NamedFault> defaultFaults(double duration_s) {
           {"blackout", blackout},
           {"blackout_none", blackout + ":none"},
           {"imu_dropout", imu},
+          {"accel_jump", "accel_bias_jump=" + num(0.5 * duration_s) + ":0.5:0:0"},
           {"jitter2ms", "jitter_ms=2"},
           {"offset20ms", "offset_ms=20"},
           {"all", "drop=0.1,frozen_bursts=3:0.5," + blackout + "," + imu + ",jitter_ms=2,offset_ms=20"}};

@@ -79,7 +79,7 @@ void addRun(CLI::App& app, Registry& reg) {
   sub->add_option("--gt", a->gt, "ground truth for --report (EuRoC csv or TUM; default: the dataset's)");
   sub->add_option("--inject", a->inject,
                   "inject faults (seeded; times in s from the start): drop=P,frozen=START:DUR,frozen_bursts=N:DUR,"
-                  "blackout=START:DUR[:uniform|black|none],imu_dropout=START:DUR,jitter_ms=SIGMA,offset_ms=D,seed=N");
+                  "blackout=START:DUR[:uniform|black|none],imu_dropout=START:DUR,accel_bias_jump=START:AX:AY:AZ,jitter_ms=SIGMA,offset_ms=D,seed=N");
   CLI::Option* video = sub->add_option("--video", a->video,
                                        "track video: tracked features drawn (tracked > 10 frames red, others blue) as "
                                        "MP4 through ffmpeg (default OUT/tracks.mp4), PNG frames without ffmpeg")

@@ -250,7 +250,12 @@ FrameResult Estimator::processFrame(const FrameFeatures& frame, double td) {
   reintegrateIfBiasMoved();
   rejectPinnedTracks();
   triangulateTracks();
+  const bool jump_test = cfg_.accel_bias_jump_test && frames_.size() >= 3 && frames_.back().pre &&
+                         frames_.back().pre->accelBiasJumpSigma() < cfg_.accel_bias_jump_sigma;
+  WindowSnapshot before;
+  if (jump_test) before = snapshotWindow();
   optimize(&r);
+  if (jump_test) testAccelBiasJump(frame.t, before, &r);
   const int outliers = removeOutliers();
   r.outliers_removed = outliers;
   if (outliers >= cfg_.min_outliers_to_resolve && cfg_.resolve_after_outliers) {
@@ -377,18 +382,14 @@ bool Estimator::tryDynamicInit(std::string* why) {
     return false;
   }
   // What the attempt changes, restored when the refinement refuses (no stale state).
-  struct Saved {
-    Vec3 P, V, Ba, Bg;
-    Quat Q;
-  };
   // Only the refinement can refuse after the frames are overwritten: save only then (a moving
   // start tries this every frame until it initializes).
   const bool refine = cfg_.init_refine_iterations > 0;
-  std::vector<Saved> saved;
+  std::vector<SavedState> saved;
   FeatureTable saved_features;
   const double saved_td = td_[0];
   if (refine) {
-    for (const Frame& f : frames_) saved.push_back({f.P, f.V, f.Ba, f.Bg, f.Q});
+    saved = saveStates();
     saved_features = features_;
   }
   for (int k = 0; k < n; ++k) {
@@ -414,15 +415,9 @@ bool Estimator::tryDynamicInit(std::string* why) {
     };
     const double len_aligned = pathLength();
     if (!refineDynamicInit(why)) {
-      for (int k = 0; k < n; ++k) {
-        Frame& f = frames_[k];
-        f.P = saved[k].P;
-        f.V = saved[k].V;
-        f.Ba = saved[k].Ba;
-        f.Bg = saved[k].Bg;
-        f.Q = saved[k].Q;
+      restoreStates(saved);
+      for (Frame& f : frames_)
         if (f.pre) f.pre->repropagate(f.Ba, f.Bg);
-      }
       pending_->repropagate(frames_.back().Ba, frames_.back().Bg);
       features_ = saved_features;
       td_[0] = saved_td;
@@ -771,7 +766,7 @@ void Estimator::optimize(FrameResult* r) {
   r->solve_ms += msSince(t0);
 }
 
-int Estimator::removeOutliers() {
+int Estimator::removeOutliers(bool dry_run) {
   const CameraPoses cam = cameraPoses();
   // The same time-offset correction as the reprojection factor (x - td v): without it, a camera
   // lag or clock offset of some ms turns every fast-moving feature into an "outlier".
@@ -792,6 +787,7 @@ int Estimator::removeOutliers() {
     }
     if (bad.empty()) continue;
     removed += static_cast<int>(bad.size());
+    if (dry_run) continue;
     if (2 * bad.size() >= tr.obs.size() - 1) {
       tr.outlier = true;
       continue;
@@ -856,6 +852,89 @@ bool Estimator::detectFailure(std::string* why) const {
   return false;
 }
 
+std::vector<Estimator::SavedState> Estimator::saveStates() const {
+  std::vector<SavedState> s;
+  for (const Frame& f : frames_) s.push_back({f.P, f.V, f.Ba, f.Bg, f.Q});
+  return s;
+}
+
+void Estimator::restoreStates(const std::vector<SavedState>& s) {
+  for (std::size_t k = 0; k < frames_.size() && k < s.size(); ++k) {
+    Frame& f = frames_[k];
+    f.P = s[k].P;
+    f.V = s[k].V;
+    f.Ba = s[k].Ba;
+    f.Bg = s[k].Bg;
+    f.Q = s[k].Q;
+  }
+}
+
+Estimator::WindowSnapshot Estimator::snapshotWindow() const {
+  WindowSnapshot s;
+  s.states = saveStates();
+  for (const auto& [id, tr] : features_.tracks()) {
+    s.inv_depth.push_back(tr.inv_depth);
+    s.outlier.push_back(tr.outlier ? 1 : 0);
+  }
+  s.td = td_[0];
+  s.ex = para_ex_;
+  s.depth_slots = para_depth_;
+  s.depth_values = depth_values_;
+  return s;
+}
+
+void Estimator::restoreWindow(const WindowSnapshot& s) {
+  restoreStates(s.states);
+  std::size_t i = 0;
+  for (auto& [id, tr] : features_.tracks()) {
+    if (i >= s.inv_depth.size()) break;
+    tr.inv_depth = s.inv_depth[i];
+    tr.outlier = s.outlier[i] != 0;
+    ++i;
+  }
+  td_[0] = s.td;
+  para_ex_ = s.ex;
+  para_depth_ = s.depth_slots;
+  depth_values_ = s.depth_values;
+}
+
+void Estimator::testAccelBiasJump(Timestamp t, const WindowSnapshot& before, FrameResult* r) {
+  // A jump that happened earlier in the window is in one of its intervals: each is let free.
+  std::vector<Preintegration*> pres;
+  for (std::size_t k = 1; k < frames_.size(); ++k)
+    if (frames_[k].pre && frames_[k].pre->accelBiasJumpSigma() < cfg_.accel_bias_jump_sigma) pres.push_back(frames_[k].pre.get());
+  if (pres.empty() || solver_failed_) return;
+  // What the solve lost of the vision: the observations failing the outlier test. (Counting the
+  // observations of tracks it dropped for their depth too made healthy fast rotations "jump":
+  // one dropped track is ~10 observations, and freeing the biases keeps it.)
+  const int failing = removeOutliers(true);
+  if (failing < cfg_.accel_bias_jump_min_outliers) return;
+  // The hypothesis: the bias jumped in one of the window's intervals. The same solve again with
+  // that freedom; kept when it loses few of those observations, otherwise undone.
+  const WindowSnapshot first = snapshotWindow();
+  restoreWindow(before);
+  for (Preintegration* p : pres) p->setAccelBiasJumpSigma(cfg_.accel_bias_jump_sigma);
+  FrameResult r2;
+  optimize(&r2);
+  r->solve_ms += r2.solve_ms;
+  r->solver_iterations += r2.solver_iterations;
+  r->solves += r2.solves;
+  const int failing_after = solver_failed_ ? failing : removeOutliers(true);
+  if (failing_after <= cfg_.accel_bias_jump_max_remaining * failing) {
+    r->features_used = r2.features_used;
+    r->accel_bias_jump = true;
+    TPTIO_LOG(Info) << "estimator: accelerometer bias jump at t=" << stampText(t) << " s: " << failing
+                    << " observations failed the outlier test, " << failing_after << " with the bias free to change by "
+                    << cfg_.accel_bias_jump_sigma << " m/s^2 in each of the window's " << pres.size() << " intervals";
+    return;
+  }
+  TPTIO_LOG(Debug) << "estimator: no accelerometer bias jump at t=" << stampText(t) << " s: " << failing
+                   << " observations failed the outlier test, " << failing_after << " with the bias free";
+  for (Preintegration* p : pres) p->setAccelBiasJumpSigma(0.0);
+  solver_failed_ = false;
+  restoreWindow(first);
+}
+
 // ------------------------------------------------------------------------------------ window
 void Estimator::removeFrame(int slot, bool merge_imu) {
   const int n = static_cast<int>(frames_.size());
@@ -865,6 +944,7 @@ void Estimator::removeFrame(int slot, bool merge_imu) {
     if (merged) {
       const auto& next = frames_[slot + 1].pre->samples();
       for (size_t k = 1; k < next.size(); ++k) merged->push(next[k]);
+      merged->setAccelBiasJumpSigma(std::max(merged->accelBiasJumpSigma(), frames_[slot + 1].pre->accelBiasJumpSigma()));
       frames_[slot + 1].pre = std::move(frames_[slot].pre);
     }
   }

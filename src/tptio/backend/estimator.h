@@ -13,7 +13,9 @@
 #include <ceres/ceres.h>
 
 #include <array>
+#include <cstdint>
 #include <deque>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -276,6 +278,28 @@ struct EstimatorConfig {
   /// 0: off.
   double max_accel_bias_change = 0.0;
   double accel_bias_change_window_s = 1.0;
+  /// Accelerometer bias jumps (a shock, a temperature step): the random walk lets the bias move
+  /// ~1e-3 m/s^2 between keyframes, so after a jump the IMU factors still fit (they move the
+  /// poses) and the vision is what fails: the outlier test rejects more and more observations
+  /// and the velocity runs away (a synthetic 1.2 m/s^2 jump: 0.041 -> 6.2 m RMS). With this test,
+  /// when at least accel_bias_jump_min_outliers observations fail the outlier test after a
+  /// solve, the same solve is run again with each of the window's intervals free to change the
+  /// bias by accel_bias_jump_sigma (m/s^2; an extra variance in its IMU factor, kept in the prior
+  /// when the interval is marginalized). It is kept if at most accel_bias_jump_max_remaining of
+  /// the failing observations still fail; else the first solve stands. On the 72 suite runs it
+  /// was tried on ~2.5 % of the frames (the hall's 21 %) and never kept (freeing the bias cleared
+  /// under 30 % of the failures in 1063 of 1065 tries, 30-50 % in the other two): the same ATE in
+  /// every run. On the synthetic jump: 10 -> 0 failing, 0.046 m RMS. Tracks that slide off their
+  /// points in a walk (a vision fault; test AccelBiasMovingFasterThanABiasCanIsAFailure) drag a
+  /// freed bias and clear half of theirs (16 -> 8), hence a quarter. Not caught yet: a jump in
+  /// the simulator's pipeline (`tptio bench faults`, accel_bias_jump=), where the short tracks'
+  /// depths bend to fit the IMU and the solve drops them for their depth before any residual
+  /// fails (counting those drops made healthy fast rotations "jump": 48 kept, ATE up to 246 %).
+  /// false: off.
+  bool accel_bias_jump_test = true;
+  int accel_bias_jump_min_outliers = 10;
+  double accel_bias_jump_max_remaining = 0.25;
+  double accel_bias_jump_sigma = 0.5;
 };
 
 enum class EstimatorStatus { Initializing, Tracking };
@@ -294,6 +318,7 @@ struct FrameResult {
   double marginalization_ms = 0.0;
   int solver_iterations = 0;  ///< summed over the solves of this frame
   int solves = 0;
+  bool accel_bias_jump = false;  ///< a bias jump was found and kept (EstimatorConfig::accel_bias_jump_test)
 };
 
 class Estimator {
@@ -348,10 +373,36 @@ class Estimator {
   /// Marks sensor-pinned tracks as outliers (see pinned_max_motion_px); returns how many.
   int rejectPinnedTracks();
   void optimize(FrameResult* r);
-  int removeOutliers();
+  /// Removes the observations that fail the chi-square test (a track with half of them or more:
+  /// the whole track); returns how many failed. dry_run: counts only.
+  int removeOutliers(bool dry_run = false);
   /// Std of the normalized reprojection residual of an observation pair (see motion_sigma_s).
   double observationSigma(const Vec2& vel_i, const Vec2& vel_j) const;
   bool detectFailure(std::string* why) const;
+  /// The frames' states, saved before an attempt that may be undone, and put back.
+  struct SavedState {
+    Vec3 P, V, Ba, Bg;
+    Quat Q;
+  };
+  std::vector<SavedState> saveStates() const;
+  void restoreStates(const std::vector<SavedState>& s);
+  /// What a solve changes (states, inverse depths and outlier flags, time offset, extrinsic,
+  /// the depths' linearization point), to undo it; the tracks in the table's order (a solve adds
+  /// or drops none).
+  struct WindowSnapshot {
+    std::vector<SavedState> states;
+    std::vector<double> inv_depth;
+    std::vector<std::uint8_t> outlier;
+    double td = 0.0;
+    std::array<double, 7> ex{};
+    std::map<std::int64_t, std::size_t> depth_slots;
+    std::vector<double> depth_values;
+  };
+  WindowSnapshot snapshotWindow() const;
+  void restoreWindow(const WindowSnapshot& s);
+  /// EstimatorConfig::accel_bias_jump_test, after the solve from `before`: tests, and keeps or
+  /// undoes, a bias jump in the window.
+  void testAccelBiasJump(Timestamp t, const WindowSnapshot& before, FrameResult* r);
   void marginalizeAndSlide(Margin m, FrameResult* r);
   void slideWithoutPrior(Margin m);
   void removeFrame(int slot, bool merge_imu);

@@ -42,6 +42,8 @@ ImuFactor::ImuFactor(const Preintegration* pre, const Vec3& g_w) : pre_(pre), g_
   // Regularize: bias blocks of a very short interval have tiny covariance.
   Mat15 cov = pre->covariance();
   cov.diagonal().array() += 1e-14;
+  const double jump = pre->accelBiasJumpSigma();
+  if (jump > 0.0) cov.block<3, 3>(kBa, kBa).diagonal().array() += jump * jump;
   const Mat15 info = cov.inverse();
   sqrt_info_ = Eigen::LLT<Mat15>(0.5 * (info + info.transpose())).matrixL().transpose();
 }

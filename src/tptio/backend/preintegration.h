@@ -61,6 +61,11 @@ class Preintegration {
   const Vec3& linearizedBg() const { return bg0_; }
   const std::vector<ImuSample>& samples() const { return samples_; }
   const ImuNoise& noise() const { return noise_; }
+  /// An extra accelerometer-bias change allowed over this interval (std, m/s^2; 0: none), on top
+  /// of the random walk: where the estimator found the interval inconsistent with a steady bias
+  /// (a bias jump). Kept by repropagate(); ImuFactor adds its variance to the bias block.
+  double accelBiasJumpSigma() const { return accel_bias_jump_sigma_; }
+  void setAccelBiasJumpSigma(double sigma) { accel_bias_jump_sigma_ = sigma; }
 
  private:
   void reset();
@@ -73,6 +78,7 @@ class Preintegration {
   Vec3 alpha_, beta_;
   Quat gamma_;
   Mat15 jacobian_, covariance_;
+  double accel_bias_jump_sigma_ = 0.0;
 };
 
 /// Interpolates an IMU sample linearly at time t between a and b (a.t <= t <= b.t).

@@ -13,7 +13,7 @@
 namespace tptio {
 namespace {
 
-const char* kKnownKeys = "drop, frozen, frozen_bursts, blackout, imu_dropout, jitter_ms, offset_ms, seed";
+const char* kKnownKeys = "drop, frozen, frozen_bursts, blackout, imu_dropout, accel_bias_jump, jitter_ms, offset_ms, seed";
 
 [[noreturn]] void bad(const std::string& item, const std::string& what) {
   throw InputError("--inject: '" + item + "': " + what + " (spec: key=value,...; keys: " + kKnownKeys + ")");
@@ -74,7 +74,7 @@ std::mt19937_64 engine(std::uint64_t seed, std::uint64_t salt) {
 
 bool FaultSpec::empty() const {
   return drop_rate <= 0 && frozen.empty() && frozen_bursts <= 0 && blackout.empty() && imu_dropout.empty() &&
-         jitter_ms <= 0 && offset_ms == 0;
+         accel_bias_jumps.empty() && jitter_ms <= 0 && offset_ms == 0;
 }
 
 std::string FaultSpec::toString() const {
@@ -85,6 +85,9 @@ std::string FaultSpec::toString() const {
   const char* mode = blackout_mode == BlackoutMode::Black ? "black" : blackout_mode == BlackoutMode::None ? "none" : "uniform";
   for (const auto& s : blackout) items.push_back("blackout=" + fmt(s.start_s) + ":" + fmt(s.duration_s) + ":" + mode);
   for (const auto& s : imu_dropout) items.push_back("imu_dropout=" + fmt(s.start_s) + ":" + fmt(s.duration_s));
+  for (const auto& j : accel_bias_jumps)
+    items.push_back("accel_bias_jump=" + fmt(j.start_s) + ":" + fmt(j.delta.x()) + ":" + fmt(j.delta.y()) + ":" +
+                    fmt(j.delta.z()));
   if (jitter_ms > 0) items.push_back("jitter_ms=" + fmt(jitter_ms));
   if (offset_ms != 0) items.push_back("offset_ms=" + fmt(offset_ms));
   if (!items.empty()) items.push_back("seed=" + std::to_string(seed));
@@ -136,6 +139,13 @@ FaultSpec parseFaultSpec(const std::string& text) {
     } else if (key == "imu_dropout") {
       want(2, 2, "START:DUR (s)");
       spec.imu_dropout.push_back(span(item, parts));
+    } else if (key == "accel_bias_jump") {
+      want(4, 4, "START:AX:AY:AZ (s, m/s^2)");
+      FaultSpec::AccelJump j;
+      j.start_s = number(item, parts[0]);
+      if (j.start_s < 0) bad(item, "the start must be >= 0 s");
+      j.delta = Vec3(number(item, parts[1]), number(item, parts[2]), number(item, parts[3]));
+      spec.accel_bias_jumps.push_back(j);
     } else if (key == "jitter_ms") {
       want(1, 1, "SIGMA (ms)");
       spec.jitter_ms = number(item, parts[0]);
@@ -159,7 +169,7 @@ std::string FaultStats::summary() const {
   std::ostringstream os;
   os << "frames " << frames_in << " -> " << frames_out << " (" << dropped << " dropped, " << frozen << " frozen, "
      << blackout << " blacked out), IMU samples " << imu_in << " -> " << (imu_in - imu_removed) << " ("
-     << imu_removed << " removed)";
+     << imu_removed << " removed" << (imu_biased ? ", " + std::to_string(imu_biased) + " with an accelerometer bias jump" : std::string()) << ")";
   if (max_jitter_ms > 0) os << ", max jitter " << fmt(max_jitter_ms) << " ms";
   return os.str();
 }
@@ -253,6 +263,13 @@ void FaultInjectedSequence::build() {
       continue;
     }
     imu_.push_back(s);
+    bool biased = false;
+    for (const auto& j : spec_.accel_bias_jumps)
+      if (rel(s.t) >= j.start_s) {
+        imu_.back().accel += j.delta;
+        biased = true;
+      }
+    stats_.imu_biased += biased;
   }
   stream_ = mergeStream(imu_, frames_);
 }

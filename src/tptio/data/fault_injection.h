@@ -19,6 +19,8 @@
 //                           mean, e.g. a lens cap / shutter), black (every pixel 0) or none (the
 //                           frames are removed)
 //   imu_dropout=START:DUR   the IMU samples in [START, START + DUR) are removed
+//   accel_bias_jump=START:AX:AY:AZ  from START on the accelerometer reads (AX, AY, AZ) m/s^2 more
+//                           (IMU frame): a bias jump, as a shock or a temperature step makes
 //   jitter_ms=SIGMA         camera stamps get Gaussian noise (std SIGMA ms, clipped at 3 SIGMA);
 //                           the order of frames is kept (a stamp never passes its predecessor)
 //   offset_ms=D             every camera stamp is D ms later than the true one (an unknown
@@ -49,6 +51,11 @@ struct FaultSpec {
   std::vector<FaultSpan> blackout;
   BlackoutMode blackout_mode = BlackoutMode::Uniform;
   std::vector<FaultSpan> imu_dropout;
+  struct AccelJump {
+    double start_s = 0;
+    Vec3 delta = Vec3::Zero();  ///< m/s^2, IMU frame
+  };
+  std::vector<AccelJump> accel_bias_jumps;
   double jitter_ms = 0.0;
   double offset_ms = 0.0;
 
@@ -67,6 +74,7 @@ struct FaultStats {
   std::size_t frozen = 0;            ///< frames showing an older image
   std::size_t blackout = 0;          ///< frames replaced (uniform/black) or removed (none)
   std::size_t imu_in = 0, imu_removed = 0;
+  std::size_t imu_biased = 0;        ///< samples changed by accel_bias_jump=
   double max_jitter_ms = 0.0;        ///< largest |stamp change| from jitter
   std::string summary() const;
 };

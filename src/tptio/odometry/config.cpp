@@ -203,6 +203,10 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"max_speed", num(&e.max_speed, "failure: speed above, m/s")},
       {"max_accel_bias_change", num(&e.max_accel_bias_change, "failure: accelerometer bias estimate moved more than this within accel_bias_change_window_s, m/s^2 (0: off)")},
       {"accel_bias_change_window_s", num(&e.accel_bias_change_window_s, "failure: the window of max_accel_bias_change, s")},
+      {"accel_bias_jump_test", num(&e.accel_bias_jump_test, "accelerometer bias jumps: when many observations fail the outlier test, solve again with the window's intervals free to change the bias, and keep that if it explains the failures")},
+      {"accel_bias_jump_min_outliers", num(&e.accel_bias_jump_min_outliers, "accelerometer bias jumps: tried when at least this many observations fail")},
+      {"accel_bias_jump_max_remaining", num(&e.accel_bias_jump_max_remaining, "accelerometer bias jumps: kept when at most this share of the failing observations still fail")},
+      {"accel_bias_jump_sigma", num(&e.accel_bias_jump_sigma, "accelerometer bias jumps: the extra bias change allowed in that interval (std), m/s^2")},
       {"max_imu_only_s", num(&e.max_imu_only_s, "visual outage longer than this resets, s")},
   };
   s["pipeline"] = {
