@@ -292,9 +292,9 @@ struct EstimatorConfig {
   /// every run. On the synthetic jump: 10 -> 0 failing, 0.046 m RMS. Tracks that slide off their
   /// points in a walk (a vision fault; test AccelBiasMovingFasterThanABiasCanIsAFailure) drag a
   /// freed bias and clear half of theirs (16 -> 8), hence a quarter. Not caught yet: a jump in
-  /// the simulator's pipeline (`tptio bench faults`, accel_bias_jump=), where the short tracks'
-  /// depths bend to fit the IMU and the solve drops them for their depth before any residual
-  /// fails (counting those drops made healthy fast rotations "jump": 48 kept, ATE up to 246 %).
+  /// the simulator's pipeline (`tptio bench faults`, accel_bias_jump=), whose short tracks take
+  /// it up as scale or are put behind the camera before any residual fails (counting those
+  /// tracks made healthy fast rotations "jump": ATE up to 246-362 %; docs/results_log.md).
   /// false: off.
   bool accel_bias_jump_test = true;
   int accel_bias_jump_min_outliers = 10;
