@@ -878,8 +878,6 @@ Estimator::WindowSnapshot Estimator::snapshotWindow() const {
   }
   s.td = td_[0];
   s.ex = para_ex_;
-  s.depth_slots = para_depth_;
-  s.depth_values = depth_values_;
   return s;
 }
 
@@ -894,8 +892,6 @@ void Estimator::restoreWindow(const WindowSnapshot& s) {
   }
   td_[0] = s.td;
   para_ex_ = s.ex;
-  para_depth_ = s.depth_slots;
-  depth_values_ = s.depth_values;
 }
 
 void Estimator::testAccelBiasJump(Timestamp t, const WindowSnapshot& before, FrameResult* r) {
@@ -912,6 +908,8 @@ void Estimator::testAccelBiasJump(Timestamp t, const WindowSnapshot& before, Fra
   // The hypothesis: the bias jumped in one of the window's intervals. The same solve again with
   // that freedom; kept when it loses few of those observations, otherwise undone.
   const WindowSnapshot first = snapshotWindow();
+  auto first_depth_slots = para_depth_;  // the first solve's depths: the marginalization's linearization point
+  auto first_depth_values = depth_values_;
   restoreWindow(before);
   for (Preintegration* p : pres) p->setAccelBiasJumpSigma(cfg_.accel_bias_jump_sigma);
   FrameResult r2;
@@ -933,6 +931,8 @@ void Estimator::testAccelBiasJump(Timestamp t, const WindowSnapshot& before, Fra
   for (Preintegration* p : pres) p->setAccelBiasJumpSigma(0.0);
   solver_failed_ = false;
   restoreWindow(first);
+  para_depth_ = std::move(first_depth_slots);
+  depth_values_ = std::move(first_depth_values);
 }
 
 // ------------------------------------------------------------------------------------ window

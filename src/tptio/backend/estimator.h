@@ -386,17 +386,15 @@ class Estimator {
   };
   std::vector<SavedState> saveStates() const;
   void restoreStates(const std::vector<SavedState>& s);
-  /// What a solve changes (states, inverse depths and outlier flags, time offset, extrinsic,
-  /// the depths' linearization point), to undo it; the tracks in the table's order (a solve adds
-  /// or drops none).
+  /// What a solve starts from and changes (states, inverse depths and outlier flags, time
+  /// offset, extrinsic), to undo it; the tracks in the table's order (a solve adds or drops
+  /// none). Taken before every solve while accel_bias_jump_test is on, so it holds no map.
   struct WindowSnapshot {
     std::vector<SavedState> states;
     std::vector<double> inv_depth;
     std::vector<std::uint8_t> outlier;
     double td = 0.0;
     std::array<double, 7> ex{};
-    std::map<std::int64_t, std::size_t> depth_slots;
-    std::vector<double> depth_values;
   };
   WindowSnapshot snapshotWindow() const;
   void restoreWindow(const WindowSnapshot& s);
