@@ -89,23 +89,31 @@ TEST(ThermalPoint, CellSoftmaxDustbinAndDepthToSpace) {
   EXPECT_NEAR(cv::sum(h(cv::Rect(8, 0, 8, 8)))[0], 64.0 / 65.0, 1e-5);
 }
 
-TEST(ThermalPoint, DetectsOnAnySizeWithHalfResolutionAndLandsOnCorners) {
-  // Low-contrast squares on a gradient (like tests of the baselines), odd size: padding path.
-  cv::Mat f(243, 325, CV_32F);
+/// 12 low-contrast squares (+-150 counts, 36 px) on a gradient, blurred, 16-bit; their corners
+/// (pixel centres at integers).
+cv::Mat squaresOnGradient(int w, int h, std::vector<cv::Point2f>* corners) {
+  cv::Mat f(h, w, CV_32F);
   for (int y = 0; y < f.rows; ++y)
     for (int x = 0; x < f.cols; ++x) f.at<float>(y, x) = 7000.f + 0.2f * x + 0.1f * y;
-  std::vector<cv::Point2f> corners;
+  corners->clear();
   for (int gy = 0; gy < 3; ++gy)
     for (int gx = 0; gx < 4; ++gx) {
       const int x0 = 30 + gx * 75, y0 = 30 + gy * 70, s = 36;
       f(cv::Rect(x0, y0, s, s)) += ((gx + gy) % 2 ? 150.f : -150.f);
       for (auto p : {cv::Point2f(x0 - .5f, y0 - .5f), cv::Point2f(x0 + s - .5f, y0 - .5f),
                      cv::Point2f(x0 - .5f, y0 + s - .5f), cv::Point2f(x0 + s - .5f, y0 + s - .5f)})
-        corners.push_back(p);
+        corners->push_back(p);
     }
   cv::GaussianBlur(f, f, cv::Size(0, 0), 1.0);
   cv::Mat im;
   f.convertTo(im, CV_16U);
+  return im;
+}
+
+TEST(ThermalPoint, DetectsOnAnySizeWithHalfResolutionAndLandsOnCorners) {
+  // Low-contrast squares on a gradient (like tests of the baselines), odd size: padding path.
+  std::vector<cv::Point2f> corners;
+  const cv::Mat im = squaresOnGradient(325, 243, &corners);
 
   for (bool half : {false, true}) {
     ThermalPointConfig c = modelConfig();
@@ -146,14 +154,83 @@ TEST(ThermalPoint, DetectsOnAnySizeWithHalfResolutionAndLandsOnCorners) {
   o.max_keypoints = 40;
   const auto k16 = det.detect(im, cv::Mat(), o), kf = det.detect(counts, cv::Mat(), o);
   ASSERT_EQ(k16.size(), kf.size());
-  int same = 0;  // the same pixel, with nearly the same score (the order of near ties may swap)
+  int same = 0;  // the same point, with nearly the same score (the order of near ties may swap)
   for (const auto& a : kf)
     for (const auto& b : k16)
-      if (a.x == b.x && a.y == b.y) {
+      if (std::abs(a.x - b.x) < 0.05f && std::abs(a.y - b.y) < 0.05f) {
         ++same;
         EXPECT_NEAR(a.score, b.score, 0.02);
       }
   EXPECT_GE(same, int(k16.size()) - 2);
+}
+
+TEST(ThermalPoint, PeakCentringMakesKeypointsMoreRepeatableUnderAWarp) {
+  // subpixel_iterations: each kept point moves to the centre of its probability peak. The
+  // network's peaks are ~3 px wide and change shape when the view rotates and scales; their
+  // brightest pixel moves within them, their centre less. A textured image (blobs and ridges,
+  // the look of a thermal scene) and its warp by a rotation + scale, each with its own noise:
+  // the share of points with a warped partner within 1.5 px grows (0.291 -> 0.335 with the
+  // committed model). On squares, the points stay
+  // within a pixel of the corners.
+  const int w = 320, h = 240;
+  cv::Mat f(h, w, CV_32F);
+  cv::RNG(5).fill(f, cv::RNG::NORMAL, 0, 400);
+  cv::GaussianBlur(f, f, cv::Size(0, 0), 2.5);
+  f += 7000;
+  const cv::Mat H = cv::getRotationMatrix2D(cv::Point2f(w / 2.f, h / 2.f), 12.0, 1.12);
+  cv::Mat g;
+  cv::warpAffine(f, g, H, f.size(), cv::INTER_CUBIC, cv::BORDER_REFLECT);
+  auto noisy = [&](const cv::Mat& x, int seed) {
+    cv::Mat n(h, w, CV_32F), im;
+    cv::RNG(seed).fill(n, cv::RNG::NORMAL, 0, 4);
+    cv::Mat(x + n).convertTo(im, CV_16U);
+    return im;
+  };
+  const cv::Mat a = noisy(f, 1), b = noisy(g, 2);
+  auto detect = [&](int iterations, const cv::Mat& im) {
+    ThermalPointConfig c = modelConfig();
+    c.subpixel_iterations = iterations;
+    ThermalPointDetector det(c);
+    DetectorOptions o;
+    o.max_keypoints = 300;
+    o.nms_radius = 8;
+    o.border = 16;
+    return det.detect(im, cv::Mat(), o);
+  };
+  double rep[2] = {0, 0};
+  for (int m = 0; m < 2; ++m) {
+    const auto ka = detect(m ? 3 : 0, a), kb = detect(m ? 3 : 0, b);
+    ASSERT_GE(ka.size(), 50u);
+    int n = 0, good = 0;
+    for (const auto& p : ka) {
+      const cv::Point2f q(float(H.at<double>(0, 0) * p.x + H.at<double>(0, 1) * p.y + H.at<double>(0, 2)),
+                          float(H.at<double>(1, 0) * p.x + H.at<double>(1, 1) * p.y + H.at<double>(1, 2)));
+      if (q.x < 16 || q.y < 16 || q.x >= w - 16 || q.y >= h - 16) continue;
+      double best = 1e9;
+      for (const auto& o : kb) best = std::min(best, double(std::hypot(o.x - q.x, o.y - q.y)));
+      ++n;
+      good += best <= 1.5;
+    }
+    rep[m] = double(good) / std::max(1, n);
+  }
+  EXPECT_GT(rep[1], rep[0] + 0.03) << "repeated within 1.5 px: brightest pixel " << rep[0] << ", peak centre " << rep[1];
+
+  // squares: the centred points stay on the corners
+  std::vector<cv::Point2f> corners;
+  const cv::Mat sq16 = squaresOnGradient(w, h, &corners);
+  const auto k = detect(3, sq16);
+  int found = 0;
+  double err = 0;
+  for (const auto& cpt : corners) {
+    double best = 1e9;
+    for (const auto& p : k) best = std::min(best, double(std::hypot(p.x - cpt.x, p.y - cpt.y)));
+    if (best <= 3.0) {
+      ++found;
+      err += best;
+    }
+  }
+  EXPECT_GE(found, 40);
+  EXPECT_LT(err / std::max(1, found), 1.0);
 }
 
 /// Real 16-bit frames when ../shared is present, else none (the synthetic image still runs).
@@ -268,11 +345,12 @@ TEST(ThermalPoint, StemInCppGivesTheLogitsAndKeypointsOfTheWholeGraph) {
     ASSERT_NEAR(double(a.size()), double(b.size()), 0.01 * b.size() + 1);
     for (size_t i = 0; i < std::min(a.size(), b.size()); ++i) {
       EXPECT_NEAR(a[i].score, b[i].score, 1e-5);
-      same += a[i].x == b[i].x && a[i].y == b[i].y;
+      // the sub-pixel refinement reads the logits: their ~1e-6 difference moves a point by ~1e-5 px
+      same += std::abs(a[i].x - b[i].x) < 1e-3f && std::abs(a[i].y - b[i].y) < 1e-3f;
     }
     total += b.size();
   }
-  EXPECT_GE(double(same), 0.98 * double(total)) << same << " of " << total << " at the same rank and pixel";
+  EXPECT_GE(double(same), 0.98 * double(total)) << same << " of " << total << " at the same rank and point";
 }
 
 TEST(ThermalPoint, BadInputGivesInputError) {

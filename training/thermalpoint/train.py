@@ -49,6 +49,10 @@ def parse_args(argv=None):
     p.add_argument("--log-every", type=int, default=20)
     p.add_argument("--export", default=None, help="write the ONNX model here at the end")
     p.add_argument("--quick", action="store_true", help="smoke setting (< 2 min): tiny steps and data")
+    p.add_argument("--relabel-from", default=None,
+                   help="a trained checkpoint (final.pt): skip stage 1, make the stage-2 pseudo-labels by "
+                        "homographic adaptation of this model (SuperPoint's second round) and continue "
+                        "stage 2 from its weights")
     a = p.parse_args(argv)
     if a.quick:
         a.stage1_steps, a.stage2_steps, a.batch, a.homographies = 15, 10, 4, 3
@@ -104,6 +108,11 @@ def main(argv=None):
     opt = torch.optim.Adam(net.parameters(), lr=a.lr)
     ckpt_path = os.path.join(a.out, "ckpt.pt")
     stage, step = 1, 0
+    if a.relabel_from and not os.path.exists(ckpt_path):
+        ck = torch.load(a.relabel_from)
+        net.load_state_dict(ck["model"])
+        stage, step = 2, 0
+        log(f"round 2: weights and pseudo-labels from {a.relabel_from}")
     if os.path.exists(ckpt_path):
         ck = torch.load(ckpt_path)
         net.load_state_dict(ck["model"])
@@ -158,7 +167,7 @@ def main(argv=None):
         log(f"loaded pseudo-labels {lab_path}")
     elif real_imgs:
         stage1 = ThermalPoint(a.width)
-        s1 = os.path.join(a.out, "stage1.pt")
+        s1 = a.relabel_from or os.path.join(a.out, "stage1.pt")
         stage1.load_state_dict(torch.load(s1)["model"] if os.path.exists(s1) else net.state_dict())
         tic = time.time()
         real_pts = make_pseudo_labels(stage1, real_imgs, a.seed, n_homographies=a.homographies,

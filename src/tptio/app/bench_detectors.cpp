@@ -219,9 +219,13 @@ std::unique_ptr<Detector> makeRow(const std::string& token, const BenchArgs& a) 
       c.split_stem = false;
       rest = rest.substr(7);
     }
+    if (rest.rfind("-pix", 0) == 0) {
+      c.subpixel_iterations = 0;
+      rest = rest.substr(4);
+    }
     if (rest.rfind("@", 0) == 0) c.model_path = rest.substr(1);
     else if (!rest.empty())
-      throw InputError("--detectors: bad entry '" + token + "' (thermalpoint[-half][-ref|-nostem][@MODEL.onnx])");
+      throw InputError("--detectors: bad entry '" + token + "' (thermalpoint[-half][-ref|-nostem][-pix][@MODEL.onnx])");
     return std::make_unique<ThermalPointDetector>(c);
   }
   try {
@@ -464,7 +468,7 @@ void addBenchDetectors(CLI::App& bench, Registry& reg) {
   sub->add_option("--frames", a->frames, "--scenario: frames rendered, evenly spaced over its default duration")->capture_default_str();
   sub->add_option("--sim-seed", a->sim_seed, "--scenario: simulator seed")->capture_default_str();
   sub->add_option("--detectors", a->detectors,
-                  "comma list: thermalpoint[-half][-ref|-nostem][@MODEL.onnx] (-ref: the previous dense post-processing "
+                  "comma list: thermalpoint[-half][-ref|-nostem][-pix][@MODEL.onnx] (-ref: the previous dense post-processing "
                   "and the whole graph in cv::dnn; -nostem: the new post-processing, the whole graph in cv::dnn), "
                   "harris, gftt, fast, orb, sift")->capture_default_str();
   sub->add_option("--model", a->model, "ThermalPoint model (default: models/thermalpoint.onnx)");

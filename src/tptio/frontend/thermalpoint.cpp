@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 
 #include <opencv2/core/utility.hpp>
 #include <opencv2/dnn/all_layers.hpp>
@@ -440,6 +441,7 @@ std::vector<Keypoint> ThermalPointDetector::detectReference(const cv::Mat& image
   timings_.candidates = static_cast<int>(cand.size());
   clock.lap(ThermalPointTimings::kDecode);
   auto kept = nmsTopKOccupancyMap(std::move(cand), image.cols, image.rows, opts, mask);
+  refineSubpixel(lg.ptr<float>(), lg.size[1], lg.size[2], valid, opts.nms_radius, image.cols, image.rows, &kept);
   clock.lap(ThermalPointTimings::kNms);
   return kept;
 }
@@ -480,7 +482,63 @@ std::vector<Keypoint> ThermalPointDetector::detect(const cv::Mat& image, const c
     clock.lap(ThermalPointTimings::kNms);
     if (static_cast<int>(kept.size()) >= opts.max_keypoints) break;
   }
+  refineSubpixel(L, hc, wc, valid, opts.nms_radius, image.cols, image.rows, &kept);
+  clock.lap(ThermalPointTimings::kNms);
   return kept;
+}
+
+void ThermalPointDetector::refineSubpixel(const float* L, int hc, int wc, cv::Size valid, int nms_radius,
+                                          int image_width, int image_height, std::vector<Keypoint>* kept) {
+  const int r = nms_radius / 2;
+  if (config_.subpixel_iterations <= 0 || r < 1 || kept->empty()) return;
+  const size_t plane = static_cast<size_t>(hc) * wc;
+  const double s = config_.half_resolution ? 2.0 : 1.0;
+  // a cell's 64 pixel probabilities, computed once per call when a window first reaches it
+  cell_probs_.resize(plane * 64);
+  cell_done_.assign(plane, 0);
+  auto prob = [&](int x, int y) -> float {
+    const size_t off = static_cast<size_t>(y / 8) * wc + x / 8;
+    float* p64 = &cell_probs_[off * 64];
+    if (!cell_done_[off]) {
+      float m = L[off];
+      for (int k = 1; k < 65; ++k) m = std::max(m, L[k * plane + off]);
+      cellProbabilities(L + off, plane, m, p64);
+      cell_done_[off] = 1;
+    }
+    return p64[(y % 8) * 8 + x % 8];
+  };
+  std::vector<Keypoint> out;
+  out.reserve(kept->size());
+  for (const auto& k : *kept) {
+    // mean shift on the probabilities: the centre of the peak's mass, not its brightest pixel
+    double cx = (k.x + 0.5) / s - 0.5, cy = (k.y + 0.5) / s - 0.5;
+    for (int it = 0; it < config_.subpixel_iterations; ++it) {
+      const int xi = static_cast<int>(std::lround(cx)), yi = static_cast<int>(std::lround(cy));
+      double sw = 0, sx = 0, sy = 0;
+      for (int y = std::max(0, yi - r); y <= std::min(valid.height - 1, yi + r); ++y)
+        for (int x = std::max(0, xi - r); x <= std::min(valid.width - 1, xi + r); ++x) {
+          const double w = prob(x, y);
+          sw += w;
+          sx += w * x;
+          sy += w * y;
+        }
+      if (!(sw > 0)) break;
+      cx = sx / sw;
+      cy = sy / sw;
+    }
+    Keypoint q = k;
+    q.x = static_cast<float>(std::clamp((cx + 0.5) * s - 0.5, 0.0, image_width - 1.0));
+    q.y = static_cast<float>(std::clamp((cy + 0.5) * s - 0.5, 0.0, image_height - 1.0));
+    // two maxima of one blob converge to its centre: the weaker is the same point
+    bool duplicate = false;
+    for (const auto& o : out)
+      if (std::max(std::abs(o.x - q.x), std::abs(o.y - q.y)) < 1.f) {
+        duplicate = true;
+        break;
+      }
+    if (!duplicate) out.push_back(q);
+  }
+  kept->swap(out);
 }
 
 int ThermalPointDetector::decodeCandidates(const float* L, int hc, int wc, cv::Size valid, float thr,

@@ -38,12 +38,19 @@ struct ThermalPointConfig {
   /// 640x512). Logits equal to the whole graph's within float rounding (~1e-6). Used only when
   /// the graph is the expected chain of convolutions / ReLUs, else the whole graph runs.
   bool split_stem = true;
+  /// Sub-pixel keypoints: after NMS each kept point moves to the centre of its peak's
+  /// probability mass, by this many mean-shift steps over a window of half the NMS radius
+  /// (ALIKE's keypoint soft-argmax, without its temperature); a point that lands within 1 px of a
+  /// better one is dropped (the same peak). Off (0) or NMS radius < 2: the brightest pixel's
+  /// centre. The Eq. 1 heatmap is a blob ~3 px wide whose brightest pixel moves with noise.
+  int subpixel_iterations = 3;
 };
 
 /// Stage times of the last detect() call and how much the decoder skipped (decode and NMS
 /// summed over the top-k threshold ladder of detect(); cells / candidates of its last step). Stages: 0 half-
 /// resolution resize + percentile normalization + padding, 1 cv::dnn forward to the 65 cell
-/// logits, 2 decode (softmax, dustbin, depth-to-space, threshold -> candidates), 3 NMS + top-k.
+/// logits, 2 decode (softmax, dustbin, depth-to-space, threshold -> candidates), 3 NMS + top-k
+/// + the sub-pixel refinement.
 struct ThermalPointTimings {
   enum Stage { kNormalize = 0, kForward, kDecode, kNms, kStages };
   double wall_ms[kStages] = {0, 0, 0, 0};  ///< steady clock
@@ -93,6 +100,9 @@ class ThermalPointDetector : public Detector {
   /// Candidates >= thr from the logits (m64_ filled), skipping cells by the probability bound;
   /// returns the number of cells evaluated.
   int decodeCandidates(const float* L, int hc, int wc, cv::Size valid, float thr, std::vector<Keypoint>* cand);
+  /// Sub-pixel refinement of `kept` from the logits L (65 x hc x wc; see subpixel_iterations).
+  void refineSubpixel(const float* L, int hc, int wc, cv::Size valid, int nms_radius, int image_width,
+                      int image_height, std::vector<Keypoint>* kept);
   std::vector<Keypoint> detectReference(const cv::Mat& image, const cv::Mat& mask, const DetectorOptions& opts);
   /// Reads the stem weights and builds body_ when the graph allows it (see split_stem).
   bool splitStem();
@@ -113,6 +123,8 @@ class ThermalPointDetector : public Detector {
   cv::Mat half_, norm_, padded_;        // input buffers, reused across calls
   std::vector<float> m64_, probs_;  // decoder scratch, reused across calls
   std::vector<int> live_;
+  std::vector<float> cell_probs_;          // refineSubpixel: 64 probabilities per cell, filled lazily
+  std::vector<unsigned char> cell_done_;   // ... and which cells are filled
 };
 
 /// Softmax over the 65 channels of each cell, dustbin dropped, depth-to-space (channel k is
