@@ -12,7 +12,10 @@
 # CPU-min in all; 80.6 min wall on the shared machine at load 5-10 (models/thermalpoint.md):
 #   stage 1: 3000 steps x batch 16 synthetic shapes, 120x160 crops, detector loss (Eq. 1)
 #   pseudo-labels: homographic adaptation (24 homographies) + 150 SIFT points per real frame
-#   stage 2: 1500 steps x 8 pairs (6 real, 2 synthetic), detector + 0.02 x descriptor loss
+#   stage 2: 1500 steps x 8 pairs (6 real, 2 synthetic), detector + 0.02 x descriptor loss,
+#   in 4 rounds: each round after the first relabels the real frames by homographic adaptation
+#   of the previous round's model and trains 1500 steps more (SuperPoint's iteration; rep (a)
+#   0.545 -> 0.598 -> 0.610 -> 0.616 over the rounds, models/thermalpoint.md); ~7.5 min per round
 #   (the hinge loss is ~0.5 against ~0.02 for Eq. 1: at weight 1 it dominates the gradients of
 #   the shared encoder; SuperPoint also weights it down, by 1e-4; see models/thermalpoint.md)
 # Trade-off: 120x160 crops (15x20 cells) instead of full frames keep a step under 0.5 s; the
@@ -45,5 +48,5 @@ DATA="$(cd "$DATA" 2>/dev/null && pwd || echo "$DATA")"
 cd "$HERE"
 DEFAULTS=(--seed 7 --width base --crop 120x160 --stage1-steps 3000 --stage2-steps 1500 --batch 16
           --real-fraction 0.75 --lr 1e-3 --det-loss logistic --pos-weight 1 --desc-weight 0.02
-          --homographies 24 --threads 2)
+          --homographies 24 --rounds 4 --threads 2)
 exec nice -n 10 "$PY" -m thermalpoint.train "${DEFAULTS[@]}" --data "$DATA" --out "$OUT" --export "$EXPORT" "${ARGS[@]}"

@@ -169,7 +169,7 @@ TEST(ThermalPoint, PeakCentringMakesKeypointsMoreRepeatableUnderAWarp) {
   // network's peaks are ~3 px wide and change shape when the view rotates and scales; their
   // brightest pixel moves within them, their centre less. A textured image (blobs and ridges,
   // the look of a thermal scene) and its warp by a rotation + scale, each with its own noise:
-  // the share of points with a warped partner within 1.5 px grows (0.291 -> 0.335 with the
+  // the share of points with a warped partner within 1.5 px grows (0.239 -> 0.280 with the
   // committed model). On squares, the points stay
   // within a pixel of the corners.
   const int w = 320, h = 240;

@@ -89,10 +89,14 @@ class QuickTraining(unittest.TestCase):
             onnx = os.path.join(tmp, "tp.onnx")
             env = dict(os.environ, OMP_NUM_THREADS="1")
             r = subprocess.run([os.path.join(ROOT, "training", "train.sh"), "--quick", "--data", data, "--out", out,
-                                "--export", onnx, "--threads", "1", "--noise-set", os.path.join(tmp, "noise.npy")],
+                                "--export", onnx, "--threads", "1", "--noise-set", os.path.join(tmp, "noise.npy"),
+                                "--rounds", "2"],
                                env=env, capture_output=True, text=True, timeout=600)
             self.assertEqual(r.returncode, 0, r.stdout[-2000:] + r.stderr[-2000:])
             self.assertTrue(os.path.exists(os.path.join(out, "final.pt")))
+            # the second round relabelled with the first round's model
+            self.assertTrue(os.path.exists(os.path.join(out, "pseudo_labels_r2.npz")))
+            self.assertTrue(os.path.exists(os.path.join(out, "round1.pt")))
             with open(os.path.join(out, "losses.csv")) as f:
                 rows = [l.split(",") for l in f.read().split()]
             self.assertGreater(len(rows), 10)
@@ -105,7 +109,8 @@ class QuickTraining(unittest.TestCase):
             out2 = os.path.join(tmp, "run2")
             r = subprocess.run([os.path.join(ROOT, "training", "train.sh"), "--quick", "--data", data, "--out", out2,
                                 "--export", os.path.join(tmp, "tp2.onnx"), "--threads", "1", "--noise-set",
-                                os.path.join(tmp, "noise.npy"), "--relabel-from", os.path.join(out, "final.pt")],
+                                os.path.join(tmp, "noise.npy"), "--relabel-from", os.path.join(out, "final.pt"),
+                                "--rounds", "1"],
                                env=env, capture_output=True, text=True, timeout=600)
             self.assertEqual(r.returncode, 0, r.stdout[-2000:] + r.stderr[-2000:])
             with open(os.path.join(out2, "losses.csv")) as f:

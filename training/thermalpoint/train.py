@@ -49,6 +49,9 @@ def parse_args(argv=None):
     p.add_argument("--log-every", type=int, default=20)
     p.add_argument("--export", default=None, help="write the ONNX model here at the end")
     p.add_argument("--quick", action="store_true", help="smoke setting (< 2 min): tiny steps and data")
+    p.add_argument("--rounds", type=int, default=1,
+                   help="stage-2 rounds: each after the first relabels the real frames with the previous "
+                        "round's model and trains again (SuperPoint's iterated homographic adaptation)")
     p.add_argument("--relabel-from", default=None,
                    help="a trained checkpoint (final.pt): skip stage 1, make the stage-2 pseudo-labels by "
                         "homographic adaptation of this model (SuperPoint's second round) and continue "
@@ -107,52 +110,66 @@ def main(argv=None):
     net = ThermalPoint(a.width)
     opt = torch.optim.Adam(net.parameters(), lr=a.lr)
     ckpt_path = os.path.join(a.out, "ckpt.pt")
-    stage, step = 1, 0
+    stage, step, round_ = 1, 0, 1
     if a.relabel_from and not os.path.exists(ckpt_path):
         ck = torch.load(a.relabel_from)
         net.load_state_dict(ck["model"])
         stage, step = 2, 0
-        log(f"round 2: weights and pseudo-labels from {a.relabel_from}")
+        log(f"stage 2 from {a.relabel_from}: its weights, and pseudo-labels by its homographic adaptation")
     if os.path.exists(ckpt_path):
         ck = torch.load(ckpt_path)
         net.load_state_dict(ck["model"])
         opt.load_state_dict(ck["opt"])
-        stage, step = ck["stage"], ck["step"]
-        log(f"resumed from {ckpt_path}: stage {stage} step {step}")
+        stage, step, round_ = ck["stage"], ck["step"], ck.get("round", 1)
+        log(f"resumed from {ckpt_path}: stage {stage} round {round_} step {step}")
     losses_csv = open(os.path.join(a.out, "losses.csv"), "a")
 
-    def checkpoint(stage_, step_):
+    def checkpoint(stage_, step_, round__=1):
         save_ckpt(ckpt_path, {"model": net.state_dict(), "opt": opt.state_dict(), "stage": stage_,
-                              "step": step_, "width": a.width, "args": vars(a)})
+                              "step": step_, "round": round__, "width": a.width, "args": vars(a)})
+
+    tic = time.time()
+
+    def next_batch_rng(stage_, total):
+        """The learning rate of this step, and its batch's generator (from seed, stage, step: resumable)."""
+        for g in opt.param_groups:
+            g["lr"] = lr_at(a, stage_, step, total)
+        return np.random.default_rng([a.seed, stage_, step])
+
+    def train_step(stage_, loss, det, desc, what):
+        """One optimizer step; the losses to losses.csv, a log line and a checkpoint now and then."""
+        nonlocal step, tic
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        step += 1
+        losses_csv.write(f"{stage_},{step},{det.item():.6f},{0 if desc is None else desc.item():.6f}\n")
+        if step % a.log_every == 0:
+            log(what.format(step) + f" det {det.item():.5f}" + ("" if desc is None else f" desc {desc.item():.4f}")
+                + f" ({(time.time() - tic) / a.log_every:.2f} s/step)")
+            tic = time.time()
+            losses_csv.flush()
+        if step % a.ckpt_every == 0:
+            checkpoint(stage_, step, round_)
 
     # ---- stage 1: synthetic shapes, detector loss only (MagicPoint) ----
     if stage == 1:
         net.train()
         tic = time.time()
         while step < a.stage1_steps:
-            rng = np.random.default_rng([a.seed, 1, step])
-            for g in opt.param_groups:
-                g["lr"] = lr_at(a, 1, step, a.stage1_steps)
+            rng = next_batch_rng(1, a.stage1_steps)
             x, lab = synthetic_batch(rng, a.batch, H, W, noise)
             logits, _ = net(x, with_desc=False)
             loss = det_loss(a, logits, lab)
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            step += 1
-            losses_csv.write(f"1,{step},{loss.item():.6f},0\n")
-            if step % a.log_every == 0:
-                log(f"stage 1 step {step}/{a.stage1_steps} det {loss.item():.5f} "
-                    f"({(time.time() - tic) / a.log_every:.2f} s/step)")
-                tic = time.time()
-                losses_csv.flush()
-            if step % a.ckpt_every == 0:
-                checkpoint(1, step)
+            train_step(1, loss, loss, None, f"stage 1 step {{}}/{a.stage1_steps}")
         save_ckpt(os.path.join(a.out, "stage1.pt"), {"model": net.state_dict(), "width": a.width})
         stage, step = 2, 0
-        checkpoint(2, 0)
+        checkpoint(2, 0, 1)
 
-    # ---- pseudo-labels on real frames ----
+    # ---- stage 2 in rounds: pseudo-labels on real frames, then training on real pairs ----
+    # Round 1 labels with the stage-1 detector (or --relabel-from); each further round labels with
+    # the previous round's final weights (SuperPoint's iterated homographic adaptation) and trains
+    # again from them, with a fresh optimizer and the same learning-rate schedule.
     train_files, held = list_real_images(a.data)
     if a.max_real_frames > 0 and len(train_files) > a.max_real_frames:
         idx = np.linspace(0, len(train_files) - 1, a.max_real_frames).round().astype(int)
@@ -160,57 +177,49 @@ def main(argv=None):
     if not train_files:
         log(f"no real frames in {a.data}: stage 2 uses synthetic pairs only")
     real_imgs = [load_real(f) for f in train_files]
-    lab_path = os.path.join(a.out, "pseudo_labels.npz")
-    if real_imgs and os.path.exists(lab_path):
-        z = np.load(lab_path)
-        real_pts = [z[f"p{i}"] for i in range(len(real_imgs))]
-        log(f"loaded pseudo-labels {lab_path}")
-    elif real_imgs:
-        stage1 = ThermalPoint(a.width)
-        s1 = a.relabel_from or os.path.join(a.out, "stage1.pt")
-        stage1.load_state_dict(torch.load(s1)["model"] if os.path.exists(s1) else net.state_dict())
-        tic = time.time()
-        real_pts = make_pseudo_labels(stage1, real_imgs, a.seed, n_homographies=a.homographies,
-                                      rel_threshold=a.ha_threshold, n_sift=0 if a.no_sift else 150, log=log)
-        np.savez_compressed(lab_path, **{f"p{i}": p for i, p in enumerate(real_pts)})
-        log(f"pseudo-labels for {len(real_imgs)} frames ({len(held)} held out) in {time.time() - tic:.0f} s, "
-            f"mean {np.mean([len(p) for p in real_pts]):.0f} points")
-    else:
-        real_pts = []
-
-    # ---- stage 2: real pairs (+ synthetic), detector + descriptor loss ----
-    net.train()
-    tic = time.time()
     half = max(1, a.batch // 2)
     n_real = int(round(half * a.real_fraction)) if real_imgs else 0
-    while step < a.stage2_steps:
-        rng = np.random.default_rng([a.seed, 2, step])
-        for g in opt.param_groups:
-            g["lr"] = lr_at(a, 2, step, a.stage2_steps)
-        parts = []
-        if n_real:
-            parts.append(real_pair_batch(rng, n_real, H, W, real_imgs, real_pts, noise))
-        if half - n_real > 0:
-            parts.append(synthetic_pair_batch(rng, half - n_real, H, W, noise))
-        A, B, LA, LB, Hab = (torch.cat(t) for t in zip(*parts))
-        logits, desc = net(torch.cat([A, B]))
-        n = A.shape[0]
-        ld = det_loss(a, logits, torch.cat([LA, LB]))
-        lds = descriptor_loss(desc[:n], desc[n:], Hab)
-        loss = ld + a.desc_weight * lds
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        step += 1
-        losses_csv.write(f"2,{step},{ld.item():.6f},{lds.item():.6f}\n")
-        if step % a.log_every == 0:
-            log(f"stage 2 step {step}/{a.stage2_steps} det {ld.item():.5f} desc {lds.item():.4f} "
-                f"({(time.time() - tic) / a.log_every:.2f} s/step)")
+    rounds = a.rounds if real_imgs else 1
+    while round_ <= rounds:
+        lab_path = os.path.join(a.out, "pseudo_labels.npz" if round_ == 1 else f"pseudo_labels_r{round_}.npz")
+        if real_imgs and os.path.exists(lab_path):
+            z = np.load(lab_path)
+            real_pts = [z[f"p{i}"] for i in range(len(real_imgs))]
+            log(f"loaded pseudo-labels {lab_path}")
+        elif real_imgs:
+            labeler = ThermalPoint(a.width)
+            src = (a.relabel_from or os.path.join(a.out, "stage1.pt")) if round_ == 1 else \
+                os.path.join(a.out, f"round{round_ - 1}.pt")
+            labeler.load_state_dict(torch.load(src)["model"] if os.path.exists(src) else net.state_dict())
             tic = time.time()
-            losses_csv.flush()
-        if step % a.ckpt_every == 0:
-            checkpoint(2, step)
-    checkpoint(2, step)
+            real_pts = make_pseudo_labels(labeler, real_imgs, a.seed, n_homographies=a.homographies,
+                                          rel_threshold=a.ha_threshold, n_sift=0 if a.no_sift else 150, log=log)
+            np.savez_compressed(lab_path, **{f"p{i}": p for i, p in enumerate(real_pts)})
+            log(f"round {round_}: pseudo-labels from {src} for {len(real_imgs)} frames ({len(held)} held out) "
+                f"in {time.time() - tic:.0f} s, mean {np.mean([len(p) for p in real_pts]):.0f} points")
+        else:
+            real_pts = []
+
+        net.train()
+        tic = time.time()
+        while step < a.stage2_steps:
+            rng = next_batch_rng(2, a.stage2_steps)
+            parts = []
+            if n_real:
+                parts.append(real_pair_batch(rng, n_real, H, W, real_imgs, real_pts, noise))
+            if half - n_real > 0:
+                parts.append(synthetic_pair_batch(rng, half - n_real, H, W, noise))
+            A, B, LA, LB, Hab = (torch.cat(t) for t in zip(*parts))
+            logits, desc = net(torch.cat([A, B]))
+            n = A.shape[0]
+            ld = det_loss(a, logits, torch.cat([LA, LB]))
+            lds = descriptor_loss(desc[:n], desc[n:], Hab)
+            loss = ld + a.desc_weight * lds
+            train_step(2, loss, ld, lds, f"stage 2 round {round_}/{rounds} step {{}}/{a.stage2_steps}")
+        save_ckpt(os.path.join(a.out, f"round{round_}.pt"), {"model": net.state_dict(), "width": a.width})
+        round_, step = round_ + 1, 0
+        opt = torch.optim.Adam(net.parameters(), lr=a.lr)
+        checkpoint(2, step, round_)
     final = os.path.join(a.out, "final.pt")
     save_ckpt(final, {"model": net.state_dict(), "width": a.width, "args": vars(a)})
     log(f"training done: {final}")
