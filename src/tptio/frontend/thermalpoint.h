@@ -42,7 +42,9 @@ struct ThermalPointConfig {
   /// probability mass, by this many mean-shift steps over a window of half the NMS radius
   /// (ALIKE's keypoint soft-argmax, without its temperature); a point that lands within 1 px of a
   /// better one is dropped (the same peak). Off (0) or NMS radius < 2: the brightest pixel's
-  /// centre. The Eq. 1 heatmap is a blob ~3 px wide whose brightest pixel moves with noise.
+  /// centre. The Eq. 1 heatmap is a blob ~3 px wide whose brightest pixel moves when the view
+  /// warps. A point moves at most ~half the NMS radius, which can take it out of the detection
+  /// mask or into the border band; the feature manager checks its free mask again.
   int subpixel_iterations = 3;
 };
 
