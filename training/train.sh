@@ -8,14 +8,16 @@
 # Logs: RUN_DIR/train.log (messages) and RUN_DIR/losses.csv (stage,step,detector,descriptor).
 #
 # Default settings (explicit here; CPU budget <= 90 min on 2 cores). Measured 2026-12-13 with
-# --threads 1: stage 1 0.44 CPU-s/step, pseudo-labels ~4 CPU-min, stage 2 0.22 CPU-s/step, ~32
-# CPU-min in all; 80.6 min wall on the shared machine at load 5-10 (models/thermalpoint.md):
+# --threads 1, one round: stage 1 0.44 CPU-s/step, pseudo-labels ~4 CPU-min, stage 2 0.22
+# CPU-s/step, ~32 CPU-min in all; 80.6 min wall on the shared machine at load 5-10. 2026-12-25,
+# --threads 2 on a loaded machine: round 1 23 min, each further round ~8 min, ~47 min for four
+# (summed from separate runs; models/thermalpoint.md):
 #   stage 1: 3000 steps x batch 16 synthetic shapes, 120x160 crops, detector loss (Eq. 1)
 #   pseudo-labels: homographic adaptation (24 homographies) + 150 SIFT points per real frame
 #   stage 2: 1500 steps x 8 pairs (6 real, 2 synthetic), detector + 0.02 x descriptor loss,
 #   in 4 rounds: each round after the first relabels the real frames by homographic adaptation
 #   of the previous round's model and trains 1500 steps more (SuperPoint's iteration; rep (a)
-#   0.545 -> 0.598 -> 0.610 -> 0.616 over the rounds, models/thermalpoint.md); ~7.5 min per round
+#   0.545 -> 0.598 -> 0.610 -> 0.616 over the rounds, models/thermalpoint.md)
 #   (the hinge loss is ~0.5 against ~0.02 for Eq. 1: at weight 1 it dominates the gradients of
 #   the shared encoder; SuperPoint also weights it down, by 1e-4; see models/thermalpoint.md)
 # Trade-off: 120x160 crops (15x20 cells) instead of full frames keep a step under 0.5 s; the

@@ -124,7 +124,7 @@ def main(argv=None):
         log(f"resumed from {ckpt_path}: stage {stage} round {round_} step {step}")
     losses_csv = open(os.path.join(a.out, "losses.csv"), "a")
 
-    def checkpoint(stage_, step_, round__=1):
+    def checkpoint(stage_, step_, round__):
         save_ckpt(ckpt_path, {"model": net.state_dict(), "opt": opt.state_dict(), "stage": stage_,
                               "step": step_, "round": round__, "width": a.width, "args": vars(a)})
 
