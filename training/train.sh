@@ -20,6 +20,8 @@
 #   0.545 -> 0.598 -> 0.610 -> 0.616 over the rounds, models/thermalpoint.md)
 #   (the hinge loss is ~0.5 against ~0.02 for Eq. 1: at weight 1 it dominates the gradients of
 #   the shared encoder; SuperPoint also weights it down, by 1e-4; see models/thermalpoint.md)
+# Simulator renders can join the real frames in stage 2: --sim-data DIR (a `tptio simulate`
+# output; repeatable). Not in the default: they did not help here (models/thermalpoint.md).
 # Trade-off: 120x160 crops (15x20 cells) instead of full frames keep a step under 0.5 s; the
 # network is fully convolutional so it runs at any size (multiples of 8) afterwards. A GPU
 # (CUDA is not used by this CPU script) could afford 240x320 crops and 10x the steps.

@@ -105,18 +105,26 @@ class QuickTraining(unittest.TestCase):
             for h, w in [(64, 80), (120, 160)]:
                 net.setInput(np.zeros((1, 1, h, w), np.float32))
                 self.assertEqual(net.forward().shape, (1, 65, h // 8, w // 8))
-            # a second round (--relabel-from): no stage 1, new labels from the trained model
+            # a second round (--relabel-from): no stage 1, new labels from the trained model, on the
+            # real frames and on a simulator output's (mav0/cam0/data, none held out)
+            sim = os.path.join(tmp, "sim", "mav0", "cam0", "data")
+            os.makedirs(sim)
+            for i in range(3):
+                img, _ = render_shapes(rng, 128, 160)
+                cv2.imwrite(os.path.join(sim, f"{i:019d}.png"), np.round(img).astype(np.uint16))
             out2 = os.path.join(tmp, "run2")
             r = subprocess.run([os.path.join(ROOT, "training", "train.sh"), "--quick", "--data", data, "--out", out2,
                                 "--export", os.path.join(tmp, "tp2.onnx"), "--threads", "1", "--noise-set",
                                 os.path.join(tmp, "noise.npy"), "--relabel-from", os.path.join(out, "final.pt"),
-                                "--rounds", "1"],
+                                "--rounds", "1", "--sim-data", os.path.join(tmp, "sim")],
                                env=env, capture_output=True, text=True, timeout=600)
             self.assertEqual(r.returncode, 0, r.stdout[-2000:] + r.stderr[-2000:])
             with open(os.path.join(out2, "losses.csv")) as f:
                 stages = {l.split(",")[0] for l in f.read().split()}
             self.assertEqual(stages, {"2"})
-            self.assertTrue(os.path.exists(os.path.join(out2, "pseudo_labels.npz")))
+            labels = np.load(os.path.join(out2, "pseudo_labels.npz"))
+            self.assertEqual(len(labels["files"]), 5 + 3)  # 6 real frames, one held out; 3 simulated
+            self.assertEqual(sum(os.path.dirname(f) == sim for f in labels["files"]), 3)
 
 
 if __name__ == "__main__":

@@ -23,6 +23,12 @@ def list_real_images(folder, holdout_every=5):
     return files, []
 
 
+def list_sim_images(folder):
+    """Sorted 16-bit frames of a simulator output (its mav0/cam0/data) or of a plain folder."""
+    cam = os.path.join(folder, "mav0", "cam0", "data")
+    return list_real_images(cam if os.path.isdir(cam) else folder, holdout_every=0)[0]
+
+
 def load_real(path, size=REAL_SIZE):
     im = cv2.imread(path, cv2.IMREAD_UNCHANGED)
     if im is None:

@@ -13,7 +13,8 @@ import numpy as np
 import torch
 
 from .augment import build_noise_set
-from .data import (list_real_images, load_real, real_pair_batch, synthetic_batch, synthetic_pair_batch)
+from .data import (list_real_images, list_sim_images, load_real, real_pair_batch, synthetic_batch,
+                   synthetic_pair_batch)
 from .losses import descriptor_loss, detector_loss_cell_ce, detector_loss_logistic
 from .model import ThermalPoint
 from .pseudo_labels import make_pseudo_labels
@@ -42,6 +43,9 @@ def parse_args(argv=None):
                    help="min aggregated probability of a homographic-adaptation label")
     p.add_argument("--max-real-frames", type=int, default=0,
                    help="use at most this many (evenly spaced) training frames in stage 2 (0: all)")
+    p.add_argument("--sim-data", action="append", default=[],
+                   help="also label and train on the 16-bit frames of this folder in stage 2, none held out "
+                        "(a `tptio simulate` output: its mav0/cam0/data; repeatable)")
     p.add_argument("--no-sift", action="store_true", help="disable the SIFT pseudo-labels (ablation)")
     p.add_argument("--noise-set", default=None, help="cache file of the FPN noise set (default: runs/cache)")
     p.add_argument("--threads", type=int, default=2)
@@ -174,6 +178,12 @@ def main(argv=None):
     if a.max_real_frames > 0 and len(train_files) > a.max_real_frames:
         idx = np.linspace(0, len(train_files) - 1, a.max_real_frames).round().astype(int)
         train_files = [train_files[i] for i in idx]
+    for d in a.sim_data:
+        sim_files = list_sim_images(d)
+        if not sim_files:
+            raise IOError(f"--sim-data {d}: no 16-bit frames there (nor in its mav0/cam0/data)")
+        log(f"--sim-data {d}: {len(sim_files)} frames")
+        train_files += sim_files
     if not train_files:
         log(f"no real frames in {a.data}: stage 2 uses synthetic pairs only")
     real_imgs = [load_real(f) for f in train_files]
@@ -184,6 +194,10 @@ def main(argv=None):
         lab_path = os.path.join(a.out, "pseudo_labels.npz" if round_ == 1 else f"pseudo_labels_r{round_}.npz")
         if real_imgs and os.path.exists(lab_path):
             z = np.load(lab_path)
+            # A label file of another frame set (a resumed run with other --data / --sim-data) must
+            # not be matched to these frames by index.
+            if "files" in z and list(z["files"]) != [os.path.abspath(f) for f in train_files]:
+                raise RuntimeError(f"{lab_path} labels another set of frames: use a new --out")
             real_pts = [z[f"p{i}"] for i in range(len(real_imgs))]
             log(f"loaded pseudo-labels {lab_path}")
         elif real_imgs:
@@ -194,7 +208,8 @@ def main(argv=None):
             tic = time.time()
             real_pts = make_pseudo_labels(labeler, real_imgs, a.seed, n_homographies=a.homographies,
                                           rel_threshold=a.ha_threshold, n_sift=0 if a.no_sift else 150, log=log)
-            np.savez_compressed(lab_path, **{f"p{i}": p for i, p in enumerate(real_pts)})
+            np.savez_compressed(lab_path, files=np.array([os.path.abspath(f) for f in train_files]),
+                                **{f"p{i}": p for i, p in enumerate(real_pts)})
             log(f"round {round_}: pseudo-labels from {src} for {len(real_imgs)} frames ({len(held)} held out) "
                 f"in {time.time() - tic:.0f} s, mean {np.mean([len(p) for p in real_pts]):.0f} points")
         else:
