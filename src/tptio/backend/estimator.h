@@ -244,8 +244,11 @@ struct EstimatorConfig {
   /// and at most static_init_prior.gyro_bias. The fixed 5e-3 rad/s let wrong visual rotations
   /// (tracks pinned on the fixed-pattern noise, which say "no rotation") pull the bias by 2-5e-3
   /// rad/s; the tilt then drifts and with it the velocity (low_contrast_hall). false: the fixed sigma.
+  /// The floor is twice the simulator IMU's per-axis standard error (1e-4 rad/s over 1 s); at 3e-4
+  /// the hall's weak visual rotations still pulled the bias 2-5x past its error at the start
+  /// (docs/results_log.md, session 26).
   bool static_gyro_bias_from_window = true;
-  double static_gyro_bias_sigma_min = 3e-4;  ///< rad/s
+  double static_gyro_bias_sigma_min = 2e-4;  ///< rad/s
   /// After a dynamic initialization, each marginalization prior formed during the next
   /// post_init_relax_s seconds has the information of its positions and velocities multiplied by
   /// post_init_prior_weight (their std inflated, correlations kept; rotations and biases as they
