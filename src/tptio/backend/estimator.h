@@ -298,8 +298,12 @@ struct EstimatorConfig {
   /// the simulator's pipeline (`tptio bench faults`, accel_bias_jump=), whose short tracks take
   /// it up as scale or are put behind the camera before any residual fails (counting those
   /// tracks made healthy fast rotations "jump": ATE up to 246-362 %; docs/results_log.md).
-  /// false: off.
-  bool accel_bias_jump_test = true;
+  /// Off by default since session 26: a frontend whose tracks break at a NUC (the 8-bit OpenCV
+  /// LK baseline) fails enough observations that a freed bias "explains" them; the kept jump sends
+  /// the bias past max_accel_bias and the estimator resets (LK on nuc_storm: 6 of 6 runs reset,
+  /// 0.53-0.74 % -> 1.0-452 %). Our frontends never had one kept. true: on (for IMUs that may take
+  /// shocks).
+  bool accel_bias_jump_test = false;
   int accel_bias_jump_min_outliers = 10;
   double accel_bias_jump_max_remaining = 0.25;
   double accel_bias_jump_sigma = 0.5;
