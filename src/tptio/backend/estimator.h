@@ -245,7 +245,7 @@ struct EstimatorConfig {
   /// (tracks pinned on the fixed-pattern noise, which say "no rotation") pull the bias by 2-5e-3
   /// rad/s; the tilt then drifts and with it the velocity (low_contrast_hall). false: the fixed sigma.
   /// The floor is twice the simulator IMU's per-axis standard error (1e-4 rad/s over 1 s); at 3e-4
-  /// the hall's weak visual rotations still pulled the bias 2-5x past its error at the start
+  /// the hall's weak visual rotations still pulled the bias up to 8x past its error at the start
   /// (docs/results_log.md, session 26).
   bool static_gyro_bias_from_window = true;
   double static_gyro_bias_sigma_min = 2e-4;  ///< rad/s
