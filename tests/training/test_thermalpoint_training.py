@@ -125,6 +125,16 @@ class QuickTraining(unittest.TestCase):
             labels = np.load(os.path.join(out2, "pseudo_labels.npz"))
             self.assertEqual(len(labels["files"]), 5 + 3)  # 6 real frames, one held out; 3 simulated
             self.assertEqual(sum(os.path.dirname(f) == sim for f in labels["files"]), 3)
+            # the same run folder started again without the simulator frames: its label file
+            # labels another set of frames and is refused, not matched to these by index
+            os.remove(os.path.join(out2, "ckpt.pt"))
+            r = subprocess.run([os.path.join(ROOT, "training", "train.sh"), "--quick", "--data", data, "--out", out2,
+                                "--export", os.path.join(tmp, "tp3.onnx"), "--threads", "1", "--noise-set",
+                                os.path.join(tmp, "noise.npy"), "--relabel-from", os.path.join(out, "final.pt"),
+                                "--rounds", "1"],
+                               env=env, capture_output=True, text=True, timeout=600)
+            self.assertNotEqual(r.returncode, 0)
+            self.assertIn("labels another set of frames", r.stdout + r.stderr)
 
 
 if __name__ == "__main__":

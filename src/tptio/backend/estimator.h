@@ -301,7 +301,7 @@ struct EstimatorConfig {
   /// Off by default since session 26: a frontend whose tracks break at a NUC (the 8-bit OpenCV
   /// LK baseline) fails enough observations that a freed bias "explains" them; the kept jump sends
   /// the bias past max_accel_bias and the estimator resets (LK on nuc_storm: 6 of 6 runs reset,
-  /// 0.53-0.74 % -> 1.0-452 %). Our frontends never had one kept. true: on (for IMUs that may take
+  /// 0.34-0.74 % -> 1.0-452 %). Our frontends never had one kept. true: on (for IMUs that may take
   /// shocks).
   bool accel_bias_jump_test = false;
   int accel_bias_jump_min_outliers = 10;
