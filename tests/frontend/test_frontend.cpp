@@ -574,3 +574,36 @@ TEST(Frontend, DetectionIntervalSkipsFramesWhileTracksLast) {
 
 }  // namespace
 }  // namespace tptio
+
+namespace tptio {
+namespace {
+
+// One hot object sets Shi-Tomasi's relative floor (quality_level x the strongest corner), and the
+// weak texture around it gets no detection: a mine's lights beside its bare walls. A starved frame
+// detects once more with the floor lowered, up to starvation_min_features.
+TEST(Frontend, AStarvedFrameDetectsAgainBelowTheRelativeFloor) {
+  cv::Mat scene = test::makeTexture(kW, kH, 5, 40.0);
+  scene(cv::Rect(300, 220, 40, 40)) += cv::Scalar(1500);  // a hot square: four strong corners
+  const cv::Mat image = test::to16(scene, 2.0, 3);
+  RotatingRig rig(41);
+  auto count = [&](int starvation_min) {
+    FrontendConfig cfg;
+    cfg.starvation_min_features = starvation_min;
+    auto fe = makeFrontend("radiometric", rig.camera(), SE3(), cfg);
+    const auto ff = fe->process(0, image, {});
+    int far_from_square = 0;
+    for (const auto& f : ff.features)
+      far_from_square += f.uv.x() < 280 || f.uv.x() > 360 || f.uv.y() < 200 || f.uv.y() > 280;
+    return std::make_tuple(static_cast<int>(ff.features.size()), far_from_square, fe->lastStats().starvation_detections);
+  };
+  const auto [n_off, far_off, extra_off] = count(0);
+  const auto [n_on, far_on, extra_on] = count(30);
+  EXPECT_LT(n_off, 15);  // the square's corners and a few more
+  EXPECT_EQ(extra_off, 0);
+  EXPECT_GE(n_on, 30);
+  EXPECT_GE(far_on, far_off + 15);  // the new ones lie on the weak texture
+  EXPECT_EQ(extra_on, n_on - n_off);
+}
+
+}  // namespace
+}  // namespace tptio

@@ -18,6 +18,9 @@ struct DetectorOptions {
   int nms_radius = 8;       ///< minimum spacing in pixels (paper: 8)
   int border = 8;           ///< keypoints closer than this to the image edge are dropped
   float threshold = 0.f;    ///< detector-specific minimum score
+  /// Scales a floor relative to the frame's best response (Shi-Tomasi's quality_level); the
+  /// frontend lowers it in a frame starved of features. Detectors without such a floor ignore it.
+  float relative_floor_scale = 1.f;
 };
 
 class Detector {
@@ -32,6 +35,8 @@ class Detector {
   /// Whether detect() takes a CV_32FC1 image of counts: the radiometric frontend then gives it
   /// the tracker's float level 0 and makes no 16-bit copy of the corrected frame.
   virtual bool takesFloat() const { return false; }
+  /// Whether DetectorOptions::relative_floor_scale changes what detect() returns.
+  virtual bool hasRelativeFloor() const { return false; }
 };
 
 /// Greedy NMS by score: keeps a candidate when no kept one is within `radius` pixels

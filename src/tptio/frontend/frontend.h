@@ -175,6 +175,23 @@ struct FrontendConfig {
   /// texture only (the hall) needs the refused ones, a scene with some strong corners is better
   /// without them (the best of the refused sit on depth edges and slide). 0: no such limit.
   int detection_gate_fill_max_strong = 0;
+  /// A frame left with fewer features than this (tracks + the detections above) detects once more
+  /// with the detector's relative floor scaled by starvation_floor_scale (Shi-Tomasi:
+  /// quality_level) and takes the best new ones up to it, ungated. The relative floor is set by
+  /// the frame's strongest corner, so one hot object (a mine's lights) leaves the bare walls none:
+  /// mine_tunnel's way back had 2-5 features for 25 s and its speed fell to 0.64x the truth.
+  /// Measured (session 28, `tptio run`, same binary; ATE posyaw % of the path, median / geometric
+  /// mean / worst / runs > 1 %): full-length suite (the scenarios' own 20-120 s, seeds 1-3, 36 runs)
+  /// off -> 30 at 0.1: 0.375 / 0.384 / 3.49 / 4 -> 0.365 / 0.334 / 1.12 / 3 (mine_tunnel 3.49 / 2.94 /
+  /// 1.69 -> 0.25 / 0.47 / 0.42 %, fast_rotation 0.70 / 0.43 / 0.56 -> 1.10 / 0.46 / 1.07 %); 20 s suite
+  /// (72 runs): 0.240 / 0.266 / 1.50 / 1 -> 0.215 / 0.253 / 1.50 / 2. Floor scale 0 (any local
+  /// maximum) for every frame instead (quality_level 0): corridors fail (245-269 %). 0: off, the
+  /// default for now: on, the 20 ms camera-offset fault test (a 320x256 demo, 10 s, where 82 of 301
+  /// frames have fewer than 30 features) went from 0.019 to 0.026 m ATE against a nominal run of
+  /// 0.013 -> 0.010 m, past its 2x-of-nominal bound; 20 leaves that test as it was but keeps less
+  /// of the mine's gain. `frontend: {starvation_min_features: 30}` for mines and other bare scenes.
+  int starvation_min_features = 0;
+  double starvation_floor_scale = 0.1;
   /// Weak patches end at level 1 (klt.coarse_finish_std_px) only while the frame has fewer than
   /// this many tracks localized within that std (counted by their std at detection, the new
   /// detections included): a scene of weak texture only (the hall), not one where a few weak
@@ -256,6 +273,7 @@ struct FrontendStats {
   int detected = 0;      ///< new features
   int retried_ok = 0;    ///< tracks saved by the second attempt from the neighbours' flow
   int untrackable = 0;   ///< detections refused by the gate (FrontendConfig::max_detection_std_px)
+  int starvation_detections = 0;  ///< new features from the lowered floor (FrontendConfig::starvation_min_features)
   /// Templates made at level 1 this frame (KltConfig::coarse_finish_std_px): tracks that passed the
   /// alignment (before RANSAC and crowding) and new detections.
   int coarse_finished = 0;

@@ -86,6 +86,26 @@ void RadiometricFrontend::detectNew(const cv::Mat& image, double noise_sigma) {
   auto kps = detector_->detect(image, *mask, opts);
   if (gate) kps = trackableOnly(kps, noise_sigma);
   if (grid) kps = spreadOverGrid(kps, capacity, image.cols, image.rows);
+  // Starved (a mine's bare walls beside a hot light: the relative floor, set by the light, leaves
+  // 2-5 corners): once more with the floor scaled down, the best of those up to the minimum.
+  const int starving = config_.starvation_min_features - static_cast<int>(manager_.tracks().size() + kps.size());
+  if (starving > 0 && config_.starvation_floor_scale < 1.0 && detector_->hasRelativeFloor()) {
+    DetectorOptions low = opts;
+    low.relative_floor_scale = static_cast<float>(config_.starvation_floor_scale);
+    low.max_keypoints = starving + static_cast<int>(kps.size());  // room for the ones found above
+    const auto more = detector_->detect(image, *mask, low);
+    int taken = 0;
+    for (const auto& kp : more) {
+      if (taken >= starving) break;
+      const bool known = std::any_of(kps.begin(), kps.end(), [&](const Keypoint& k) {
+        return std::abs(k.x - kp.x) <= config_.nms_radius && std::abs(k.y - kp.y) <= config_.nms_radius;
+      });
+      if (known) continue;
+      kps.push_back(kp);
+      ++taken;
+    }
+    last_.starvation_detections += taken;
+  }
   const auto added = manager_.addDetections(kps, image.cols, image.rows);
   if (added.empty()) return;
   const int first_new_slot = next_slot_;

@@ -225,7 +225,7 @@ std::vector<Keypoint> ShiTomasiDetector::detect(const cv::Mat& image, const cv::
   double max_response = 0;
   cv::minMaxLoc(response_, nullptr, &max_response);
   if (!(max_response > 0)) return {};
-  float floor = static_cast<float>(config_.quality_level * max_response);
+  float floor = static_cast<float>(config_.quality_level * opts.relative_floor_scale * max_response);
   if (config_.median_ratio > 0)
     floor = std::max(floor, static_cast<float>(config_.median_ratio) * percentile(response_, 50.0, &sample_));
   if (noise_aware && config_.min_snr > 0)

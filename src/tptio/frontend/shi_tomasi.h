@@ -70,6 +70,7 @@ class ShiTomasiDetector : public Detector {
   std::vector<Keypoint> detect(const cv::Mat& image, const cv::Mat& mask,
                                const DetectorOptions& opts) override;
   bool takesFloat() const override { return true; }
+  bool hasRelativeFloor() const override { return config_.quality_level > 0; }
   /// Noise energy per window (mean of the two axes) of the last detect(); 0 in plain mode.
   double noiseEnergy() const { return noise_energy_; }
 

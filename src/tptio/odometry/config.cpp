@@ -93,6 +93,8 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"shi_tomasi_median_ratio", num(&fe.shi_tomasi.median_ratio, "shi-tomasi: candidates need at least this multiple of the image's median response (0: off)")},
       {"shi_tomasi_block_size", num(&fe.shi_tomasi.block_size, "shi-tomasi: structure tensor window, px")},
       {"max_features", num(&fe.max_features, "features kept per frame")},
+      {"starvation_min_features", num(&fe.starvation_min_features, "fewer features than this: detect again with a lowered relative floor (0: off)")},
+      {"starvation_floor_scale", num(&fe.starvation_floor_scale, "... the detector's relative floor (shi-tomasi quality_level) times this")},
       {"detection_interval", num(&fe.detection_interval, "radiometric: detect every this many frames (1: every frame) while the frame keeps detection_min_fraction x max_features tracks")},
       {"detection_min_fraction", num(&fe.detection_min_fraction, "... below this share of max_features: detect in this frame")},
       {"detection_grid_cols", num(&fe.detection_grid_cols, "new detections spread over this many cell columns first (0: by score only)")},
@@ -242,6 +244,8 @@ OdometryConfig parseNode(const YAML::Node& root, const std::string& name) {
   if (c.estimator.window_size < 2) throw InputError(name + ": estimator.window_size: must be at least 2");
   if (c.pipeline.queue_size < 1) throw InputError(name + ": pipeline.queue_size: must be at least 1");
   if (c.estimator.pixel_sigma <= 0) throw InputError(name + ": estimator.pixel_sigma: must be positive");
+  if (!(c.frontend.starvation_floor_scale >= 0 && c.frontend.starvation_floor_scale <= 1))
+    throw InputError(name + ": frontend.starvation_floor_scale: must be in [0, 1]");
   return c;
 }
 
