@@ -180,7 +180,7 @@ struct FrontendConfig {
   /// quality_level) and takes the best new ones up to it, ungated. The relative floor is set by
   /// the frame's strongest corner, so one hot object (a mine's lights) leaves the bare walls none:
   /// mine_tunnel's way back had 2-5 features for 25 s and its speed fell to 0.64x the truth.
-  /// Measured (session 28, `tptio run`, same binary; ATE posyaw % of the path, median / geometric
+  /// Measured (session 28, `tptio run`, the option off vs on, defaults otherwise; ATE posyaw % of the path, median / geometric
   /// mean / worst / runs > 1 %): full-length suite (the scenarios' own 20-120 s, seeds 1-3, 36 runs)
   /// off -> 30 at 0.1: 0.375 / 0.384 / 3.49 / 4 -> 0.365 / 0.334 / 1.12 / 3 (mine_tunnel 3.49 / 2.94 /
   /// 1.69 -> 0.25 / 0.47 / 0.42 %, fast_rotation 0.70 / 0.43 / 0.56 -> 1.10 / 0.46 / 1.07 %); 20 s suite
