@@ -189,7 +189,9 @@ struct FrontendConfig {
   /// default for now: on, the 20 ms camera-offset fault test (a 320x256 demo, 10 s, where 82 of 301
   /// frames have fewer than 30 features) went from 0.019 to 0.026 m ATE against a nominal run of
   /// 0.013 -> 0.010 m, past its 2x-of-nominal bound; 20 leaves that test as it was but keeps less
-  /// of the mine's gain. `frontend: {starvation_min_features: 30}` for mines and other bare scenes.
+  /// of the mine's gain (measured only with estimator.motion_sigma_s 0.006: 0.29 / 0.66 / 0.92 %
+  /// against 30's 0.25 / 0.47 / 0.42 % at 0.003). `frontend: {starvation_min_features: 30}` for
+  /// mines and other bare scenes.
   int starvation_min_features = 0;
   double starvation_floor_scale = 0.1;
   /// Weak patches end at level 1 (klt.coarse_finish_std_px) only while the frame has fewer than
