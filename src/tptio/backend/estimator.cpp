@@ -60,8 +60,9 @@ NavState Estimator::latestState() const {
 }
 
 ceres::LossFunction* Estimator::makeLoss() const {
-  if (cfg_.robust_loss == "huber") return new ceres::HuberLoss(cfg_.robust_scale);
-  if (cfg_.robust_loss == "cauchy") return new ceres::CauchyLoss(cfg_.robust_scale);
+  const double scale = cfg_.robust_scale * residual_scale_;
+  if (cfg_.robust_loss == "huber") return new ceres::HuberLoss(scale);
+  if (cfg_.robust_loss == "cauchy") return new ceres::CauchyLoss(scale);
   return nullptr;
 }
 
@@ -522,6 +523,7 @@ void Estimator::reset(const std::string& why) {
   dynamic_init_t_ = -1;
   reanchor_ = have_last_output_;
   ba_history_.clear();
+  residual_scale_ = 1.0;
 }
 
 // ------------------------------------------------------------------------------------ solve
@@ -772,6 +774,7 @@ int Estimator::removeOutliers(bool dry_run) {
   // lag or clock offset of some ms turns every fast-moving feature into an "outlier".
   const double td = td_[0];
   int removed = 0;
+  std::vector<double> norms;
   for (auto& [id, tr] : features_.tracks()) {
     if (tr.outlier || tr.inv_depth <= 0.0 || tr.obs.size() < 2) continue;
     const auto& a = tr.obs.front();
@@ -784,6 +787,7 @@ int Estimator::removeOutliers(bool dry_run) {
       const double sigma = observationSigma(a.vel, o.vel);
       const double chi2 = p.z() > 1e-6 ? ((p.head<2>() / p.z() - (o.xy - (td - frames_[o.slot].td) * o.vel)) / sigma).squaredNorm() : 1e12;
       if (chi2 > cfg_.outlier_chi2) bad.push_back(j);
+      if (chi2 < 1e11) norms.push_back(std::sqrt(chi2));
     }
     if (bad.empty()) continue;
     removed += static_cast<int>(bad.size());
@@ -794,7 +798,18 @@ int Estimator::removeOutliers(bool dry_run) {
     }
     for (auto it = bad.rbegin(); it != bad.rend(); ++it) tr.obs.erase(tr.obs.begin() + static_cast<long>(*it));
   }
+  if (!dry_run) updateResidualScale(&norms);
   return removed;
+}
+
+void Estimator::updateResidualScale(std::vector<double>* norms) {
+  if (!(cfg_.robust_scale_adaptive_min > 0.0) || norms->size() < 30) return;
+  const auto mid = norms->begin() + static_cast<long>(norms->size() / 2);
+  std::nth_element(norms->begin(), mid, norms->end());
+  // 1.1774 = sqrt(2 ln 2): the median norm of a 2-d standard normal residual.
+  double target = std::clamp(*mid / 1.1774, cfg_.robust_scale_adaptive_min, 1.0);
+  if (static_cast<int>(norms->size()) < cfg_.robust_scale_adaptive_min_observations) target = 1.0;
+  residual_scale_ = 0.8 * residual_scale_ + 0.2 * target;  // smoothed over ~5 solves
 }
 
 double Estimator::observationSigma(const Vec2& vel_i, const Vec2& vel_j) const {

@@ -75,6 +75,23 @@ struct EstimatorConfig {
   double motion_sigma_s = 0.003;
   std::string robust_loss = "cauchy";  ///< "cauchy", "huber" or "none"
   double robust_scale = 1.0;           ///< loss scale in standard deviations
+  /// The tracks' noise differs by orders of magnitude between scenes (a sharp, textured view:
+  /// 0.1 px; a low-contrast hall: ~1 px), pixel_sigma is one number for all. With this > 0 the
+  /// loss scale follows the window's residuals: robust_scale x clamp(m / 1.1774, this, 1), m the
+  /// running median of the whitened reprojection residual norms after each solve (1.1774: their
+  /// median when pixel_sigma is right). A tighter loss then holds back the tracks that slide off
+  /// their point (corners on depth edges) where the others are precise, and stays as loose as
+  /// before where all are noisy. 0: off (the scale is robust_scale).
+  /// The full-length suite (36 runs, 20-120 s), off -> 0.5: median 0.375 -> 0.290 % of the path,
+  /// geometric mean 0.384 -> 0.331 %; lab_loop 0.33-0.55 -> 0.23-0.30 %, demo_moving_start
+  /// 0.39-0.44 -> 0.35-0.38 %, corridor_smoke_heavy seeds 1-2 0.24 / 0.36 -> 0.52 / 0.46 %. The
+  /// 20 s suite (72 runs) is unchanged (median 0.240 -> 0.245 %). Clean lab_loop render (no noise,
+  /// no lag, 40 s): 0.47 -> 0.13 %. A redescending loss needs redundancy: with few residuals a
+  /// drift the IMU carries pushes them all past the scale and the vision lets go (the hall, ~60
+  /// features: 0.79 -> 12-29 % of the path), hence the minimum count below.
+  double robust_scale_adaptive_min = 0.5;
+  /// ... tighter only while the window holds this many reprojection residuals (the hall: 30-330).
+  int robust_scale_adaptive_min_observations = 400;
   int max_features = 200;              ///< at most this many tracks in the optimization
   int min_track_observations = 2;      ///< a track enters the solve with this many frames
   double min_depth = 0.1;              ///< m, features nearer are rejected
@@ -302,7 +319,9 @@ struct EstimatorConfig {
   /// LK baseline) fails enough observations that a freed bias "explains" them; the kept jump sends
   /// the bias past max_accel_bias and the estimator resets (LK on nuc_storm: 6 of 6 runs reset,
   /// 0.34-0.74 % -> 1.0-452 %). Our frontends never had one kept. true: on (for IMUs that may take
-  /// shocks).
+  /// shocks). The freed bias overshoots: on the synthetic 1.2 m/s^2 jump it peaks at 1.49 with
+  /// the loss at a fixed scale and at 1.59 with the adaptive one (robust_scale_adaptive_min),
+  /// which is past max_accel_bias and resets; with a large jump expected, raise max_accel_bias.
   bool accel_bias_jump_test = false;
   int accel_bias_jump_min_outliers = 10;
   double accel_bias_jump_max_remaining = 0.25;
@@ -383,6 +402,8 @@ class Estimator {
   /// Removes the observations that fail the chi-square test (a track with half of them or more:
   /// the whole track); returns how many failed. dry_run: counts only.
   int removeOutliers(bool dry_run = false);
+  /// Updates residual_scale_ from the whitened residual norms of the last outlier test.
+  void updateResidualScale(std::vector<double>* norms);
   /// Std of the normalized reprojection residual of an observation pair (see motion_sigma_s).
   double observationSigma(const Vec2& vel_i, const Vec2& vel_j) const;
   bool detectFailure(std::string* why) const;
@@ -453,6 +474,7 @@ class Estimator {
   std::vector<std::array<double, 9>> para_sb_;
   std::array<double, 7> para_ex_{};
   std::array<double, 1> td_{{0.0}};
+  double residual_scale_ = 1.0;  ///< the loss scale's factor (robust_scale_adaptive_min)
   /// Inverse depths of the solve, contiguous in track order: Ceres orders the blocks of an
   /// elimination group by address, so a contiguous buffer keeps replays bit-identical.
   std::vector<double> depth_values_;

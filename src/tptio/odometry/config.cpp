@@ -155,6 +155,8 @@ std::map<std::string, Section> schema(OdometryConfig& c) {
       {"motion_sigma_s", num(&e.motion_sigma_s, "reprojection noise growing with image speed (lag smear), s; 0: off")},
       {"robust_loss", str(&e.robust_loss, "cauchy | huber | none")},
       {"robust_scale", num(&e.robust_scale, "loss scale in standard deviations")},
+      {"robust_scale_adaptive_min", num(&e.robust_scale_adaptive_min, "the loss scale follows the median residual, down to this fraction of robust_scale (0: fixed)")},
+      {"robust_scale_adaptive_min_observations", num(&e.robust_scale_adaptive_min_observations, "... tighter only while the window holds this many reprojection residuals")},
       {"max_features", num(&e.max_features, "tracks in the optimization at most")},
       {"min_track_observations", num(&e.min_track_observations, "a track enters the solve once seen in this many frames")},
       {"min_depth", num(&e.min_depth, "m")},
@@ -244,6 +246,8 @@ OdometryConfig parseNode(const YAML::Node& root, const std::string& name) {
   if (c.estimator.window_size < 2) throw InputError(name + ": estimator.window_size: must be at least 2");
   if (c.pipeline.queue_size < 1) throw InputError(name + ": pipeline.queue_size: must be at least 1");
   if (c.estimator.pixel_sigma <= 0) throw InputError(name + ": estimator.pixel_sigma: must be positive");
+  if (!(c.estimator.robust_scale_adaptive_min >= 0 && c.estimator.robust_scale_adaptive_min <= 1))
+    throw InputError(name + ": estimator.robust_scale_adaptive_min: must be in [0, 1]");
   if (!(c.frontend.starvation_floor_scale >= 0 && c.frontend.starvation_floor_scale <= 1))
     throw InputError(name + ": frontend.starvation_floor_scale: must be in [0, 1]");
   return c;
