@@ -230,6 +230,7 @@ GateOutcome runGate(float gate_px, int min_features = 0, bool with_square = true
   cfg.detection_gate_min_features = min_features;
   cfg.detection_gate_fill_max_strong = fill_max_strong;
   cfg.shi_tomasi.quality_level = 0.001;  // the relative floor would drop the weak corners before the gate sees them
+  cfg.starvation_min_features = 0;  // the gate alone (the starvation rule's ungated corners have their own test)
   auto fe = makeFrontend("radiometric", cam, SE3{}, cfg);
   const FrameFeatures a = fe->process(0, f0, {});
   const FrameFeatures b = fe->process(33'333'333, f1, {});

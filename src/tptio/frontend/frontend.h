@@ -185,14 +185,18 @@ struct FrontendConfig {
   /// off -> 30 at 0.1: 0.375 / 0.384 / 3.49 / 4 -> 0.365 / 0.334 / 1.12 / 3 (mine_tunnel 3.49 / 2.94 /
   /// 1.69 -> 0.25 / 0.47 / 0.42 %, fast_rotation 0.70 / 0.43 / 0.56 -> 1.10 / 0.46 / 1.07 %); 20 s suite
   /// (72 runs): 0.240 / 0.266 / 1.50 / 1 -> 0.215 / 0.253 / 1.50 / 2. Floor scale 0 (any local
-  /// maximum) for every frame instead (quality_level 0): corridors fail (245-269 %). 0: off, the
-  /// default for now: on, the 20 ms camera-offset fault test (a 320x256 demo, 10 s, where 82 of 301
-  /// frames have fewer than 30 features) went from 0.019 to 0.026 m ATE against a nominal run of
-  /// 0.013 -> 0.010 m, past its 2x-of-nominal bound; 20 leaves that test as it was but keeps less
-  /// of the mine's gain (measured only with estimator.motion_sigma_s 0.006: 0.29 / 0.66 / 0.92 %
-  /// against 30's 0.25 / 0.47 / 0.42 % at 0.003). `frontend: {starvation_min_features: 30}` for
-  /// mines and other bare scenes.
-  int starvation_min_features = 0;
+  /// maximum) for every frame instead (quality_level 0): corridors fail (245-269 %).
+  /// Default 20 since session 29 (with the estimator's adaptive loss scale; off -> 20 / 30):
+  /// full length 0.290 / 0.331 / 3.45 / 4 -> 0.280 / 0.290 / 1.12 / 2 / 0.275 / 0.286 / 1.12 / 1
+  /// (mine_tunnel 3.45 / 2.70 / 1.76 -> 0.28 / 0.78 / 1.04 / 0.41 / 0.80 / 0.39 %, fast_rotation
+  /// seeds 1, 3 0.61 / 0.45 -> 0.62 / 0.96 / 1.00 / 0.57 %); 20 s suite 0.245 / 0.267 / 1.42 / 1 ->
+  /// 0.250 / 0.262 / 1.42 / 3 / 0.225 / 0.253 / 1.43 / 2 (the mine's 20 s runs move both ways:
+  /// seeds 2, 4, 6 0.44 / 0.40 / 0.65 -> 0.11 / 1.03 / 1.08 % at 20). Not 30 (or 25): the 20 ms
+  /// camera-offset fault test (a 320x256 demo, 10 s, where 82 of 301 frames have fewer than 30
+  /// features) then fails its 2x-of-nominal bound (25: 0.033 m against a nominal 0.012 m): the weak
+  /// corners hurt while the time offset is wrong. 0: off. Mines and other bare scenes with a
+  /// well-synchronized camera: `frontend: {starvation_min_features: 30}`.
+  int starvation_min_features = 20;
   double starvation_floor_scale = 0.1;
   /// Weak patches end at level 1 (klt.coarse_finish_std_px) only while the frame has fewer than
   /// this many tracks localized within that std (counted by their std at detection, the new
