@@ -271,7 +271,7 @@ TEST(Estimator, AccelBiasMovingFasterThanABiasCanIsAFailure) {
   EXPECT_LT(honest.max_ba_error, 0.1);
 }
 
-// Precise tracks (0.1 px), a third of which slide off their points as they age (5 % per second
+// Precise tracks (0.1 px), a third of which slide off their points as they age (1.5 % per second
 // about the image centre, as corners on depth edges do in forward motion). pixel_sigma (1.5 px)
 // is set for noisy scenes, so the loss at 1.5 px lets the sliders pull the solve; the adaptive
 // scale sees the precise majority in the residuals' median and tightens the loss.

@@ -774,6 +774,7 @@ int Estimator::removeOutliers(bool dry_run) {
   // lag or clock offset of some ms turns every fast-moving feature into an "outlier".
   const double td = td_[0];
   int removed = 0;
+  const bool collect = !dry_run && cfg_.robust_scale_adaptive_min > 0.0;  // for updateResidualScale
   std::vector<double> norms;
   for (auto& [id, tr] : features_.tracks()) {
     if (tr.outlier || tr.inv_depth <= 0.0 || tr.obs.size() < 2) continue;
@@ -787,7 +788,7 @@ int Estimator::removeOutliers(bool dry_run) {
       const double sigma = observationSigma(a.vel, o.vel);
       const double chi2 = p.z() > 1e-6 ? ((p.head<2>() / p.z() - (o.xy - (td - frames_[o.slot].td) * o.vel)) / sigma).squaredNorm() : 1e12;
       if (chi2 > cfg_.outlier_chi2) bad.push_back(j);
-      if (chi2 < 1e11) norms.push_back(std::sqrt(chi2));
+      if (collect && chi2 < 1e11) norms.push_back(std::sqrt(chi2));
     }
     if (bad.empty()) continue;
     removed += static_cast<int>(bad.size());
@@ -798,17 +799,18 @@ int Estimator::removeOutliers(bool dry_run) {
     }
     for (auto it = bad.rbegin(); it != bad.rend(); ++it) tr.obs.erase(tr.obs.begin() + static_cast<long>(*it));
   }
-  if (!dry_run) updateResidualScale(&norms);
+  if (collect) updateResidualScale(&norms);
   return removed;
 }
 
 void Estimator::updateResidualScale(std::vector<double>* norms) {
-  if (!(cfg_.robust_scale_adaptive_min > 0.0) || norms->size() < 30) return;
-  const auto mid = norms->begin() + static_cast<long>(norms->size() / 2);
-  std::nth_element(norms->begin(), mid, norms->end());
-  // 1.1774 = sqrt(2 ln 2): the median norm of a 2-d standard normal residual.
-  double target = std::clamp(*mid / 1.1774, cfg_.robust_scale_adaptive_min, 1.0);
-  if (static_cast<int>(norms->size()) < cfg_.robust_scale_adaptive_min_observations) target = 1.0;
+  double target = 1.0;  // too few residuals for a tighter loss (robust_scale_adaptive_min_observations)
+  if (static_cast<int>(norms->size()) >= std::max(30, cfg_.robust_scale_adaptive_min_observations)) {
+    const auto mid = norms->begin() + static_cast<long>(norms->size() / 2);
+    std::nth_element(norms->begin(), mid, norms->end());
+    // 1.1774 = sqrt(2 ln 2): the median norm of a 2-d standard normal residual.
+    target = std::clamp(*mid / 1.1774, cfg_.robust_scale_adaptive_min, 1.0);
+  }
   residual_scale_ = 0.8 * residual_scale_ + 0.2 * target;  // smoothed over ~5 solves
 }
 
